@@ -1,0 +1,56 @@
+# ctest labels: unit (C++), python (pytest), render (image baselines), bench.
+set(dbs_python_path "${CMAKE_BINARY_DIR}/${DBSPLAN_PYTHON_DESTINATION}")
+set(dbs_test_temp "${CMAKE_BINARY_DIR}/Testing/Temporary")
+file(MAKE_DIRECTORY "${dbs_test_temp}")
+
+# --- C++ tests -------------------------------------------------------------
+set(dbs_cxx_tests
+  TestHeadPhantomSource
+  TestImageIO)
+foreach (test IN LISTS dbs_cxx_tests)
+  add_executable(${test} Cxx/${test}.cxx)
+  target_link_libraries(${test} PRIVATE DBS::Filters DBS::Logic
+    VTK::CommonCore VTK::CommonDataModel VTK::CommonMath VTK::IOImage VTK::vtksys)
+  target_include_directories(${test} PRIVATE "${CMAKE_CURRENT_SOURCE_DIR}/Cxx")
+  add_test(NAME ${test} COMMAND ${test} "${dbs_test_temp}")
+  set_tests_properties(${test} PROPERTIES LABELS unit)
+endforeach ()
+
+# --- Python tests (pytest through the interpreter VTK was wrapped for) -----
+set(dbs_python_env
+  "PYTHONPATH=${dbs_python_path}"
+  "PYTHONDONTWRITEBYTECODE=1"
+  "DBSPLAN_SOURCE_DIR=${CMAKE_SOURCE_DIR}"
+  "DBSPLAN_BASELINE_DIR=${CMAKE_CURRENT_SOURCE_DIR}/Baseline"
+  "DBSPLAN_TEMP_DIR=${dbs_test_temp}")
+
+file(GLOB dbs_python_tests CONFIGURE_DEPENDS
+  RELATIVE "${CMAKE_CURRENT_SOURCE_DIR}/Python"
+  "${CMAKE_CURRENT_SOURCE_DIR}/Python/test_*.py")
+foreach (file IN LISTS dbs_python_tests)
+  get_filename_component(name "${file}" NAME_WE)
+  if (name MATCHES "^test_render_")
+    set(label render)
+  else ()
+    set(label python)
+  endif ()
+  add_test(NAME "py.${name}"
+    COMMAND "${Python3_EXECUTABLE}" -m pytest -q -p no:cacheprovider
+            "${CMAKE_CURRENT_SOURCE_DIR}/Python/${file}")
+  set_tests_properties("py.${name}" PROPERTIES
+    LABELS ${label}
+    ENVIRONMENT "${dbs_python_env}"
+    TIMEOUT 600)
+endforeach ()
+
+# --- Benchmarks: registered, never run by `./dbsplan test` ----------------
+file(GLOB dbs_benchmarks CONFIGURE_DEPENDS
+  RELATIVE "${CMAKE_CURRENT_SOURCE_DIR}/Benchmarks"
+  "${CMAKE_CURRENT_SOURCE_DIR}/Benchmarks/bench_*.py")
+foreach (file IN LISTS dbs_benchmarks)
+  get_filename_component(name "${file}" NAME_WE)
+  add_test(NAME "bench.${name}"
+    COMMAND "${Python3_EXECUTABLE}" "${CMAKE_CURRENT_SOURCE_DIR}/Benchmarks/${file}")
+  set_tests_properties("bench.${name}" PROPERTIES
+    LABELS bench ENVIRONMENT "${dbs_python_env}" TIMEOUT 3600)
+endforeach ()
