@@ -2,6 +2,8 @@
 #include "vtkDBSHeadPhantomSource.h"
 
 #include "vtkDataArray.h"
+#include "vtkDemandDrivenPipeline.h"
+#include "vtkExecutive.h"
 #include "vtkFieldData.h"
 #include "vtkImageData.h"
 #include "vtkInformation.h"
@@ -309,6 +311,29 @@ void vtkDBSHeadPhantomSource::GridOrigin(double origin[3]) const
 }
 
 //------------------------------------------------------------------------------
+vtkTypeBool vtkDBSHeadPhantomSource::ProcessRequest(
+  vtkInformation* request, vtkInformationVector** inputVector, vtkInformationVector* outputVector)
+{
+  // The executive asks, before RequestData, which outputs will stay as they
+  // are: all but the port that was asked for (all are made for port -1).
+  if (request->Has(vtkDemandDrivenPipeline::REQUEST_DATA_NOT_GENERATED()))
+  {
+    const int asked = request->Has(vtkExecutive::FROM_OUTPUT_PORT())
+      ? request->Get(vtkExecutive::FROM_OUTPUT_PORT())
+      : -1;
+    for (int port = 0; port < this->GetNumberOfOutputPorts(); ++port)
+    {
+      if (asked >= 0 && port != asked)
+      {
+        outputVector->GetInformationObject(port)->Set(vtkDemandDrivenPipeline::DATA_NOT_GENERATED(), 1);
+      }
+    }
+    return 1;
+  }
+  return this->Superclass::ProcessRequest(request, inputVector, outputVector);
+}
+
+//------------------------------------------------------------------------------
 int vtkDBSHeadPhantomSource::RequestInformation(
   vtkInformation*, vtkInformationVector**, vtkInformationVector* outputVector)
 {
@@ -358,6 +383,10 @@ int vtkDBSHeadPhantomSource::RequestData(
   for (int port = 0; port < 3; ++port)
   {
     vtkInformation* outInfo = outputVector->GetInformationObject(port);
+    if (outInfo->Get(vtkDemandDrivenPipeline::DATA_NOT_GENERATED()))
+    {
+      continue;
+    }
     vtkImageData* output = vtkImageData::SafeDownCast(outInfo->Get(vtkDataObject::DATA_OBJECT()));
     if (!output)
     {

@@ -24,6 +24,11 @@
  *       string array "LabelNames", indexed by label value), from the voxel
  *       centre. The brain mask used to score skull stripping is labels 4..8.
  *
+ * Each output is computed only when it is requested: Update(port), or a
+ * downstream filter connected to that port. Update() alone makes the MRI only;
+ * the other outputs stay empty until asked for, and asking for one does not
+ * recompute the others.
+ *
  * MRI and CT values are averaged over SuperSampling^3 sub-voxel positions, so
  * boundaries have partial-volume values like a real scan. Noise comes from a
  * counter-based generator keyed by (Seed, port, voxel index): the output is
@@ -150,6 +155,7 @@ protected:
   vtkDBSHeadPhantomSource();
   ~vtkDBSHeadPhantomSource() override = default;
 
+  vtkTypeBool ProcessRequest(vtkInformation*, vtkInformationVector**, vtkInformationVector*) override;
   int RequestInformation(vtkInformation*, vtkInformationVector**, vtkInformationVector*) override;
   int RequestData(vtkInformation*, vtkInformationVector**, vtkInformationVector*) override;
 

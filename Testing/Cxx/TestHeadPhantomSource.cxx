@@ -59,10 +59,20 @@ int main(int, char*[])
   vtkNew<vtkDBSHeadPhantomSource> phantom;
   phantom->SetDimensions(80, 96, 88);
   phantom->SetSpacing(2.5, 2.5, 2.5);
+  // Outputs are made on demand: Update() makes the MRI only.
   phantom->Update();
   vtkImageData* mri = phantom->GetMRIOutput();
   vtkImageData* ct = phantom->GetCTOutput();
   vtkImageData* labels = phantom->GetLabelOutput();
+  DBS_CHECK(mri->GetNumberOfPoints() == 80 * 96 * 88, "Update() makes the MRI");
+  DBS_CHECK(ct->GetNumberOfPoints() == 0 && labels->GetNumberOfPoints() == 0,
+    "Update() leaves CT and labels unmade");
+  const vtkMTimeType mriTime = mri->GetMTime();
+  phantom->Update(vtkDBSHeadPhantomSource::CTPort);
+  phantom->Update(vtkDBSHeadPhantomSource::LabelPort);
+  DBS_CHECK(ct->GetNumberOfPoints() == 80 * 96 * 88, "Update(CTPort) makes the CT");
+  DBS_CHECK(labels->GetNumberOfPoints() == 80 * 96 * 88, "Update(LabelPort) makes the labels");
+  DBS_CHECK(mri->GetMTime() == mriTime, "making the CT does not remake the MRI");
 
   // Grid centred on the origin, with the requested size and scalar types.
   int dims[3];
@@ -126,7 +136,8 @@ int main(int, char*[])
   again->SetDimensions(80, 96, 88);
   again->SetSpacing(2.5, 2.5, 2.5);
   vtkSMPTools::Initialize(1);
-  again->Update();
+  again->Update(vtkDBSHeadPhantomSource::MRIPort);
+  again->Update(vtkDBSHeadPhantomSource::CTPort);
   vtkSMPTools::Initialize(0);
   DBS_CHECK(SameScalars(mri, again->GetMRIOutput()), "MRI identical with one thread");
   DBS_CHECK(SameScalars(ct, again->GetCTOutput()), "CT identical with one thread");
@@ -152,12 +163,10 @@ int main(int, char*[])
   otherSeed->Update();
   DBS_CHECK(!SameScalars(mri, otherSeed->GetMRIOutput()), "another seed gives other noise");
 
-  // Noise-free phantom: every white-matter voxel away from edges is exact.
+  // A one-voxel phantom is a valid image whose voxel lies in the brain.
   vtkNew<vtkDBSHeadPhantomSource> clean;
   clean->SetDimensions(1, 1, 1);
-  clean->SetNoiseLevel(0.0);
-  clean->SetCTNoise(0.0);
-  clean->Update();
+  clean->Update(-1);
   DBS_CHECK(clean->GetMRIOutput()->GetNumberOfPoints() == 1, "a one-voxel phantom");
   const double oneLabel = clean->GetLabelOutput()->GetScalarComponentAsDouble(0, 0, 0, 0);
   DBS_CHECK(oneLabel == vtkDBSHeadPhantomSource::WhiteMatter || oneLabel == vtkDBSHeadPhantomSource::GreyMatter,

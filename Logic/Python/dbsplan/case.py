@@ -1,0 +1,367 @@
+"""Case (plan) files: loading and full validation before any work starts.
+
+A case file is JSON; its schema is documented in Documentation/CaseFile.md.
+:func:`load_case` either returns a :class:`Case` whose every value has been
+checked, or raises :class:`CaseError` with a one-line message that names the
+key path (``leads[1].target``) and the offending value.
+"""
+import json
+import math
+import re
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Dict, List, Optional, Sequence
+
+from . import catalogue
+
+SCHEMA_VERSION = 1
+
+#: Outputs a case may ask for, with what each needs.
+OUTPUTS = {
+    "mri": "the (preprocessed) MRI as an image file",
+    "ct": "the CT in its own frame as an image file",
+    "ct_in_mri": "the CT resampled onto the MRI grid through ct_to_mri",
+    "labels": "the reference label map (phantom ground truth or inputs.reference_labels)",
+    "snapshot": "snapshot.png: volume rendering of the MRI with the leads",
+    "registration_check": "registration_check.png: MRI/CT checkerboard through the first target",
+}
+IMAGE_FORMATS = ("nii.gz", "nii", "vti")
+INPUT_SUFFIXES = (".nii", ".nii.gz", ".nrrd", ".nhdr", ".vti")
+CONTACT_STATES = ("off", "cathode", "anode")
+AMPLITUDE_LIMITS = {"V": 25.0, "mA": 25.5}
+
+
+class CaseError(ValueError):
+    """A case file problem: `key` is the path of the offending entry."""
+
+    def __init__(self, key: str, message: str, path: Optional[Path] = None):
+        self.key = key
+        self.path = path
+        super().__init__(message)
+
+    def __str__(self) -> str:
+        where = f"{self.path}: " if self.path else ""
+        return f"{where}{self.key}: {self.args[0]}"
+
+
+# ---------------------------------------------------------------------------
+# The validated case
+
+
+@dataclass
+class Phantom:
+    dimensions: List[int] = field(default_factory=lambda: [96, 96, 96])
+    spacing: List[float] = field(default_factory=lambda: [2.25, 2.25, 2.25])
+    noise: float = 0.03
+    ct_noise: float = 8.0
+    seed: int = 1
+    supersampling: int = 2
+    frame: bool = True
+    ct_rotation_deg: List[float] = field(default_factory=lambda: [4.0, -3.0, 6.0])
+    ct_translation_mm: List[float] = field(default_factory=lambda: [3.0, -5.0, 8.0])
+
+
+@dataclass
+class Contact:
+    index: int
+    state: str
+    amplitude: float = 0.0
+    unit: str = "V"
+
+
+@dataclass
+class Lead:
+    name: str
+    model: str
+    target: List[float]
+    entry: List[float]
+    rotation_deg: float = 0.0
+    contacts: List[Contact] = field(default_factory=list)
+
+
+@dataclass
+class Case:
+    path: Path
+    name: str
+    phantom: Optional[Phantom] = None
+    mri: Optional[Path] = None
+    ct: Optional[Path] = None
+    ct_to_mri: Optional[List[List[float]]] = None
+    reference_labels: Optional[Path] = None
+    leads: List[Lead] = field(default_factory=list)
+    outputs: List[str] = field(default_factory=list)
+    output_format: str = "nii.gz"
+    snapshot_size: List[int] = field(default_factory=lambda: [512, 512])
+    raw: Dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def has_ct(self) -> bool:
+        return self.phantom is not None or self.ct is not None
+
+    @property
+    def has_labels(self) -> bool:
+        return self.phantom is not None or self.reference_labels is not None
+
+
+# ---------------------------------------------------------------------------
+# Value checks. Each raises CaseError naming the key and showing the value.
+
+
+def _show(value: Any) -> str:
+    text = json.dumps(value) if not isinstance(value, str) else repr(value)
+    return text if len(text) <= 60 else text[:57] + "..."
+
+
+def _type_name(value: Any) -> str:
+    return {dict: "object", list: "array", str: "string", bool: "boolean",
+            int: "integer", float: "number", type(None): "null"}.get(type(value), type(value).__name__)
+
+
+def _object(value: Any, key: str, allowed: Sequence[str], required: Sequence[str] = ()) -> dict:
+    if not isinstance(value, dict):
+        raise CaseError(key or "case", f"expected an object, got {_type_name(value)} {_show(value)}")
+    for k in value:
+        if k not in allowed:
+            listed = ", ".join(allowed) if allowed else "none"
+            raise CaseError(f"{key}.{k}" if key else k, f"unknown key (allowed: {listed})")
+    for k in required:
+        if k not in value:
+            raise CaseError(f"{key}.{k}" if key else k, "missing required key")
+    return value
+
+
+def _number(value: Any, key: str, low: float = -math.inf, high: float = math.inf,
+            integer: bool = False) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        kind = "an integer" if integer else "a number"
+        raise CaseError(key, f"expected {kind}, got {_type_name(value)} {_show(value)}")
+    if integer and not isinstance(value, int):
+        raise CaseError(key, f"expected an integer, got {_show(value)}")
+    if not math.isfinite(value):
+        raise CaseError(key, f"expected a finite number, got {_show(value)}")
+    if not low <= value <= high:
+        raise CaseError(key, f"value {_show(value)} is out of range [{low:g}, {high:g}]")
+    return value
+
+
+def _vector(value: Any, key: str, n: int = 3, low: float = -math.inf, high: float = math.inf,
+            integer: bool = False) -> list:
+    if not isinstance(value, list) or len(value) != n:
+        raise CaseError(key, f"expected an array of {n} numbers, got {_show(value)}")
+    return [_number(v, f"{key}[{i}]", low, high, integer) for i, v in enumerate(value)]
+
+
+def _string(value: Any, key: str, choices: Optional[Sequence[str]] = None) -> str:
+    if not isinstance(value, str):
+        raise CaseError(key, f"expected a string, got {_type_name(value)} {_show(value)}")
+    if choices is not None and value not in choices:
+        raise CaseError(key, f"{_show(value)} is not one of: {', '.join(choices)}")
+    return value
+
+
+def _boolean(value: Any, key: str) -> bool:
+    if not isinstance(value, bool):
+        raise CaseError(key, f"expected true or false, got {_show(value)}")
+    return value
+
+
+def _input_file(value: Any, key: str, base: Path) -> Path:
+    text = _string(value, key)
+    path = Path(text) if Path(text).is_absolute() else (base / text)
+    if not text.lower().endswith(INPUT_SUFFIXES):
+        raise CaseError(key, f"{_show(text)} has an unknown image format "
+                             f"(expected {', '.join(INPUT_SUFFIXES)})")
+    if not path.is_file():
+        raise CaseError(key, f"file {_show(str(path))} does not exist")
+    return path.resolve()
+
+
+def _matrix(value: Any, key: str) -> List[List[float]]:
+    if not isinstance(value, list) or len(value) != 4:
+        raise CaseError(key, f"expected a 4x4 array of numbers, got {_show(value)}")
+    rows = [_vector(row, f"{key}[{r}]", 4) for r, row in enumerate(value)]
+    if rows[3] != [0, 0, 0, 1]:
+        raise CaseError(f"{key}[3]", f"the last row of an affine matrix is [0, 0, 0, 1], got {rows[3]}")
+    a = [row[:3] for row in rows]
+    det = (a[0][0] * (a[1][1] * a[2][2] - a[1][2] * a[2][1])
+           - a[0][1] * (a[1][0] * a[2][2] - a[1][2] * a[2][0])
+           + a[0][2] * (a[1][0] * a[2][1] - a[1][1] * a[2][0]))
+    if abs(det) < 1e-6:
+        raise CaseError(key, f"the matrix is singular (determinant {det:.3g})")
+    return rows
+
+
+# ---------------------------------------------------------------------------
+# Sections
+
+
+def _phantom(value: Any, key: str) -> Phantom:
+    data = _object(value, key, ["dimensions", "spacing", "noise", "ct_noise", "seed",
+                                "supersampling", "frame", "ct_rotation_deg", "ct_translation_mm"])
+    p = Phantom()
+    if "dimensions" in data:
+        p.dimensions = _vector(data["dimensions"], f"{key}.dimensions", 3, 1, 1024, integer=True)
+    if "spacing" in data:
+        p.spacing = _vector(data["spacing"], f"{key}.spacing", 3, 0.05, 50.0)
+    if "noise" in data:
+        p.noise = _number(data["noise"], f"{key}.noise", 0.0, 1.0)
+    if "ct_noise" in data:
+        p.ct_noise = _number(data["ct_noise"], f"{key}.ct_noise", 0.0, 500.0)
+    if "seed" in data:
+        p.seed = _number(data["seed"], f"{key}.seed", 0, 2**32 - 1, integer=True)
+    if "supersampling" in data:
+        p.supersampling = _number(data["supersampling"], f"{key}.supersampling", 1, 4, integer=True)
+    if "frame" in data:
+        p.frame = _boolean(data["frame"], f"{key}.frame")
+    if "ct_rotation_deg" in data:
+        p.ct_rotation_deg = _vector(data["ct_rotation_deg"], f"{key}.ct_rotation_deg", 3, -90, 90)
+    if "ct_translation_mm" in data:
+        p.ct_translation_mm = _vector(data["ct_translation_mm"], f"{key}.ct_translation_mm", 3,
+                                      -100, 100)
+    return p
+
+
+def _inputs(value: Any, case: Case, base: Path) -> None:
+    data = _object(value, "inputs", ["phantom", "mri", "ct", "ct_to_mri", "reference_labels"])
+    if "phantom" in data:
+        for other in ("mri", "ct", "ct_to_mri", "reference_labels"):
+            if other in data:
+                raise CaseError(f"inputs.{other}", "cannot be combined with inputs.phantom "
+                                                   "(the phantom provides it)")
+        case.phantom = _phantom(data["phantom"], "inputs.phantom")
+        return
+    if "mri" not in data:
+        raise CaseError("inputs", "needs either 'phantom' or 'mri'")
+    case.mri = _input_file(data["mri"], "inputs.mri", base)
+    if "ct" in data:
+        case.ct = _input_file(data["ct"], "inputs.ct", base)
+        if "ct_to_mri" not in data:
+            raise CaseError("inputs.ct_to_mri", "missing: a CT needs its CT->MRI matrix "
+                                                "(write the identity if they are already aligned)")
+        case.ct_to_mri = _matrix(data["ct_to_mri"], "inputs.ct_to_mri")
+    elif "ct_to_mri" in data:
+        raise CaseError("inputs.ct_to_mri", "given without inputs.ct")
+    if "reference_labels" in data:
+        case.reference_labels = _input_file(data["reference_labels"], "inputs.reference_labels", base)
+
+
+def _preprocessing(value: Any) -> None:
+    # The preprocessing filters arrive with their own issue; until then the
+    # section exists and must be empty, so a typo cannot pass silently.
+    _object(value, "preprocessing", [])
+
+
+def _contact(value: Any, key: str, model: catalogue.ElectrodeModel) -> Contact:
+    data = _object(value, key, ["index", "state", "amplitude", "unit"], ["index", "state"])
+    index = _number(data["index"], f"{key}.index", 0, model.number_of_contacts - 1, integer=True)
+    state = _string(data["state"], f"{key}.state", CONTACT_STATES)
+    unit = _string(data.get("unit", "V"), f"{key}.unit", tuple(AMPLITUDE_LIMITS))
+    limit = AMPLITUDE_LIMITS[unit]
+    if state == "off":
+        if "amplitude" in data and data["amplitude"] != 0:
+            raise CaseError(f"{key}.amplitude", f"an 'off' contact has no amplitude, got {_show(data['amplitude'])}")
+        amplitude = 0.0
+    else:
+        if "amplitude" not in data:
+            raise CaseError(f"{key}.amplitude", f"missing: a {state} needs an amplitude in {unit}")
+        amplitude = _number(data["amplitude"], f"{key}.amplitude", -limit, limit)
+    return Contact(index=index, state=state, amplitude=float(amplitude), unit=unit)
+
+
+def _lead(value: Any, key: str, number: int) -> Lead:
+    data = _object(value, key, ["name", "model", "target", "entry", "rotation_deg", "contacts"],
+                   ["model", "target", "entry"])
+    name = _string(data.get("name", f"lead{number}"), f"{key}.name")
+    if not re.fullmatch(r"[A-Za-z0-9_.-]{1,40}", name):
+        raise CaseError(f"{key}.name", f"{_show(name)} must be 1-40 letters, digits, '_', '.' or '-'")
+    model_name = _string(data["model"], f"{key}.model")
+    try:
+        model = catalogue.find_model(model_name)
+    except KeyError as error:
+        raise CaseError(f"{key}.model", error.args[0]) from None
+    target = _vector(data["target"], f"{key}.target", 3, -1000, 1000)
+    entry = _vector(data["entry"], f"{key}.entry", 3, -1000, 1000)
+    length = math.dist(target, entry)
+    if length < model.active_length_mm:
+        raise CaseError(f"{key}.entry", f"is {length:.2f} mm from the target; it must be at least "
+                                        f"the active length of the {model.name} "
+                                        f"({model.active_length_mm:g} mm) away")
+    rotation = _number(data.get("rotation_deg", 0.0), f"{key}.rotation_deg", -360, 360)
+    contacts_value = data.get("contacts", [])
+    if not isinstance(contacts_value, list):
+        raise CaseError(f"{key}.contacts", f"expected an array, got {_show(contacts_value)}")
+    contacts = [_contact(c, f"{key}.contacts[{i}]", model) for i, c in enumerate(contacts_value)]
+    seen = set()
+    for i, c in enumerate(contacts):
+        if c.index in seen:
+            raise CaseError(f"{key}.contacts[{i}].index", f"contact {c.index} is listed twice")
+        seen.add(c.index)
+    return Lead(name=name, model=model.name, target=[float(v) for v in target],
+                entry=[float(v) for v in entry], rotation_deg=float(rotation), contacts=contacts)
+
+
+def _outputs(value: Any, case: Case) -> None:
+    if not isinstance(value, list) or not value:
+        raise CaseError("outputs", f"expected a non-empty array of output names, got {_show(value)}")
+    for i, name in enumerate(value):
+        _string(name, f"outputs[{i}]", tuple(OUTPUTS))
+        if name in case.outputs:
+            raise CaseError(f"outputs[{i}]", f"{_show(name)} is listed twice")
+        if name in ("ct", "ct_in_mri", "registration_check") and not case.has_ct:
+            raise CaseError(f"outputs[{i}]", f"{_show(name)} needs a CT (inputs.ct or inputs.phantom)")
+        if name == "labels" and not case.has_labels:
+            raise CaseError(f"outputs[{i}]", "'labels' needs inputs.reference_labels or inputs.phantom")
+        case.outputs.append(name)
+
+
+def validate(data: Any, path: Path) -> Case:
+    """Checks a parsed case document completely; returns the typed Case."""
+    top = _object(data, "", ["version", "name", "description", "inputs", "preprocessing", "leads",
+                             "outputs", "output_format", "snapshot"], ["inputs", "outputs"])
+    version = _number(top.get("version", SCHEMA_VERSION), "version", integer=True)
+    if version != SCHEMA_VERSION:
+        raise CaseError("version", f"schema version {version} is not supported (this is {SCHEMA_VERSION})")
+    name = _string(top.get("name", path.stem), "name")
+    if not re.fullmatch(r"[A-Za-z0-9_.-]{1,64}", name):
+        raise CaseError("name", f"{_show(name)} must be 1-64 letters, digits, '_', '.' or '-'")
+    if "description" in top:
+        _string(top["description"], "description")
+    case = Case(path=path, name=name, raw=data)
+    _inputs(top["inputs"], case, path.parent)
+    _preprocessing(top.get("preprocessing", {}))
+    leads_value = top.get("leads", [])
+    if not isinstance(leads_value, list):
+        raise CaseError("leads", f"expected an array of leads, got {_show(leads_value)}")
+    case.leads = [_lead(v, f"leads[{i}]", i) for i, v in enumerate(leads_value)]
+    names = [lead.name for lead in case.leads]
+    for i, n in enumerate(names):
+        if names.index(n) != i:
+            raise CaseError(f"leads[{i}].name", f"{_show(n)} is used by another lead")
+    case.output_format = _string(top.get("output_format", "nii.gz"), "output_format", IMAGE_FORMATS)
+    if "snapshot" in top:
+        snap = _object(top["snapshot"], "snapshot", ["size"])
+        if "size" in snap:
+            case.snapshot_size = _vector(snap["size"], "snapshot.size", 2, 64, 4096, integer=True)
+    _outputs(top["outputs"], case)
+    return case
+
+
+def load_case(path) -> Case:
+    """Reads and validates a case file; raises CaseError (one line) on any problem."""
+    path = Path(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise CaseError("case", f"file {_show(str(path))} does not exist") from None
+    except (OSError, UnicodeDecodeError) as error:
+        raise CaseError("case", f"cannot read {_show(str(path))}: {error}") from None
+    try:
+        data = json.loads(text, parse_constant=lambda c: float(c))
+    except json.JSONDecodeError as error:
+        raise CaseError("case", f"invalid JSON at line {error.lineno} column {error.colno}: {error.msg}",
+                        path) from None
+    try:
+        return validate(data, path.resolve())
+    except CaseError as error:
+        error.path = path
+        raise

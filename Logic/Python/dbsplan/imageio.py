@@ -1,0 +1,121 @@
+"""Image input/output in world millimetres, with errors as exceptions.
+
+Thin Python conveniences over vtkDBSImageReader / vtkDBSImageWriter, plus the
+one piece of geometry every stage needs: the voxel-to-world affine of a
+vtkImageData (origin, spacing and direction matrix).
+"""
+from pathlib import Path
+
+import numpy as np
+from vtkmodules.vtkCommonCore import vtkCommand
+from vtkmodules.vtkCommonDataModel import vtkImageData
+from vtkmodules.vtkCommonMath import vtkMatrix4x4
+from vtkmodules.util.misc import calldata_type
+from vtkmodules.util.vtkConstants import VTK_STRING
+
+from .vtkDBSLogic import vtkDBSImageReader, vtkDBSImageWriter
+
+
+class ImageIOError(RuntimeError):
+    pass
+
+
+class _ErrorCatcher:
+    """Collects ErrorEvent messages of a VTK object instead of printing them."""
+
+    def __init__(self, obj):
+        self.messages = []
+        self.warnings = []
+        obj.AddObserver(vtkCommand.ErrorEvent, self._error)
+        obj.AddObserver(vtkCommand.WarningEvent, self._warning)
+
+    @calldata_type(VTK_STRING)
+    def _error(self, obj, event, message=None):
+        self.messages.append(str(message))
+
+    @calldata_type(VTK_STRING)
+    def _warning(self, obj, event, message=None):
+        self.warnings.append(str(message))
+
+
+def _last_line(messages):
+    # VTK prefixes its messages with "ERROR: In file, line N\nClass (0x..): ";
+    # keep only the sentence that says what went wrong.
+    text = messages[-1].strip().splitlines()[-1]
+    return text.split("): ", 1)[-1]
+
+
+def read_image(path, info: dict = None) -> vtkImageData:
+    """Reads .nii, .nii.gz, .nrrd, .nhdr or .vti; raises ImageIOError naming the file.
+
+    When `info` is a dict, it receives "orientation" (the header fields that gave
+    the geometry) and "warnings" (the reader's warnings), for reports."""
+    reader = vtkDBSImageReader()
+    catcher = _ErrorCatcher(reader)
+    reader.SetFileName(str(path))
+    reader.Update()
+    if catcher.messages or reader.GetOutput().GetPointData().GetScalars() is None:
+        reason = _last_line(catcher.messages) if catcher.messages else "no voxel data"
+        raise ImageIOError(f"cannot read '{path}': {reason}")
+    image = vtkImageData()
+    image.ShallowCopy(reader.GetOutput())
+    if info is not None:
+        info["orientation"] = reader.GetOrientationSource()
+        info["warnings"] = [_last_line([w]) for w in catcher.warnings]
+    return image
+
+
+def write_image(image: vtkImageData, path) -> Path:
+    """Writes atomically (.nii, .nii.gz or .vti); raises ImageIOError on failure."""
+    writer = vtkDBSImageWriter()
+    catcher = _ErrorCatcher(writer)
+    writer.SetInputData(image)
+    writer.SetFileName(str(path))
+    if not writer.Write():
+        reason = _last_line(catcher.messages) if catcher.messages else "unknown error"
+        raise ImageIOError(f"cannot write '{path}': {reason}")
+    return Path(path)
+
+
+def voxel_to_world(image: vtkImageData) -> np.ndarray:
+    """4x4 affine from voxel index (i, j, k) to world mm."""
+    d = np.array([[image.GetDirectionMatrix().GetElement(r, c) for c in range(3)] for r in range(3)])
+    m = np.eye(4)
+    m[:3, :3] = d @ np.diag(image.GetSpacing())
+    m[:3, 3] = image.GetOrigin()
+    return m
+
+
+def data_to_world(image: vtkImageData) -> np.ndarray:
+    """4x4 affine from VTK's axis-aligned data coordinates (origin + spacing * ijk,
+    direction ignored) to world mm: x -> D (x - o) + o."""
+    d = np.array([[image.GetDirectionMatrix().GetElement(r, c) for c in range(3)] for r in range(3)])
+    o = np.array(image.GetOrigin())
+    m = np.eye(4)
+    m[:3, :3] = d
+    m[:3, 3] = o - d @ o
+    return m
+
+
+def axis_aligned_copy(image: vtkImageData):
+    """A shallow copy without direction matrix, and the 4x4 (vtkMatrix4x4) that
+    places it in the world. For VTK classes that ignore DirectionMatrix."""
+    plain = vtkImageData()
+    plain.ShallowCopy(image)
+    plain.SetDirectionMatrix(1, 0, 0, 0, 1, 0, 0, 0, 1)
+    return plain, to_vtk_matrix(data_to_world(image))
+
+
+def to_vtk_matrix(m: np.ndarray) -> vtkMatrix4x4:
+    out = vtkMatrix4x4()
+    for r in range(4):
+        for c in range(4):
+            out.SetElement(r, c, float(m[r, c]))
+    return out
+
+
+def scalars(image: vtkImageData) -> np.ndarray:
+    """The scalars as a numpy array indexed [k, j, i] (a view, not a copy)."""
+    from vtkmodules.util.numpy_support import vtk_to_numpy
+    dims = image.GetDimensions()
+    return vtk_to_numpy(image.GetPointData().GetScalars()).reshape(dims[2], dims[1], dims[0], -1)[..., 0]
