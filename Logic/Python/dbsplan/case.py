@@ -23,7 +23,7 @@ OUTPUTS = {
     "ct_in_mri": "the CT resampled onto the MRI grid through ct_to_mri",
     "labels": "the reference label map (phantom ground truth or inputs.reference_labels)",
     "snapshot": "snapshot.png: volume rendering of the MRI with the leads",
-    "registration_check": "registration_check.png: MRI/CT checkerboard through the first target",
+    "registration_check": "registration_check.png: MRI with the CT bone overlaid, three planes through the first target",
 }
 IMAGE_FORMATS = ("nii.gz", "nii", "vti")
 INPUT_SUFFIXES = (".nii", ".nii.gz", ".nrrd", ".nhdr", ".vti")

@@ -1,0 +1,279 @@
+"""`dbsplan run`: the stages of a plan, built only as far as the outputs need.
+
+Each stage names the stages it needs. :class:`Plan` starts from the outputs a
+case asks for, collects what they need (transitively), and runs exactly those
+stages in dependency order, timing each one. Image outputs are written
+atomically (temporary file, then rename) by vtkDBSImageWriter; PNGs and the
+report the same way.
+"""
+import os
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Callable, Dict, List
+
+import numpy as np
+from vtkmodules.vtkCommonDataModel import vtkImageData
+from vtkmodules.vtkCommonTransforms import vtkTransform
+from vtkmodules.vtkImagingCore import vtkImageReslice
+
+from . import imageio
+from .case import Case
+from .progress import Progress
+from .vtkDBSFilters import vtkDBSHeadPhantomSource
+
+
+class PipelineError(RuntimeError):
+    pass
+
+
+@dataclass
+class Stage:
+    name: str
+    title: str
+    needs: List[str]
+    run: Callable[[], object]
+
+
+@dataclass
+class StageRecord:
+    name: str
+    title: str
+    seconds: float
+
+
+@dataclass
+class RunSummary:
+    case: Case
+    outdir: Path
+    stages: List[StageRecord] = field(default_factory=list)
+    outputs: Dict[str, Path] = field(default_factory=dict)
+    inputs: Dict[str, dict] = field(default_factory=dict)
+    notes: List[str] = field(default_factory=list)
+    ct_to_mri: np.ndarray = None
+    seconds: float = 0.0
+
+
+# Which stage produces each output a case can ask for.
+OUTPUT_STAGES = {
+    "mri": "write_mri",
+    "ct": "write_ct",
+    "ct_in_mri": "write_ct_in_mri",
+    "labels": "write_labels",
+    "snapshot": "snapshot",
+    "registration_check": "registration_check",
+}
+
+
+def atomic_path(final: Path) -> Path:
+    """A hidden temporary name next to `final` (same folder, same suffix)."""
+    return final.with_name(f".tmp-{os.getpid()}-{final.name}")
+
+
+def resample_onto(moving: vtkImageData, moving_to_fixed: np.ndarray, fixed: vtkImageData,
+                  background: float, progress: Progress = None) -> vtkImageData:
+    """Resamples `moving` onto the grid of `fixed` (trilinear), where
+    `moving_to_fixed` maps moving world mm to fixed world mm.
+
+    vtkImageReslice works in axis-aligned data coordinates, so both images'
+    direction matrices are folded into the reslice transform:
+    fixed data -> fixed world -> moving world -> moving data."""
+    fixed_plain, _ = imageio.axis_aligned_copy(fixed)
+    moving_plain, _ = imageio.axis_aligned_copy(moving)
+    t = (np.linalg.inv(imageio.data_to_world(moving)) @ np.linalg.inv(moving_to_fixed)
+         @ imageio.data_to_world(fixed))
+    transform = vtkTransform()
+    transform.SetMatrix(imageio.to_vtk_matrix(t))
+    reslice = vtkImageReslice()
+    reslice.SetInputData(moving_plain)
+    reslice.SetInformationInput(fixed_plain)
+    reslice.SetResliceTransform(transform)
+    reslice.SetInterpolationModeToLinear()
+    reslice.SetBackgroundLevel(background)
+    if progress:
+        progress.watch(reslice)
+    reslice.Update()
+    out = vtkImageData()
+    out.ShallowCopy(reslice.GetOutput())
+    out.SetDirectionMatrix(fixed.GetDirectionMatrix())
+    return out
+
+
+class Plan:
+    def __init__(self, case: Case, outdir: Path, show_progress: bool = True):
+        self.case = case
+        self.outdir = Path(outdir)
+        self.show_progress = show_progress
+        self.values: Dict[str, object] = {}
+        self.summary = RunSummary(case=case, outdir=self.outdir)
+        self.progress = None
+        self.phantom = self._make_phantom() if case.phantom else None
+        self.stages = {s.name: s for s in self._stages()}
+
+    # -- the stage table -----------------------------------------------------
+
+    def _stages(self) -> List[Stage]:
+        c = self.case
+        source = "phantom" if c.phantom else "read"
+        stages = [
+            Stage("mri", f"{source} MRI", [], self._mri),
+            Stage("write_mri", "write MRI", ["mri"], lambda: self._write("mri", "mri")),
+            Stage("snapshot", "render snapshot", ["mri"], self._snapshot),
+        ]
+        if c.has_ct:
+            stages += [
+                Stage("ct", f"{source} CT", [], self._ct),
+                Stage("ct_in_mri", "resample CT onto the MRI", ["mri", "ct"], self._ct_in_mri),
+                Stage("write_ct", "write CT", ["ct"], lambda: self._write("ct", "ct")),
+                Stage("write_ct_in_mri", "write CT in MRI space", ["ct_in_mri"],
+                      lambda: self._write("ct_in_mri", "ct_in_mri")),
+                Stage("registration_check", "render registration check", ["mri", "ct_in_mri"],
+                      self._registration_check),
+            ]
+        if c.has_labels:
+            stages += [
+                Stage("labels", f"{source} reference labels", [], self._labels),
+                Stage("write_labels", "write labels", ["labels"],
+                      lambda: self._write("labels", "labels")),
+            ]
+        return stages
+
+    def needed(self) -> List[str]:
+        """The stages the requested outputs need, in an order that runs each
+        stage after everything it needs."""
+        order: List[str] = []
+
+        def visit(name: str, chain=()):
+            if name in chain:
+                raise PipelineError(f"stage cycle: {' -> '.join(chain + (name,))}")
+            if name in order:
+                return
+            for dependency in self.stages[name].needs:
+                visit(dependency, chain + (name,))
+            order.append(name)
+
+        for output in self.case.outputs:
+            visit(OUTPUT_STAGES[output])
+        return order
+
+    def run(self) -> RunSummary:
+        names = self.needed()
+        self.outdir.mkdir(parents=True, exist_ok=True)
+        self.progress = Progress(len(names), enabled=self.show_progress)
+        started = time.monotonic()
+        for name in names:
+            stage = self.stages[name]
+            self.progress.start(stage.title)
+            try:
+                self.values[name] = stage.run()
+            except (imageio.ImageIOError, PipelineError) as error:
+                raise PipelineError(f"stage '{stage.title}' failed: {error}") from None
+            seconds = self.progress.finish()
+            self.summary.stages.append(StageRecord(name, stage.title, seconds))
+        self.summary.seconds = time.monotonic() - started
+        return self.summary
+
+    # -- sources ---------------------------------------------------------------
+
+    def _make_phantom(self) -> vtkDBSHeadPhantomSource:
+        p = self.case.phantom
+        source = vtkDBSHeadPhantomSource()
+        source.SetDimensions(*p.dimensions)
+        source.SetSpacing(*p.spacing)
+        source.SetNoiseLevel(p.noise)
+        source.SetCTNoise(p.ct_noise)
+        source.SetSeed(p.seed)
+        source.SetSuperSampling(p.supersampling)
+        source.SetFrame(p.frame)
+        source.SetCTRotation(*p.ct_rotation_deg)
+        source.SetCTTranslation(*p.ct_translation_mm)
+        return source
+
+    def _phantom_output(self, port: int) -> vtkImageData:
+        self.progress.watch(self.phantom)
+        self.phantom.Update(port)
+        image = vtkImageData()
+        image.ShallowCopy(self.phantom.GetOutput(port))
+        return image
+
+    def _read(self, key: str, path: Path) -> vtkImageData:
+        info = {}
+        image = imageio.read_image(path, info)
+        self.summary.inputs[key] = {"file": str(path), "orientation": info["orientation"],
+                                    "dimensions": image.GetDimensions(),
+                                    "spacing": image.GetSpacing(),
+                                    "scalar type": image.GetScalarTypeAsString()}
+        self.summary.notes += [f"{key}: {w}" for w in info["warnings"]]
+        return image
+
+    def _describe_phantom(self, key: str, image: vtkImageData) -> None:
+        self.summary.inputs[key] = {"file": "synthetic head phantom",
+                                    "orientation": "phantom grid (RAS, axis-aligned)",
+                                    "dimensions": image.GetDimensions(),
+                                    "spacing": image.GetSpacing(),
+                                    "scalar type": image.GetScalarTypeAsString()}
+
+    def _mri(self) -> vtkImageData:
+        if self.phantom:
+            image = self._phantom_output(vtkDBSHeadPhantomSource.MRIPort)
+            self._describe_phantom("mri", image)
+            return image
+        return self._read("mri", self.case.mri)
+
+    def _ct(self) -> vtkImageData:
+        if self.phantom:
+            from vtkmodules.vtkCommonMath import vtkMatrix4x4
+            matrix = vtkMatrix4x4()
+            self.phantom.GetCTToMRIMatrix(matrix)
+            self.summary.ct_to_mri = np.array([[matrix.GetElement(r, c) for c in range(4)]
+                                               for r in range(4)])
+            image = self._phantom_output(vtkDBSHeadPhantomSource.CTPort)
+            self._describe_phantom("ct", image)
+            return image
+        self.summary.ct_to_mri = np.array(self.case.ct_to_mri, dtype=float)
+        return self._read("ct", self.case.ct)
+
+    def _labels(self) -> vtkImageData:
+        if self.phantom:
+            image = self._phantom_output(vtkDBSHeadPhantomSource.LabelPort)
+            self._describe_phantom("labels", image)
+            return image
+        return self._read("labels", self.case.reference_labels)
+
+    # -- processing --------------------------------------------------------------
+
+    def _ct_in_mri(self) -> vtkImageData:
+        return resample_onto(self.values["ct"], self.summary.ct_to_mri, self.values["mri"],
+                             background=-1000.0, progress=self.progress)
+
+    # -- outputs -----------------------------------------------------------------
+
+    def _write(self, value: str, output: str) -> Path:
+        path = self.outdir / f"{output}.{self.case.output_format}"
+        imageio.write_image(self.values[value], path)
+        self.summary.outputs[output] = path
+        return path
+
+    def _focus(self) -> np.ndarray:
+        """The point the pictures centre on: the first lead's target, else the
+        MRI's centre."""
+        if self.case.leads:
+            return np.array(self.case.leads[0].target)
+        image = self.values["mri"]
+        dims = np.array(image.GetDimensions())
+        return (imageio.voxel_to_world(image) @ np.append((dims - 1) / 2.0, 1.0))[:3]
+
+    def _snapshot(self) -> Path:
+        from . import render
+        path = self.outdir / "snapshot.png"
+        render.snapshot(self.values["mri"], self.case.leads, self._focus(),
+                        self.case.snapshot_size, path)
+        self.summary.outputs["snapshot"] = path
+        return path
+
+    def _registration_check(self) -> Path:
+        from . import render
+        path = self.outdir / "registration_check.png"
+        render.bone_overlay(self.values["mri"], self.values["ct_in_mri"], self._focus(), path)
+        self.summary.outputs["registration_check"] = path
+        return path

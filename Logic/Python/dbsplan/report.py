@@ -1,0 +1,95 @@
+"""report.md: what a run did, with which parameters, how long each stage took,
+and links to every output (images shown inline)."""
+import datetime
+import os
+import platform
+from pathlib import Path
+
+import numpy as np
+from vtkmodules.vtkCommonCore import vtkVersion
+
+from . import __version__, catalogue
+from .pipeline import RunSummary
+
+IMAGE_SUFFIXES = (".png",)
+
+
+def _table(header, rows) -> str:
+    lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+    lines += ["| " + " | ".join(str(c) for c in row) + " |" for row in rows]
+    return "\n".join(lines)
+
+
+def _vector(values, digits=2) -> str:
+    return "(" + ", ".join(f"{v:.{digits}f}" for v in values) + ")"
+
+
+def render_report(summary: RunSummary) -> str:
+    case = summary.case
+    out = [f"# DBSPlan report: {case.name}", ""]
+    out.append(f"- Case file: `{case.path}`")
+    out.append(f"- Run: {datetime.datetime.now().astimezone().isoformat(timespec='seconds')}, "
+               f"DBSPlan {__version__}, VTK {vtkVersion.GetVTKVersion()}, "
+               f"Python {platform.python_version()}")
+    out.append(f"- Total time: {summary.seconds:.2f} s")
+    out.append("")
+
+    out += ["## Inputs", ""]
+    rows = []
+    for key, info in summary.inputs.items():
+        rows.append([key, f"`{info['file']}`", "x".join(str(d) for d in info["dimensions"]),
+                     _vector(info["spacing"], 3), info["scalar type"], info["orientation"]])
+    out += [_table(["input", "source", "voxels", "spacing (mm)", "type", "geometry from"], rows), ""]
+    if case.phantom:
+        p = case.phantom
+        out += ["Phantom parameters: "
+                f"dimensions {p.dimensions}, spacing {p.spacing} mm, MRI noise {p.noise} "
+                f"(fraction of white matter), CT noise {p.ct_noise} HU, seed {p.seed}, "
+                f"supersampling {p.supersampling}, frame {'on' if p.frame else 'off'}, "
+                f"CT rotation {p.ct_rotation_deg} deg, CT translation {p.ct_translation_mm} mm.", ""]
+    if summary.ct_to_mri is not None:
+        out += ["CT→MRI matrix (CT world mm to MRI world mm):", "", "```"]
+        out += ["  ".join(f"{v:10.5f}" for v in row) for row in np.asarray(summary.ct_to_mri)]
+        out += ["```", ""]
+    if summary.notes:
+        out += ["Notes:", ""] + [f"- {n}" for n in summary.notes] + [""]
+
+    out += ["## Preprocessing", "", "None requested." if not case.raw.get("preprocessing") else
+            "See the case file.", ""]
+
+    out += ["## Leads", ""]
+    if case.leads:
+        rows = []
+        for lead in case.leads:
+            model = catalogue.find_model(lead.model)
+            active = ", ".join(f"{c.index}: {c.state} {c.amplitude:g} {c.unit}"
+                               for c in lead.contacts if c.state != "off") or "none"
+            length = float(np.linalg.norm(np.subtract(lead.entry, lead.target)))
+            rows.append([lead.name, model.name, _vector(lead.target), _vector(lead.entry),
+                         f"{length:.1f}", active])
+        out += [_table(["lead", "model", "target (mm)", "entry (mm)", "trajectory (mm)",
+                        "active contacts"], rows), ""]
+    else:
+        out += ["No leads in this case.", ""]
+
+    out += ["## Stages", "", "Only the stages that the requested outputs need were run.", ""]
+    out += [_table(["stage", "seconds"], [[s.title, f"{s.seconds:.2f}"] for s in summary.stages]), ""]
+
+    out += ["## Outputs", ""]
+    for name, path in summary.outputs.items():
+        rel = os.path.relpath(path, summary.outdir)
+        out.append(f"- {name}: [{rel}]({rel})")
+    out.append("")
+    for name, path in summary.outputs.items():
+        if Path(path).suffix in IMAGE_SUFFIXES:
+            rel = os.path.relpath(path, summary.outdir)
+            out += [f"### {name}", "", f"![{name}]({rel})", ""]
+    return "\n".join(out)
+
+
+def write_report(summary: RunSummary) -> Path:
+    path = summary.outdir / "report.md"
+    temporary = path.with_name(f".tmp-{os.getpid()}-{path.name}")
+    temporary.write_text(render_report(summary), encoding="utf-8")
+    os.replace(temporary, path)
+    return path
