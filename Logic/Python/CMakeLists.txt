@@ -20,7 +20,9 @@ list(JOIN DBSPLAN_WRAPPED_MODULES ", " DBSPLAN_WRAPPED_MODULES)
 
 set(DBSPLAN_RESOURCE_DIR "${CMAKE_SOURCE_DIR}/Resources")
 configure_file(_build_info.py.in "${dbs_python_root}/_build_info.py" @ONLY)
-set(DBSPLAN_RESOURCE_DIR "${CMAKE_INSTALL_FULL_DATADIR}/dbsplan/Resources")
+# Installed: relative to the package folder, so `cmake --install --prefix` works.
+file(RELATIVE_PATH DBSPLAN_RESOURCE_DIR
+  "/${DBSPLAN_PYTHON_DESTINATION}/dbsplan" "/${CMAKE_INSTALL_DATADIR}/dbsplan/Resources")
 configure_file(_build_info.py.in "${CMAKE_CURRENT_BINARY_DIR}/install/_build_info.py" @ONLY)
 
 foreach (source IN LISTS dbs_python_sources)

@@ -124,3 +124,27 @@ def test_resampling_honours_direction_matrices():
     a = imageio.scalars(resample_onto(ct, ct_to_mri, mri, -1000.0)).astype(float)
     b = imageio.scalars(resample_onto(oblique, moved, mri, -1000.0)).astype(float)
     assert np.abs(a - b).max() <= 1.0
+
+
+ITK_DATA = "/usr/share/doc/insighttoolkit5-examples/examples/Data"
+
+
+def test_real_t1_geometry_and_case(tmp_path):
+    # Installed by the launcher's set-up (insighttoolkit5-examples).
+    info = {}
+    t1 = imageio.read_image(f"{ITK_DATA}/KmeansTest_T1UCharRaw.nii.gz", info)
+    assert t1.GetDimensions() == (128, 128, 62)
+    assert t1.GetSpacing() == pytest.approx((2.0, 2.0, 3.0))
+    assert info["orientation"] == "sform"
+    # Coronal slices: i runs to patient left (-x), j superior (+z), k anterior (+y).
+    d = imageio.voxel_to_world(t1)[:3, :3] / np.array([2.0, 2.0, 3.0])
+    assert d == pytest.approx(np.array([[-1, 0, 0], [0, 0, 1], [0, 1, 0]]))
+    data = {"inputs": {"mri": f"{ITK_DATA}/KmeansTest_T1UCharRaw.nii.gz",
+                       "reference_labels": f"{ITK_DATA}/KmeansTest_T1RawSkullStrip.nii.gz"},
+            "outputs": ["mri", "labels"], "output_format": "vti"}
+    out = tmp_path / "out"
+    result = run_cli("run", write_case(tmp_path, data), "-o", out, "-q")
+    assert result.returncode == 0, result.stderr
+    back = imageio.read_image(out / "mri.vti")
+    assert imageio.voxel_to_world(back) == pytest.approx(imageio.voxel_to_world(t1))
+    assert (imageio.scalars(back) == imageio.scalars(t1)).all()

@@ -8,7 +8,9 @@ from . import _build_info
 
 def resource_dir() -> Path:
     """The Resources folder: $DBSPLAN_RESOURCE_DIR, else the one this build knows."""
-    return Path(os.environ.get("DBSPLAN_RESOURCE_DIR", _build_info.RESOURCE_DIR))
+    if "DBSPLAN_RESOURCE_DIR" in os.environ:
+        return Path(os.environ["DBSPLAN_RESOURCE_DIR"])
+    return (Path(__file__).parent / _build_info.RESOURCE_DIR).resolve()
 
 
 def resource(*parts: str) -> Path:
