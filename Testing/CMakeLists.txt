@@ -5,6 +5,7 @@ file(MAKE_DIRECTORY "${dbs_test_temp}")
 
 # --- C++ tests -------------------------------------------------------------
 set(dbs_cxx_tests
+  TestAnisotropicDiffusion
   TestHeadPhantomSource
   TestImageIO)
 foreach (test IN LISTS dbs_cxx_tests)

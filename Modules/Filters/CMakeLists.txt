@@ -1,9 +1,12 @@
 set(classes
-  vtkDBSHeadPhantomSource)
+  vtkDBSAnisotropicDiffusion
+  vtkDBSHeadPhantomSource
+  vtkDBSHistogramEqualization
+  vtkDBSPowerLawContrast)
 
 vtk_module_add_module(DBS::Filters
   CLASSES ${classes})
 
 # GLM is header-only; its vector types keep the geometry close to the GLSL
-# that the renderer uses for the same computations.
-vtk_module_link(DBS::Filters PRIVATE glm::glm)
+# that the renderer uses for the same computations. OpenCV provides CLAHE.
+vtk_module_link(DBS::Filters PRIVATE glm::glm opencv_core opencv_imgproc)
