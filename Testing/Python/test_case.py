@@ -43,7 +43,7 @@ def test_small_case_values(tmp_path, small_case):
     (lambda d: d["inputs"]["phantom"].update(frame="yes"), "inputs.phantom.frame", "true or false"),
     (lambda d: d.update(version=2), "version", "not supported"),
     (lambda d: d.update(name="a b"), "name", "letters"),
-    (lambda d: d.update(preprocessing={"diffusion": {}}), "preprocessing.diffusion", "unknown key"),
+    (lambda d: d.update(preprocessing={"diffusion": {}}), "preprocessing.diffusion", "allowed: mri, ct"),
     (lambda d: d["leads"][0].update(model="Acme 1"), "leads[0].model", "Medtronic 3389"),
     (lambda d: d["leads"][0].update(entry=[12, -3, -4]), "leads[0].entry", "active length"),
     (lambda d: d["leads"][0].update(target=[1, 2, None]), "leads[0].target[2]", "expected a number"),
@@ -109,3 +109,31 @@ def test_unreadable_documents(tmp_path):
     path.write_text("[1, 2]", encoding="utf-8")
     with pytest.raises(CaseError, match="case: expected an object, got array"):
         load_case(path)
+
+
+def test_preprocessing_steps(tmp_path, small_case):
+    small_case["preprocessing"] = {"mri": [
+        {"filter": "anisotropic_diffusion", "scheme": "aos", "time_step": 2.0},
+        {"filter": "power_law", "gamma": 0.7, "window": [0, 900]},
+        {"filter": "histogram_equalization", "mode": "volume", "background_threshold": 50}]}
+    case = load_case(write_case(tmp_path, small_case))
+    steps = case.preprocessing["mri"]
+    assert [s.filter for s in steps] == ["anisotropic_diffusion", "power_law", "histogram_equalization"]
+    assert steps[0].parameters["iterations"] == 5 and steps[0].parameters["scheme"] == "aos"
+    assert "output_range" not in steps[1].parameters
+
+
+@pytest.mark.parametrize("step, key, words", [
+    ({"filter": "median"}, "preprocessing.mri[0].filter", "anisotropic_diffusion"),
+    ({"filter": "power_law", "gama": 1}, "preprocessing.mri[0].gama", "unknown key"),
+    ({"filter": "power_law", "gamma": 0}, "preprocessing.mri[0].gamma", "out of range"),
+    ({"filter": "power_law", "window": [5, 1]}, "preprocessing.mri[0].window", "minimum exceeds"),
+    ({"filter": "anisotropic_diffusion", "neighbourhood": 7}, "preprocessing.mri[0].neighbourhood", "4, 8"),
+    ({"filter": "anisotropic_diffusion", "scheme": "implicit"}, "preprocessing.mri[0].scheme", "explicit, aos"),
+    ({"filter": "histogram_equalization", "levels": 1}, "preprocessing.mri[0].levels", "out of range"),
+    ("diffusion", "preprocessing.mri[0]", "'filter' key"),
+])
+def test_bad_preprocessing_steps(tmp_path, small_case, step, key, words):
+    small_case["preprocessing"] = {"mri": [step]}
+    message = error_of(tmp_path, small_case)
+    assert f": {key}: " in message and words in message, message

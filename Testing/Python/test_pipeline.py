@@ -148,3 +148,29 @@ def test_real_t1_geometry_and_case(tmp_path):
     back = imageio.read_image(out / "mri.vti")
     assert imageio.voxel_to_world(back) == pytest.approx(imageio.voxel_to_world(t1))
     assert (imageio.scalars(back) == imageio.scalars(t1)).all()
+
+
+def test_preprocessing_runs_in_order_and_is_reported(tmp_path, small_case):
+    small_case["preprocessing"] = {"mri": [
+        {"filter": "anisotropic_diffusion", "scheme": "aos", "iterations": 2, "time_step": 1.0,
+         "conductance": 30.0},
+        {"filter": "histogram_equalization", "mode": "volume", "levels": 1000}]}
+    small_case["outputs"] = ["mri"]
+    out = tmp_path / "out"
+    result = run_cli("run", write_case(tmp_path, small_case), "-o", out, "-q")
+    assert result.returncode == 0, result.stderr
+    mri = imageio.read_image(out / "mri.nii.gz")
+    values = imageio.scalars(mri)
+    assert values.dtype == np.float32 and values.max() == 999  # diffused (float), then equalized
+    report = (out / "report.md").read_text()
+    assert "| preprocess MRI |" in report
+    assert "anisotropic_diffusion(iterations=2" in report and "2 steps" in report
+    assert "histogram_equalization(mode=volume" in report
+
+
+def test_preprocessing_error_names_the_step(tmp_path, small_case):
+    small_case["preprocessing"] = {"mri": [{"filter": "anisotropic_diffusion", "time_step": 50.0,
+                                            "stability": "error"}]}
+    result = run_cli("run", write_case(tmp_path, small_case), "-o", tmp_path / "out", "-q")
+    assert result.returncode == 1
+    assert "step 0 (anisotropic_diffusion)" in result.stderr and "stability limit" in result.stderr

@@ -80,6 +80,12 @@ class Lead:
 
 
 @dataclass
+class PreprocessingStep:
+    filter: str  # one of PREPROCESSING_FILTERS
+    parameters: Dict[str, Any]
+
+
+@dataclass
 class Case:
     path: Path
     name: str
@@ -92,6 +98,7 @@ class Case:
     outputs: List[str] = field(default_factory=list)
     output_format: str = "nii.gz"
     snapshot_size: List[int] = field(default_factory=lambda: [512, 512])
+    preprocessing: Dict[str, List[PreprocessingStep]] = field(default_factory=dict)
     raw: Dict[str, Any] = field(default_factory=dict)
 
     @property
@@ -245,10 +252,67 @@ def _inputs(value: Any, case: Case, base: Path) -> None:
         case.reference_labels = _input_file(data["reference_labels"], "inputs.reference_labels", base)
 
 
-def _preprocessing(value: Any) -> None:
-    # The preprocessing filters arrive with their own issue; until then the
-    # section exists and must be empty, so a typo cannot pass silently.
-    _object(value, "preprocessing", [])
+# Each preprocessing filter: its parameters as (type check, default).
+# Ranges repeat the filters' own clamps so that a case never relies on a
+# silent clamp.
+PREPROCESSING_FILTERS = {
+    "anisotropic_diffusion": {
+        "iterations": (lambda v, k: _number(v, k, 0, 100000, integer=True), 5),
+        "time_step": (lambda v, k: _number(v, k, 1e-9, 1e6), 0.0625),
+        "conductance": (lambda v, k: _number(v, k, 1e-30, 1e30), 10.0),
+        "conductance_function": (lambda v, k: _string(v, k, ("exponential", "rational")), "exponential"),
+        "neighbourhood": (lambda v, k: _number(v, k, 4, 26, integer=True), 6),
+        "scheme": (lambda v, k: _string(v, k, ("explicit", "aos")), "explicit"),
+        "stability": (lambda v, k: _string(v, k, ("split", "error")), "split"),
+    },
+    "power_law": {
+        "gamma": (lambda v, k: _number(v, k, 1e-6, 100.0), 0.5),
+        "scale": (lambda v, k: _number(v, k, 1e-12, 1e6), 1.0),
+        "window": (lambda v, k: _vector(v, k, 2), None),
+        "output_range": (lambda v, k: _vector(v, k, 2), None),
+        "clamp": (_boolean, True),
+    },
+    "histogram_equalization": {
+        "mode": (lambda v, k: _string(v, k, ("per_slice", "volume", "clahe")), "per_slice"),
+        "slice_axis": (lambda v, k: _number(v, k, 0, 2, integer=True), 2),
+        "levels": (lambda v, k: _number(v, k, 2, 65536, integer=True), 256),
+        "bins": (lambda v, k: _number(v, k, 0, 1048576, integer=True), 0),
+        "background_threshold": (lambda v, k: _number(v, k), None),
+        "clip_limit": (lambda v, k: _number(v, k, 0.01, 1000.0), 2.0),
+        "tile_grid_size": (lambda v, k: _number(v, k, 1, 64, integer=True), 8),
+    },
+}
+
+
+def _preprocessing_step(value: Any, key: str) -> PreprocessingStep:
+    if not isinstance(value, dict) or "filter" not in value:
+        raise CaseError(key, f"expected an object with a 'filter' key, got {_show(value)}")
+    name = _string(value["filter"], f"{key}.filter", tuple(PREPROCESSING_FILTERS))
+    spec = PREPROCESSING_FILTERS[name]
+    _object(value, key, ["filter", *spec])
+    parameters = {}
+    for parameter, (check, default) in spec.items():
+        if parameter in value:
+            parameters[parameter] = check(value[parameter], f"{key}.{parameter}")
+        elif default is not None:
+            parameters[parameter] = default
+    if name == "anisotropic_diffusion" and parameters["neighbourhood"] not in (4, 6, 8, 26):
+        raise CaseError(f"{key}.neighbourhood", f"{parameters['neighbourhood']} is not one of 4, 8 "
+                                                "(in-slice), 6, 26 (3D)")
+    if name == "power_law" and "window" in parameters and parameters["window"][1] < parameters["window"][0]:
+        raise CaseError(f"{key}.window", f"{parameters['window']}: the minimum exceeds the maximum")
+    return PreprocessingStep(filter=name, parameters=parameters)
+
+
+def _preprocessing(value: Any, case: Case) -> None:
+    data = _object(value, "preprocessing", ["mri", "ct"])
+    for image, steps in data.items():
+        key = f"preprocessing.{image}"
+        if not isinstance(steps, list):
+            raise CaseError(key, f"expected an array of filter steps, got {_show(steps)}")
+        if image == "ct" and not case.has_ct:
+            raise CaseError(key, "the case has no CT (inputs.ct or inputs.phantom)")
+        case.preprocessing[image] = [_preprocessing_step(s, f"{key}[{i}]") for i, s in enumerate(steps)]
 
 
 def _contact(value: Any, key: str, model: catalogue.ElectrodeModel) -> Contact:
@@ -328,7 +392,7 @@ def validate(data: Any, path: Path) -> Case:
         _string(top["description"], "description")
     case = Case(path=path, name=name, raw=data)
     _inputs(top["inputs"], case, path.parent)
-    _preprocessing(top.get("preprocessing", {}))
+    _preprocessing(top.get("preprocessing", {}), case)
     leads_value = top.get("leads", [])
     if not isinstance(leads_value, list):
         raise CaseError("leads", f"expected an array of leads, got {_show(leads_value)}")

@@ -50,6 +50,7 @@ class RunSummary:
     outputs: Dict[str, Path] = field(default_factory=dict)
     inputs: Dict[str, dict] = field(default_factory=dict)
     notes: List[str] = field(default_factory=list)
+    preprocessing: Dict[str, List[str]] = field(default_factory=dict)
     ct_to_mri: np.ndarray = None
     seconds: float = 0.0
 
@@ -115,19 +116,25 @@ class Plan:
     def _stages(self) -> List[Stage]:
         c = self.case
         source = "phantom" if c.phantom else "read"
+        # With preprocessing steps, everything downstream uses the result.
+        mri = "preprocess_mri" if c.preprocessing.get("mri") else "mri"
+        ct = "preprocess_ct" if c.preprocessing.get("ct") else "ct"
+        self.image_stage = {"mri": mri, "ct": ct}
         stages = [
             Stage("mri", f"{source} MRI", [], self._mri),
-            Stage("write_mri", "write MRI", ["mri"], lambda: self._write("mri", "mri")),
-            Stage("snapshot", "render snapshot", ["mri"], self._snapshot),
+            Stage("preprocess_mri", "preprocess MRI", ["mri"], lambda: self._preprocess("mri")),
+            Stage("write_mri", "write MRI", [mri], lambda: self._write(mri, "mri")),
+            Stage("snapshot", "render snapshot", [mri], self._snapshot),
         ]
         if c.has_ct:
             stages += [
                 Stage("ct", f"{source} CT", [], self._ct),
-                Stage("ct_in_mri", "resample CT onto the MRI", ["mri", "ct"], self._ct_in_mri),
-                Stage("write_ct", "write CT", ["ct"], lambda: self._write("ct", "ct")),
+                Stage("preprocess_ct", "preprocess CT", ["ct"], lambda: self._preprocess("ct")),
+                Stage("ct_in_mri", "resample CT onto the MRI", [mri, ct], self._ct_in_mri),
+                Stage("write_ct", "write CT", [ct], lambda: self._write(ct, "ct")),
                 Stage("write_ct_in_mri", "write CT in MRI space", ["ct_in_mri"],
                       lambda: self._write("ct_in_mri", "ct_in_mri")),
-                Stage("registration_check", "render registration check", ["mri", "ct_in_mri"],
+                Stage("registration_check", "render registration check", [mri, "ct_in_mri"],
                       self._registration_check),
             ]
         if c.has_labels:
@@ -242,8 +249,21 @@ class Plan:
 
     # -- processing --------------------------------------------------------------
 
+    def _image(self, name: str) -> vtkImageData:
+        """The MRI or CT as the downstream stages see it (preprocessed if asked)."""
+        return self.values[self.image_stage[name]]
+
+    def _preprocess(self, name: str) -> vtkImageData:
+        from .preprocessing import PreprocessingError, apply_steps
+        try:
+            image, lines = apply_steps(self.values[name], self.case.preprocessing[name], self.progress)
+        except PreprocessingError as error:
+            raise PipelineError(str(error)) from None
+        self.summary.preprocessing[name] = lines
+        return image
+
     def _ct_in_mri(self) -> vtkImageData:
-        return resample_onto(self.values["ct"], self.summary.ct_to_mri, self.values["mri"],
+        return resample_onto(self._image("ct"), self.summary.ct_to_mri, self._image("mri"),
                              background=-1000.0, progress=self.progress)
 
     # -- outputs -----------------------------------------------------------------
@@ -259,14 +279,14 @@ class Plan:
         MRI's centre."""
         if self.case.leads:
             return np.array(self.case.leads[0].target)
-        image = self.values["mri"]
+        image = self._image("mri")
         dims = np.array(image.GetDimensions())
         return (imageio.voxel_to_world(image) @ np.append((dims - 1) / 2.0, 1.0))[:3]
 
     def _snapshot(self) -> Path:
         from . import render
         path = self.outdir / "snapshot.png"
-        render.snapshot(self.values["mri"], self.case.leads, self._focus(),
+        render.snapshot(self._image("mri"), self.case.leads, self._focus(),
                         self.case.snapshot_size, path)
         self.summary.outputs["snapshot"] = path
         return path
@@ -274,6 +294,6 @@ class Plan:
     def _registration_check(self) -> Path:
         from . import render
         path = self.outdir / "registration_check.png"
-        render.bone_overlay(self.values["mri"], self.values["ct_in_mri"], self._focus(), path)
+        render.bone_overlay(self._image("mri"), self.values["ct_in_mri"], self._focus(), path)
         self.summary.outputs["registration_check"] = path
         return path

@@ -54,8 +54,12 @@ def render_report(summary: RunSummary) -> str:
     if summary.notes:
         out += ["Notes:", ""] + [f"- {n}" for n in summary.notes] + [""]
 
-    out += ["## Preprocessing", "", "None requested." if not case.raw.get("preprocessing") else
-            "See the case file.", ""]
+    out += ["## Preprocessing", ""]
+    if summary.preprocessing:
+        for image, lines in summary.preprocessing.items():
+            out += [f"{image.upper()}:", ""] + [f"{i + 1}. `{line}`" for i, line in enumerate(lines)] + [""]
+    else:
+        out += ["None run.", ""]
 
     out += ["## Leads", ""]
     if case.leads:
