@@ -10,3 +10,11 @@ vtk_module_add_module(DBS::Filters
 # GLM is header-only; its vector types keep the geometry close to the GLSL
 # that the renderer uses for the same computations. OpenCV provides CLAHE.
 vtk_module_link(DBS::Filters PRIVATE glm::glm opencv_core opencv_imgproc)
+
+# The diffusion kernel's polynomial exp clamps its argument with a float
+# comparison; GCC vectorises that select only when it may assume the
+# comparison raises no floating-point trap (results are unchanged).
+if (CMAKE_CXX_COMPILER_ID MATCHES "GNU|Clang")
+  set_source_files_properties(vtkDBSAnisotropicDiffusion.cxx
+    PROPERTIES COMPILE_OPTIONS "-fno-trapping-math")
+endif ()

@@ -14,6 +14,8 @@
 #include <algorithm>
 #include <atomic>
 #include <cmath>
+#include <cstdint>
+#include <cstring>
 #include <limits>
 #include <vector>
 
@@ -112,83 +114,183 @@ inline T Conductance(T d, T gradientScale, bool exponential)
   return exponential ? std::exp(-s2) : T(1) / (T(1) + s2);
 }
 
-// One forward-Euler step: out = u + tau * sum_j w c (u_j - u_i).
+// exp(x) for x <= 0 in float, branch-free so that loops using it vectorise:
+// Cody-Waite range reduction to r in [-ln2/2, ln2/2], a degree-6 Taylor
+// polynomial, and 2^n assembled in the exponent bits. Relative error below
+// 3e-7 (float rounding is 6e-8); x below -87 returns exp(-87) ~ 1.6e-38,
+// which multiplies a difference and vanishes in the sum like an exact 0.
+inline float ExpNonPositive(float x)
+{
+  x = x < -87.0f ? -87.0f : x;
+  const float t = x * 1.442695041f - 0.5f;
+  const int n = static_cast<int>(t); // t < 0: truncation rounds up, so n = round(x log2 e)
+  const float nf = static_cast<float>(n);
+  const float r = (x - nf * 0.693145752f) - nf * 1.428606820e-6f;
+  float p = 1.0f / 720.0f;
+  p = p * r + 1.0f / 120.0f;
+  p = p * r + 1.0f / 24.0f;
+  p = p * r + 1.0f / 6.0f;
+  p = p * r + 0.5f;
+  p = p * r + 1.0f;
+  p = p * r + 1.0f;
+  const std::int32_t bits = (n + 127) << 23;
+  float scale;
+  std::memcpy(&scale, &bits, sizeof(scale));
+  return p * scale;
+}
+
+// flux[i] = w c(d_i) d_i, d_i = plus[i] - centre[i], for one edge direction
+// along a run of a row: a plain loop the compiler vectorises (AVX2 where the
+// CPU has it, chosen at run time).
+#if defined(__GNUC__) && defined(__x86_64__) && !defined(__clang__)
+__attribute__((target_clones("avx2", "default")))
+#endif
+void EdgeFluxFloat(const float* __restrict centre, const float* __restrict plus,
+  float* __restrict flux, int n, float weight, float scale, bool exponential)
+{
+  if (exponential)
+  {
+    for (int i = 0; i < n; ++i)
+    {
+      const float d = plus[i] - centre[i];
+      const float s = d * scale;
+      flux[i] = weight * ExpNonPositive(-s * s) * d;
+    }
+  }
+  else
+  {
+    for (int i = 0; i < n; ++i)
+    {
+      const float d = plus[i] - centre[i];
+      const float s = d * scale;
+      flux[i] = weight * d / (1.0f + s * s);
+    }
+  }
+}
+
+template <class T>
+void EdgeFlux(const T* centre, const T* plus, T* flux, int n, T weight, T scale, bool exponential)
+{
+  for (int i = 0; i < n; ++i)
+  {
+    const T d = plus[i] - centre[i];
+    flux[i] = weight * Conductance<T>(d, scale, exponential) * d;
+  }
+}
+
+inline void EdgeFlux(const float* centre, const float* plus, float* flux, int n, float weight,
+  float scale, bool exponential)
+{
+  EdgeFluxFloat(centre, plus, flux, n, weight, scale, exponential);
+}
+
+// One forward-Euler step: out = u + tau * sum_j w c (u_j - u_i), written as
+// a sum of edge fluxes so that each edge's conductance is computed once:
+// F_e(p) = tau w c(u[p+o] - u[p]) (u[p+o] - u[p]) flows into p and out of
+// p + o. Slabs of slices run in parallel; each keeps the fluxes of its
+// current and previous slice. Edges leaving the image carry no flux (the
+// zero-flux boundary).
 template <class T>
 void ExplicitStep(const T* u, T* out, const Grid& g, const std::vector<Edge>& edges, double tau,
   double inverseK, bool exponential)
 {
-  const int ne = static_cast<int>(edges.size());
-  std::vector<vtkIdType> offset(ne);
-  std::vector<T> weight(ne), scale(ne);
-  for (int e = 0; e < ne; ++e)
+  // Orient each edge so that p - o comes earlier in memory order (previous
+  // slice, previous row, or earlier in the row): the flux that p receives
+  // from p - o is then already computed when p is updated.
+  struct OrientedEdge
   {
-    offset[e] = edges[e].Step[0] + static_cast<vtkIdType>(g.N[0]) *
-      (edges[e].Step[1] + static_cast<vtkIdType>(g.N[1]) * edges[e].Step[2]);
-    weight[e] = static_cast<T>(edges[e].Weight * tau);
-    scale[e] = static_cast<T>(edges[e].InverseLength * inverseK);
-  }
-  // Edges that leave the image carry no flux (zero-flux boundary); voxels
-  // away from the border take a path without the bounds checks.
-  int reach[3] = { 0, 0, 0 };
+    int D[3];
+    vtkIdType Offset;
+    T Weight, Scale;
+  };
+  const int nx = g.N[0], ny = g.N[1], nz = g.N[2];
+  const vtkIdType slice = static_cast<vtkIdType>(nx) * ny;
+  std::vector<OrientedEdge> oriented;
   for (const Edge& e : edges)
   {
-    for (int a = 0; a < 3; ++a)
+    int d[3] = { e.Step[0], e.Step[1], e.Step[2] };
+    if (d[2] < 0 || (d[2] == 0 && (d[1] < 0 || (d[1] == 0 && d[0] < 0))))
     {
-      reach[a] = std::max(reach[a], std::abs(e.Step[a]));
+      d[0] = -d[0];
+      d[1] = -d[1];
+      d[2] = -d[2];
     }
+    oriented.push_back(OrientedEdge{ { d[0], d[1], d[2] }, d[0] + nx * (d[1] + static_cast<vtkIdType>(ny) * d[2]),
+      static_cast<T>(tau * e.Weight), static_cast<T>(e.InverseLength * inverseK) });
   }
-  const vtkIdType rows = static_cast<vtkIdType>(g.N[1]) * g.N[2];
-  vtkSMPTools::For(0, rows, [&](vtkIdType begin, vtkIdType end) {
-    for (vtkIdType row = begin; row < end; ++row)
+  const int ne = static_cast<int>(oriented.size());
+
+  // Fluxes F_e of every voxel of slice k into buffer F (ne slices).
+  auto sliceFluxes = [&](int k, T* F, bool onlyBetweenSlices) {
+    for (int e = 0; e < ne; ++e)
     {
-      const int j = static_cast<int>(row % g.N[1]);
-      const int k = static_cast<int>(row / g.N[1]);
-      const bool rowInterior =
-        j >= reach[1] && j < g.N[1] - reach[1] && k >= reach[2] && k < g.N[2] - reach[2];
-      const vtkIdType base = row * g.N[0];
-      const int first = rowInterior ? std::min(reach[0], g.N[0]) : g.N[0];
-      const int last = rowInterior ? std::max(first, g.N[0] - reach[0]) : g.N[0];
-      auto checked = [&](int i) {
-        const vtkIdType p = base + i;
-        const T ui = u[p];
-        T sum = 0;
+      const OrientedEdge& o = oriented[e];
+      T* Fe = F + e * slice;
+      if (onlyBetweenSlices && o.D[2] == 0)
+      {
+        continue;
+      }
+      std::fill(Fe, Fe + slice, T(0));
+      if (k + o.D[2] >= nz)
+      {
+        continue;
+      }
+      const int i0 = std::max(0, -o.D[0]), i1 = std::min(nx, nx - o.D[0]);
+      const int j0 = std::max(0, -o.D[1]), j1 = std::min(ny, ny - o.D[1]);
+      for (int j = j0; j < j1; ++j)
+      {
+        const T* centre = u + k * slice + static_cast<vtkIdType>(j) * nx + i0;
+        EdgeFlux(centre, centre + o.Offset, Fe + static_cast<vtkIdType>(j) * nx + i0, i1 - i0,
+          o.Weight, o.Scale, exponential);
+      }
+    }
+  };
+
+  struct SlabBuffers
+  {
+    std::vector<T> Current, Previous;
+  };
+  vtkSMPThreadLocal<SlabBuffers> buffers;
+  vtkSMPTools::For(0, nz, [&](vtkIdType k0, vtkIdType k1) {
+    SlabBuffers& b = buffers.Local();
+    b.Current.resize(ne * slice);
+    b.Previous.resize(ne * slice);
+    if (k0 > 0)
+    {
+      sliceFluxes(static_cast<int>(k0 - 1), b.Previous.data(), true);
+    }
+    for (int k = static_cast<int>(k0); k < k1; ++k)
+    {
+      sliceFluxes(k, b.Current.data(), false);
+      for (int j = 0; j < ny; ++j)
+      {
+        const vtkIdType row = k * slice + static_cast<vtkIdType>(j) * nx;
+        T* target = out + row;
+        std::copy(u + row, u + row + nx, target);
         for (int e = 0; e < ne; ++e)
         {
-          const int* s = edges[e].Step;
-          for (int sign = -1; sign <= 1; sign += 2)
+          const OrientedEdge& o = oriented[e];
+          const T* given = b.Current.data() + e * slice + static_cast<vtkIdType>(j) * nx;
+          for (int i = 0; i < nx; ++i)
           {
-            if (g.Inside(i + sign * s[0], j + sign * s[1], k + sign * s[2]))
-            {
-              const T d = u[p + sign * offset[e]] - ui;
-              sum += weight[e] * Conductance<T>(d, scale[e], exponential) * d;
-            }
+            target[i] += given[i];
+          }
+          // Received from p - o: computed in this slice, or the previous one.
+          const int js = j - o.D[1];
+          if (js < 0 || js >= ny || k - o.D[2] < 0)
+          {
+            continue;
+          }
+          const T* source = (o.D[2] > 0 ? b.Previous : b.Current).data() + e * slice +
+            static_cast<vtkIdType>(js) * nx - o.D[0];
+          const int i0 = std::max(0, o.D[0]), i1 = std::min(nx, nx + o.D[0]);
+          for (int i = i0; i < i1; ++i)
+          {
+            target[i] -= source[i];
           }
         }
-        out[p] = ui + sum;
-      };
-      for (int i = 0; i < first; ++i)
-      {
-        checked(i);
       }
-      for (int i = first; i < last; ++i)
-      {
-        const vtkIdType p = base + i;
-        const T ui = u[p];
-        T sum = 0;
-        for (int e = 0; e < ne; ++e)
-        {
-          const T dp = u[p + offset[e]] - ui;
-          const T dm = u[p - offset[e]] - ui;
-          sum += weight[e] *
-            (Conductance<T>(dp, scale[e], exponential) * dp +
-              Conductance<T>(dm, scale[e], exponential) * dm);
-        }
-        out[p] = ui + sum;
-      }
-      for (int i = std::max(last, first); i < g.N[0]; ++i)
-      {
-        checked(i);
-      }
+      std::swap(b.Current, b.Previous);
     }
   });
 }
