@@ -110,23 +110,46 @@ struct Settings
   double Threshold;
 };
 
+struct Scratch
+{
+  std::vector<std::int64_t> Histogram;
+};
+
 // Histogram, cumulative transform and application for one group.
 template <class In, class Out>
 void EqualizeGroup(const In* in, Out* out, const Groups& groups, int group, const Settings& s,
-  std::vector<std::int64_t>& histogram, std::vector<double>& transform)
+  Scratch& scratch, std::vector<Out>& table)
 {
+  std::vector<std::int64_t>& histogram = scratch.Histogram;
   histogram.assign(s.Bin.Bins, 0);
   std::int64_t counted = 0;
-  groups.ForEach(group, [&](vtkIdType v) {
-    const In x = in[v];
-    if ((s.Mask && !s.Mask[v]) || (s.UseThreshold && static_cast<double>(x) <= s.Threshold) ||
-      (std::is_floating_point<In>::value && !std::isfinite(static_cast<double>(x))))
+  // Integer data with one bin per value and every voxel counted (the common
+  // 8/16-bit case): index the histogram and, below, the output table by the
+  // value itself.
+  constexpr bool integerInput = std::is_integral<In>::value;
+  const bool direct = integerInput && s.Bin.PerValue && !s.Mask && !s.UseThreshold;
+  const long long low = static_cast<long long>(s.Bin.Low);
+  if (direct)
+  {
+    groups.ForEach(group, [&](vtkIdType v) { ++histogram[static_cast<long long>(in[v]) - low]; });
+    for (std::int64_t h : histogram)
     {
-      return;
+      counted += h;
     }
-    ++histogram[s.Bin(x)];
-    ++counted;
-  });
+  }
+  else
+  {
+    groups.ForEach(group, [&](vtkIdType v) {
+      const In x = in[v];
+      if ((s.Mask && !s.Mask[v]) || (s.UseThreshold && static_cast<double>(x) <= s.Threshold) ||
+        (!integerInput && !std::isfinite(static_cast<double>(x))))
+      {
+        return;
+      }
+      ++histogram[s.Bin(x)];
+      ++counted;
+    });
+  }
   int occupied = 0;
   for (std::int64_t h : histogram)
   {
@@ -138,26 +161,31 @@ void EqualizeGroup(const In* in, Out* out, const Groups& groups, int group, cons
     groups.ForEach(group, [&](vtkIdType v) { out[v] = Store<Out>(static_cast<double>(in[v])); });
     return;
   }
-  transform.resize(histogram.size());
+  table.resize(histogram.size());
   std::int64_t cumulative = 0;
   const double factor = (s.Levels - 1.0) / static_cast<double>(counted);
   for (std::size_t p = 0; p < histogram.size(); ++p)
   {
     cumulative += histogram[p];
-    transform[p] = std::round(factor * static_cast<double>(cumulative));
+    table[p] = Store<Out>(std::round(factor * static_cast<double>(cumulative)));
+  }
+  if (direct)
+  {
+    groups.ForEach(group, [&](vtkIdType v) { out[v] = table[static_cast<long long>(in[v]) - low]; });
+    return;
   }
   groups.ForEach(group, [&](vtkIdType v) {
     const In x = in[v];
-    out[v] = (std::is_floating_point<In>::value && std::isnan(static_cast<double>(x)))
-      ? Store<Out>(static_cast<double>(x))
-      : Store<Out>(transform[s.Bin(x)]);
+    out[v] = (!integerInput && std::isnan(static_cast<double>(x))) ? Store<Out>(static_cast<double>(x))
+                                                                   : table[s.Bin(x)];
   });
 }
 
-struct Scratch
+template <class In, class Out>
+struct GroupScratch
 {
-  std::vector<std::int64_t> Histogram;
-  std::vector<double> Transform;
+  Scratch Counts;
+  std::vector<Out> Table;
 };
 
 template <class In, class Out>
@@ -165,16 +193,16 @@ void Equalize(const In* in, Out* out, const Groups& groups, const Settings& s)
 {
   if (groups.Axis < 0)
   {
-    Scratch scratch;
-    EqualizeGroup(in, out, groups, 0, s, scratch.Histogram, scratch.Transform);
+    GroupScratch<In, Out> scratch;
+    EqualizeGroup(in, out, groups, 0, s, scratch.Counts, scratch.Table);
     return;
   }
-  vtkSMPThreadLocal<Scratch> scratch;
+  vtkSMPThreadLocal<GroupScratch<In, Out>> scratch;
   vtkSMPTools::For(0, groups.Count(), [&](vtkIdType begin, vtkIdType end) {
-    Scratch& local = scratch.Local();
+    GroupScratch<In, Out>& local = scratch.Local();
     for (vtkIdType g = begin; g < end; ++g)
     {
-      EqualizeGroup(in, out, groups, static_cast<int>(g), s, local.Histogram, local.Transform);
+      EqualizeGroup(in, out, groups, static_cast<int>(g), s, local.Counts, local.Table);
     }
   });
 }
