@@ -295,6 +295,13 @@ void ExplicitStep(const T* u, T* out, const Grid& g, const std::vector<Edge>& ed
   });
 }
 
+// 0, 1, 2 for an edge along x, y, z; -1 for a diagonal.
+int EdgeAxis(const Edge& e)
+{
+  const int* s = e.Step;
+  return (s[1] == 0 && s[2] == 0) ? 0 : (s[0] == 0 && s[2] == 0) ? 1 : (s[0] == 0 && s[1] == 0) ? 2 : -1;
+}
+
 // Lines of the AOS scheme along one stencil direction: the first voxel of
 // each (its predecessor lies outside the image).
 std::vector<vtkIdType> LineStarts(const Grid& g, const Edge& edge)
@@ -323,6 +330,155 @@ struct LineBuffers
   std::vector<double> Value, Lower, Diagonal, Upper;
 };
 
+// coefficient[i] = weight c(d_i), d_i = plus[i] - centre[i]: the
+// off-diagonal magnitudes of an AOS system, vectorised like EdgeFluxFloat.
+#if defined(__GNUC__) && defined(__x86_64__) && !defined(__clang__)
+__attribute__((target_clones("avx2", "default")))
+#endif
+void EdgeCoefficientFloat(const float* __restrict centre, const float* __restrict plus,
+  float* __restrict coefficient, int n, float weight, float scale, bool exponential)
+{
+  for (int i = 0; i < n; ++i)
+  {
+    const float s = (plus[i] - centre[i]) * scale;
+    coefficient[i] = weight * (exponential ? ExpNonPositive(-s * s) : 1.0f / (1.0f + s * s));
+  }
+}
+
+template <class T>
+void EdgeCoefficient(const T* centre, const T* plus, T* coefficient, int n, T weight, T scale,
+  bool exponential)
+{
+  for (int i = 0; i < n; ++i)
+  {
+    coefficient[i] = weight * Conductance<T>(plus[i] - centre[i], scale, exponential);
+  }
+}
+
+inline void EdgeCoefficient(const float* centre, const float* plus, float* coefficient, int n,
+  float weight, float scale, bool exponential)
+{
+  EdgeCoefficientFloat(centre, plus, coefficient, n, weight, scale, exponential);
+}
+
+// Solves (I - m tau A) x = u for `width` parallel lines at once and adds
+// (x - u) / m to out. Line element (q, i) is at base + q * stride + i, so
+// for lines along y or z the inner loops run over contiguous x and
+// vectorise. Thomas algorithm with a = m tau w c on the edges:
+// diagonal 1 + a_{q-1} + a_q, off-diagonals -a_{q-1}, -a_q. It solves for
+// the increment delta = x - u, i.e. (I - m tau A) delta = m tau A u, whose
+// right side is built from differences: where u is constant it is exactly
+// 0, and float keeps the increment's precision instead of u's.
+template <class T>
+struct BatchBuffers
+{
+  std::vector<T> A, C, D;
+};
+
+template <class T>
+void SolveLines(const T* u, T* out, vtkIdType base, vtkIdType stride, int length, int width,
+  T mtw, T scale, T inverseM, bool exponential, BatchBuffers<T>& b)
+{
+  const std::size_t plane = static_cast<std::size_t>(width);
+  b.A.assign(plane * length, T(0));
+  b.C.resize(plane * length);
+  b.D.resize(plane * length);
+  for (int q = 0; q + 1 < length; ++q)
+  {
+    const T* centre = u + base + q * stride;
+    EdgeCoefficient(centre, centre + stride, b.A.data() + q * plane, width, mtw, scale, exponential);
+  }
+  // Forward elimination: C = modified upper diagonal, D = modified right
+  // side, the right side being a_{q-1} (u_{q-1} - u_q) + a_q (u_{q+1} - u_q).
+  {
+    const T* a = b.A.data();
+    const T* value = u + base;
+    const T* above = length > 1 ? value + stride : value;
+    for (int i = 0; i < width; ++i)
+    {
+      const T diagonal = T(1) + a[i];
+      b.C[i] = -a[i] / diagonal;
+      b.D[i] = a[i] * (above[i] - value[i]) / diagonal;
+    }
+  }
+  for (int q = 1; q < length; ++q)
+  {
+    const T* previousA = b.A.data() + (q - 1) * plane;
+    const T* a = b.A.data() + q * plane;
+    const T* previousC = b.C.data() + (q - 1) * plane;
+    const T* previousD = b.D.data() + (q - 1) * plane;
+    T* c = b.C.data() + q * plane;
+    T* d = b.D.data() + q * plane;
+    const T* value = u + base + q * stride;
+    const T* below = value - stride;
+    const T* above = q + 1 < length ? value + stride : value; // a_q = 0 on the last element
+    for (int i = 0; i < width; ++i)
+    {
+      const T diagonal = T(1) + previousA[i] + a[i] + previousA[i] * previousC[i];
+      const T right = previousA[i] * (below[i] - value[i]) + a[i] * (above[i] - value[i]);
+      c[i] = -a[i] / diagonal;
+      d[i] = (right + previousA[i] * previousD[i]) / diagonal;
+    }
+  }
+  // Back substitution (delta overwrites D), then accumulate.
+  for (int q = length - 2; q >= 0; --q)
+  {
+    const T* c = b.C.data() + q * plane;
+    const T* next = b.D.data() + (q + 1) * plane;
+    T* d = b.D.data() + q * plane;
+    for (int i = 0; i < width; ++i)
+    {
+      d[i] -= c[i] * next[i];
+    }
+  }
+  for (int q = 0; q < length; ++q)
+  {
+    const T* delta = b.D.data() + q * plane;
+    T* target = out + base + q * stride;
+    for (int i = 0; i < width; ++i)
+    {
+      target[i] += delta[i] * inverseM;
+    }
+  }
+}
+
+// The AOS term of one axis direction: x lines one row at a time, y lines a
+// slice at a time, z lines a row of x at a time.
+template <class T>
+void AxisLines(const T* u, T* out, const Grid& g, int axis, T mtw, T scale, T inverseM, bool exponential)
+{
+  const int nx = g.N[0], ny = g.N[1], nz = g.N[2];
+  const vtkIdType slice = static_cast<vtkIdType>(nx) * ny;
+  vtkSMPThreadLocal<BatchBuffers<T>> buffers;
+  if (axis == 0)
+  {
+    vtkSMPTools::For(0, static_cast<vtkIdType>(ny) * nz, [&](vtkIdType begin, vtkIdType end) {
+      for (vtkIdType row = begin; row < end; ++row)
+      {
+        SolveLines(u, out, row * nx, 1, nx, 1, mtw, scale, inverseM, exponential, buffers.Local());
+      }
+    });
+  }
+  else if (axis == 1)
+  {
+    vtkSMPTools::For(0, nz, [&](vtkIdType begin, vtkIdType end) {
+      for (vtkIdType k = begin; k < end; ++k)
+      {
+        SolveLines(u, out, k * slice, nx, ny, nx, mtw, scale, inverseM, exponential, buffers.Local());
+      }
+    });
+  }
+  else
+  {
+    vtkSMPTools::For(0, ny, [&](vtkIdType begin, vtkIdType end) {
+      for (vtkIdType j = begin; j < end; ++j)
+      {
+        SolveLines(u, out, j * nx, slice, nz, nx, mtw, scale, inverseM, exponential, buffers.Local());
+      }
+    });
+  }
+}
+
 // One AOS step: out = (1/m) sum_l (I - m tau A_l(u))^-1 u, each system
 // tridiagonal along the lines of direction l (Thomas algorithm; the matrix
 // is strictly diagonally dominant, so no pivoting is needed). It is summed as
@@ -342,6 +498,14 @@ void AOSStep(const T* u, T* out, const Grid& g, const std::vector<Edge>& edges,
     const double scale = edge.InverseLength * inverseK;
     const vtkIdType offset = edge.Step[0] +
       static_cast<vtkIdType>(g.N[0]) * (edge.Step[1] + static_cast<vtkIdType>(g.N[1]) * edge.Step[2]);
+    const int axis = EdgeAxis(edge);
+    if (axis >= 0)
+    {
+      AxisLines(u, out, g, axis, static_cast<T>(mtw), static_cast<T>(scale), static_cast<T>(1.0 / m),
+        exponential);
+      continue;
+    }
+    // Diagonal directions: walk each line through an index list.
     const std::vector<vtkIdType>& lineStarts = starts[l];
     vtkSMPTools::For(0, static_cast<vtkIdType>(lineStarts.size()), [&](vtkIdType begin, vtkIdType end) {
       LineBuffers& b = buffers.Local();
@@ -582,7 +746,8 @@ int vtkDBSAnisotropicDiffusion::RequestData(
     {
       for (const Edge& e : edges)
       {
-        starts.push_back(LineStarts(g, e));
+        // Axis directions are solved in batches and need no start list.
+        starts.push_back(EdgeAxis(e) >= 0 ? std::vector<vtkIdType>() : LineStarts(g, e));
       }
     }
     for (int step = 0; step < steps && !this->AbortExecute; ++step)

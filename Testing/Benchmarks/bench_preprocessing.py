@@ -127,25 +127,27 @@ def bench_diffusion_speed(rows):
     return per_theirs / per_ours, per_ours / copy, dict(ours=ours_all, theirs=theirs_all)
 
 
-def bench_diffusion_error(table):
+def bench_diffusion_error(table, t_final, reference_fraction):
     """Error of explicit and AOS against a converged reference for a fixed time."""
-    n, spacing, t_final, k = 96, 2.25, 8.0, 20.0
+    n, spacing, k = 96, 2.25, 20.0
     image = to_vtk(phantom(n, spacing).astype(np.float32), (spacing,) * 3)
     tau_max = dbsplan.vtkDBSAnisotropicDiffusion.ComputeMaximumStableTimeStep(6, (spacing,) * 3)
-    steps_ref = int(np.ceil(t_final / (tau_max / 20)))
+    steps_ref = int(np.ceil(t_final / (tau_max * reference_fraction)))
     reference = from_vtk(diffusion(image, 0, t_final / steps_ref, steps_ref, k).GetOutput()).astype(np.float64)
     scale = np.sqrt(np.mean(reference ** 2))
     curves = {"explicit": [], "AOS": []}
-    for scheme, name, taus in ((0, "explicit", [tau_max, tau_max / 2, tau_max / 4, tau_max / 8]),
-                               (1, "AOS", [t_final, t_final / 2, t_final / 4, t_final / 8, t_final / 16,
-                                          t_final / 32])):
-        for tau in taus:
-            steps = int(round(t_final / tau))
+    explicit_taus = [tau_max, tau_max / 2, tau_max / 4] + ([tau_max / 8] if t_final < 20 else [])
+    aos_taus = [t_final / 2 ** e for e in range(6)] if t_final < 20 else [t_final / 2 ** e for e in range(1, 7)]
+    for scheme, name, taus in ((0, "explicit", explicit_taus), (1, "AOS", aos_taus)):
+        for largest in taus:
+            # Equal steps no larger than `largest` that add up to t exactly.
+            steps = int(np.ceil(t_final / largest - 1e-9))
+            tau = t_final / steps
             seconds, _ = median_time(lambda: diffusion(image, scheme, tau, steps, k), 3)
             result = from_vtk(diffusion(image, scheme, tau, steps, k).GetOutput()).astype(np.float64)
             error = np.sqrt(np.mean((result - reference) ** 2)) / scale
             curves[name].append((seconds, error, tau, steps))
-            table.append((name, f"{tau:.4g}", steps, f"{seconds * 1000:.1f}", f"{error:.2e}"))
+            table.append((f"{t_final:g}", name, f"{tau:.4g}", steps, f"{seconds * 1000:.1f}", f"{error:.2e}"))
     return curves, tau_max, steps_ref
 
 
@@ -202,22 +204,25 @@ def main():
     speedup, versus_copy, raw = bench_diffusion_speed(rows)
     print(f"bench: diffusion done ({speedup:.1f}x SimpleITK)", flush=True)
     error_rows = []
-    curves, tau_max, steps_ref = bench_diffusion_error(error_rows)
+    studies = [(8.0, 1 / 20), (64.0, 1 / 8)]
+    results = [bench_diffusion_error(error_rows, t, fraction) for t, fraction in studies]
+    tau_max = results[0][1]
     print("bench: error against run time done", flush=True)
     equalize_ratio = bench_equalization(rows)
 
-    figure, axis = plt.subplots(figsize=(6.4, 4.4))
-    for name, marker in (("explicit", "o-"), ("AOS", "s-")):
-        points = sorted(curves[name])
-        axis.loglog([p[0] for p in points], [p[1] for p in points], marker, label=name)
-        for seconds, error, tau, _ in points:
-            axis.annotate(f"τ={tau:.3g}", (seconds, error), fontsize=7, xytext=(3, 3),
-                          textcoords="offset points")
-    axis.set_xlabel("run time (s, median of 3)")
-    axis.set_ylabel("relative RMS error vs converged reference")
-    axis.set_title("Anisotropic diffusion, 96³ phantom, t = 8 mm², K = 20")
-    axis.grid(True, which="both", alpha=0.3)
-    axis.legend()
+    figure, axes = plt.subplots(1, 2, figsize=(11, 4.4))
+    for axis, (t_final, _), (curves, _, _) in zip(axes, studies, results):
+        for name, marker in (("explicit", "o-"), ("AOS", "s-")):
+            points = sorted(curves[name])
+            axis.loglog([p[0] for p in points], [p[1] for p in points], marker, label=name)
+            for seconds, error, tau, _ in points:
+                axis.annotate(f"τ={tau:.3g}", (seconds, error), fontsize=7, xytext=(3, 3),
+                              textcoords="offset points")
+        axis.set_xlabel("run time (s, median of 3)")
+        axis.set_ylabel("relative RMS error vs converged reference")
+        axis.set_title(f"96³ phantom, t = {t_final:g} mm², K = 20, 6 neighbours")
+        axis.grid(True, which="both", alpha=0.3)
+        axis.legend()
     figure.tight_layout()
     temporary = OUT / ".preprocessing.png"
     figure.savefig(temporary, dpi=110)
@@ -240,11 +245,13 @@ def main():
               + ", ".join(f"{t:.3f}" for t in raw["ours"]) + "; SimpleITK "
               + ", ".join(f"{t:.2f}" for t in raw["theirs"]) + ".",
               "", "## Error against run time", "",
-              f"96³ phantom MRI (2.25 mm), fixed diffusion time t = 8 mm², K = 20, 6 neighbours. "
-              f"Reference: explicit with τ = τ_max/20 ({steps_ref} steps; τ_max = {tau_max:.4f}). "
+              f"96³ phantom MRI (2.25 mm), K = 20, 6 neighbours, for a short (t = 8 mm²) and a long "
+              f"(t = 64 mm²) diffusion time. Reference: the explicit scheme with τ = τ_max/20 "
+              f"({results[0][2]} steps) and τ_max/8 ({results[1][2]} steps); τ_max = {tau_max:.4f} mm². "
               "Error: RMS difference over RMS of the reference.", "",
-              "| scheme | τ | steps | ms (median) | relative RMS error |", "|---|---|---|---|---|"]
-    lines += [f"| {a} | {b} | {c} | {d} | {e} |" for a, b, c, d, e in error_rows]
+              "| t (mm²) | scheme | τ | steps | ms (median) | relative RMS error |",
+              "|---|---|---|---|---|---|"]
+    lines += ["| " + " | ".join(str(c) for c in row) + " |" for row in error_rows]
     lines += ["", "![error against run time](preprocessing.png)", ""]
     temporary = OUT / ".preprocessing.md"
     temporary.write_text("\n".join(lines), encoding="utf-8")
