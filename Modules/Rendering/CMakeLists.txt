@@ -1,0 +1,7 @@
+set(classes
+  vtkDBSLeadSource)
+
+vtk_module_add_module(DBS::Rendering
+  CLASSES ${classes})
+
+vtk_module_link(DBS::Rendering PRIVATE glm::glm)
