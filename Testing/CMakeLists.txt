@@ -8,7 +8,8 @@ set(dbs_cxx_tests
   TestHeadPhantomSource
   TestImageIO
   TestElectrodeModel
-  TestLeadSource)
+  TestLeadSource
+  TestLeadVoxelizer)
 foreach (test IN LISTS dbs_cxx_tests)
   add_executable(${test} Cxx/${test}.cxx)
   target_link_libraries(${test} PRIVATE DBS::Core DBS::Rendering DBS::Filters DBS::Logic

@@ -1,5 +1,6 @@
 set(classes
-  vtkDBSHeadPhantomSource)
+  vtkDBSHeadPhantomSource
+  vtkDBSLeadVoxelizer)
 
 vtk_module_add_module(DBS::Filters
   CLASSES ${classes})

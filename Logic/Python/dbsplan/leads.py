@@ -1,0 +1,36 @@
+"""Case-file leads as VTK objects: vtkDBSLead (DBS::Core) built from a
+validated :class:`dbsplan.case.Lead`, with the catalogue folder the Python
+package uses (so an installed package and the C++ classes read the same files)."""
+from .case import Lead
+from .resources import resource
+from .vtkDBSCore import vtkDBSElectrodeModel, vtkDBSLead
+
+STATES = {"off": vtkDBSLead.Off, "cathode": vtkDBSLead.Cathode, "anode": vtkDBSLead.Anode}
+UNITS = {"V": vtkDBSLead.Volt, "mA": vtkDBSLead.MilliAmpere}
+
+
+class LeadError(ValueError):
+    pass
+
+
+def use_package_catalogue() -> None:
+    """Points vtkDBSElectrodeModel at the package's Resources/Electrodes."""
+    vtkDBSElectrodeModel.SetCatalogueDirectory(str(resource("Electrodes")))
+
+
+def vtk_lead(lead: Lead) -> vtkDBSLead:
+    use_package_catalogue()
+    result = vtkDBSLead()
+    result.SetName(lead.name)
+    if not result.SetModelName(lead.model):
+        raise LeadError(f"lead '{lead.name}': unknown electrode model '{lead.model}'")
+    result.SetTarget(*lead.target)
+    result.SetEntry(*lead.entry)
+    result.SetRotation(lead.rotation_deg)
+    for contact in lead.contacts:
+        if not result.SetContact(contact.index, STATES[contact.state], contact.amplitude,
+                                 UNITS[contact.unit]):
+            raise LeadError(f"lead '{lead.name}': contact {contact.index} refused")
+    if not result.Validate():
+        raise LeadError(result.GetValidationMessage())
+    return result
