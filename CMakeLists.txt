@@ -20,7 +20,7 @@ find_package(Python3 3.9 REQUIRED COMPONENTS Interpreter Development.Module)
 find_package(VTK 9.1 REQUIRED COMPONENTS
   CommonCore CommonDataModel CommonExecutionModel CommonMath CommonTransforms
   CommonSystem ImagingCore IOImage IOXML RenderingCore RenderingOpenGL2 jsoncpp
-  RenderingVolume RenderingVolumeOpenGL2 FiltersSources FiltersCore
+  RenderingVolume RenderingVolumeOpenGL2 RenderingImage FiltersSources FiltersCore
   FiltersGeneral InteractionStyle TestingRendering WrappingPythonCore)
 find_package(CGAL 5.5 REQUIRED)
 find_package(OpenCV 4.6 REQUIRED COMPONENTS core imgproc)

@@ -1,4 +1,6 @@
 set(classes
+  vtkDBSLeadActor
+  vtkDBSLeadSliceOverlay
   vtkDBSLeadSource)
 
 vtk_module_add_module(DBS::Rendering

@@ -1,0 +1,116 @@
+"""Lead pictures: close-ups of catalogue models and slice views where leads
+cross axial / sagittal / coronal / oblique slices.
+
+The 3D lead is vtkDBSLeadActor (DBS::Rendering: vtkDBSLeadSource's mesh,
+contacts coloured by state); in a slice view each lead is drawn clipped to a
+slab around the slice plus its exact outline (vtkDBSLeadSliceOverlay), and
+the slices are vtkImageSlice + vtkImageResliceMapper.
+"""
+from typing import Sequence
+
+import numpy as np
+from vtkmodules.vtkCommonDataModel import vtkImageData
+from vtkmodules.vtkRenderingCore import vtkImageSlice, vtkRenderer
+from vtkmodules.vtkRenderingImage import vtkImageResliceMapper
+import vtkmodules.vtkRenderingOpenGL2  # noqa: F401  (registers the OpenGL classes)
+
+from . import imageio
+from .leads import vtk_lead
+from .vtkDBSCore import vtkDBSLead
+from .vtkDBSRendering import vtkDBSLeadActor, vtkDBSLeadSliceOverlay
+
+#: Slice normals and camera view-up vectors (RAS: +x right, +y anterior, +z superior).
+ORIENTATIONS = {
+    "axial": ((0.0, 0.0, 1.0), (0.0, 1.0, 0.0)),
+    "coronal": ((0.0, 1.0, 0.0), (0.0, 0.0, 1.0)),
+    "sagittal": ((1.0, 0.0, 0.0), (0.0, 0.0, 1.0)),
+}
+
+
+def lead_actor(lead, resolution: int = 48) -> vtkDBSLeadActor:
+    """A vtkDBSLeadActor for a case lead (dbsplan.case.Lead) or a vtkDBSLead."""
+    actor = vtkDBSLeadActor()
+    actor.SetLead(lead if isinstance(lead, vtkDBSLead) else vtk_lead(lead))
+    actor.SetResolution(resolution)
+    return actor
+
+
+def image_slice(image: vtkImageData, origin, normal, window):
+    """vtkImageSlice of `image` on the plane (origin, normal), world mm."""
+    plain, placement = imageio.axis_aligned_copy(image)
+    mapper = vtkImageResliceMapper()
+    mapper.SetInputData(plain)
+    mapper.SliceFacesCameraOff()
+    mapper.SliceAtFocalPointOff()
+    mapper.GetSlicePlane().SetOrigin(*origin)
+    mapper.GetSlicePlane().SetNormal(*normal)
+    prop = vtkImageSlice()
+    prop.SetMapper(mapper)
+    prop.SetUserMatrix(placement)
+    low, high = window
+    prop.GetProperty().SetColorWindow(high - low)
+    prop.GetProperty().SetColorLevel(0.5 * (high + low))
+    prop.GetProperty().SetInterpolationTypeToLinear()
+    return prop
+
+
+def slice_renderer(image: vtkImageData, lead_actors, origin, orientation, window,
+                   field_mm: float = 50.0, slab_mm: float = 2.0, normal=None, view_up=None):
+    """A renderer showing one slice of `image` through `origin` with every
+    lead clipped to a slab around it and outlined where the slice cuts it.
+    `orientation` is axial, coronal or sagittal, or "oblique" with `normal`
+    and `view_up` given. Returns (renderer, image slice, overlays)."""
+    if orientation != "oblique":
+        normal, view_up = ORIENTATIONS[orientation]
+    normal = np.asarray(normal, float) / np.linalg.norm(normal)
+    prop = image_slice(image, origin, normal, window)
+    renderer = vtkRenderer()
+    renderer.SetBackground(0.0, 0.0, 0.0)
+    renderer.AddViewProp(prop)
+    overlays = []
+    plane = prop.GetMapper().GetSlicePlane()
+    for actor in lead_actors:
+        overlay = vtkDBSLeadSliceOverlay()
+        overlay.SetLeadActor(actor)
+        overlay.SetSlicePlane(plane)
+        overlay.SetSlabThickness(slab_mm)
+        overlay.AddToRenderer(renderer)
+        overlays.append(overlay)
+    camera = renderer.GetActiveCamera()
+    camera.ParallelProjectionOn()
+    camera.SetFocalPoint(*origin)
+    camera.SetPosition(*(np.asarray(origin, float) + normal * 300.0))
+    camera.SetViewUp(*view_up)
+    camera.SetParallelScale(field_mm / 2.0)
+    renderer.ResetCameraClippingRange()
+    return renderer, prop, overlays
+
+
+def caption(text: str, size: int = 12):
+    """White text in the upper left corner of its viewport."""
+    from vtkmodules.vtkRenderingCore import vtkTextActor
+    import vtkmodules.vtkRenderingFreeType  # noqa: F401  (text rendering)
+    actor = vtkTextActor()
+    actor.SetInput(text)
+    actor.GetTextProperty().SetFontSize(size)
+    actor.GetTextProperty().SetColor(0.92, 0.92, 0.92)
+    actor.GetTextProperty().SetVerticalJustificationToTop()
+    actor.GetPositionCoordinate().SetCoordinateSystemToNormalizedViewport()
+    actor.GetPositionCoordinate().SetValue(0.03, 0.97)
+    return actor
+
+
+def model_close_up(model_name: str, states: Sequence[tuple] = ()) -> vtkDBSLead:
+    """A vertical lead of `model_name` (tip at the origin, entry 60 mm up) with
+    contact states [(index, 'cathode' | 'anode', amplitude), ...]."""
+    from .leads import STATES, use_package_catalogue
+    use_package_catalogue()
+    lead = vtkDBSLead()
+    lead.SetName(model_name.replace(" ", "_"))
+    if not lead.SetModelName(model_name):
+        raise ValueError(f"unknown electrode model '{model_name}'")
+    lead.SetTarget(0.0, 0.0, 0.0)
+    lead.SetEntry(0.0, 0.0, 60.0)
+    for index, state, amplitude in states:
+        lead.SetContact(index, STATES[state], amplitude, vtkDBSLead.Volt)
+    return lead
