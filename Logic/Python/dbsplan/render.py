@@ -2,9 +2,8 @@
 registration checkerboard of MRI and CT.
 
 Until DBS::Rendering brings its own mapper, the 3D view uses VTK's
-vtkGPUVolumeRayCastMapper and the leads are tubes built from the electrode
-catalogue (insulation, and each contact coloured by its state). Nothing here
-assumes X: the render window is VTK's default for the build (GLX under Xvfb
+vtkGPUVolumeRayCastMapper; the leads are vtkDBSLeadActor (DBS::Rendering),
+each contact coloured by its state. Nothing here assumes X: the render window is VTK's default for the build (GLX under Xvfb
 on Debian, OSMesa or EGL elsewhere), switched to offscreen rendering.
 """
 import os
@@ -14,17 +13,14 @@ from typing import Sequence
 import numpy as np
 from vtkmodules.util.numpy_support import numpy_to_vtk
 from vtkmodules.vtkCommonDataModel import vtkImageData, vtkPiecewiseFunction, vtkPlane
-from vtkmodules.vtkFiltersSources import vtkLineSource, vtkSphereSource
-from vtkmodules.vtkFiltersCore import vtkTubeFilter
 from vtkmodules.vtkIOImage import vtkPNGWriter
-from vtkmodules.vtkRenderingCore import (vtkActor, vtkColorTransferFunction, vtkPolyDataMapper,
-                                         vtkRenderer, vtkRenderWindow, vtkVolume,
-                                         vtkVolumeProperty, vtkWindowToImageFilter)
+from vtkmodules.vtkRenderingCore import (vtkColorTransferFunction, vtkRenderer, vtkRenderWindow,
+                                         vtkVolume, vtkVolumeProperty, vtkWindowToImageFilter)
 from vtkmodules.vtkRenderingVolume import vtkGPUVolumeRayCastMapper
 import vtkmodules.vtkRenderingOpenGL2  # noqa: F401  (registers the OpenGL render window)
 import vtkmodules.vtkRenderingVolumeOpenGL2  # noqa: F401  (and the GPU volume mapper)
 
-from . import catalogue, imageio
+from . import imageio
 from .resources import load_json, resource
 
 # Contact colours by state (RGB); insulation is the lead body.
@@ -91,51 +87,17 @@ def volume_actor(image: vtkImageData, preset_name: str, clipping_planes=()) -> v
     return volume
 
 
-def _tube(start, end, radius: float, colour, sides: int = 32) -> vtkActor:
-    line = vtkLineSource()
-    line.SetPoint1(*start)
-    line.SetPoint2(*end)
-    tube = vtkTubeFilter()
-    tube.SetInputConnection(line.GetOutputPort())
-    tube.SetRadius(radius)
-    tube.SetNumberOfSides(sides)
-    tube.CappingOn()
-    mapper = vtkPolyDataMapper()
-    mapper.SetInputConnection(tube.GetOutputPort())
-    actor = vtkActor()
-    actor.SetMapper(mapper)
-    actor.GetProperty().SetColor(*colour)
-    actor.GetProperty().SetSpecular(0.4)
-    actor.GetProperty().SetSpecularPower(30)
-    return actor
-
-
 def lead_actors(lead) -> list:
-    """Tubes for one lead: insulation from the tip to the entry point, a
-    hemispherical tip, and each contact band at its catalogue interval,
-    coloured by state (slightly proud of the insulation so it shows)."""
-    model = catalogue.find_model(lead.model)
-    target, entry = np.array(lead.target), np.array(lead.entry)
-    axis = (entry - target) / np.linalg.norm(entry - target)
-    radius = model.diameter_mm / 2.0
-    actors = [_tube(target + axis * radius, entry, radius, INSULATION_COLOUR)]
-    tip = vtkSphereSource()
-    tip.SetCenter(*(target + axis * radius))
-    tip.SetRadius(radius)
-    tip.SetThetaResolution(32)
-    tip.SetPhiResolution(16)
-    tip_mapper = vtkPolyDataMapper()
-    tip_mapper.SetInputConnection(tip.GetOutputPort())
-    tip_actor = vtkActor()
-    tip_actor.SetMapper(tip_mapper)
-    tip_actor.GetProperty().SetColor(*INSULATION_COLOUR)
-    actors.append(tip_actor)
-    states = {c.index: c.state for c in lead.contacts}
-    for index, (_, start, length) in enumerate(model.contacts):
-        colour = STATE_COLOURS[states.get(index, "off")]
-        actors.append(_tube(target + axis * start, target + axis * (start + length),
-                            radius * 1.04, colour))
-    return actors
+    """The lead as DBS::Rendering draws it: vtkDBSLeadSource's mesh
+    (hemispherical tip, shaft, contacts exactly at their catalogue intervals,
+    segments of directional leads) coloured by contact state."""
+    from .leadviews import lead_actor
+    actor = lead_actor(lead)
+    actor.SetInsulationColor(*INSULATION_COLOUR)
+    actor.SetCathodeColor(*STATE_COLOURS["cathode"])
+    actor.SetAnodeColor(*STATE_COLOURS["anode"])
+    actor.SetOffColor(*STATE_COLOURS["off"])
+    return [actor]
 
 
 def offscreen_window(size: Sequence[int]) -> vtkRenderWindow:
