@@ -21,7 +21,8 @@ find_package(VTK 9.1 REQUIRED COMPONENTS
   CommonCore CommonDataModel CommonExecutionModel CommonMath CommonTransforms
   CommonSystem ImagingCore IOImage IOXML RenderingCore RenderingOpenGL2 jsoncpp
   RenderingVolume RenderingVolumeOpenGL2 RenderingImage FiltersSources FiltersCore
-  FiltersGeneral InteractionStyle TestingRendering WrappingPythonCore)
+  FiltersGeneral InteractionStyle InteractionWidgets RenderingFreeType TestingRendering
+  WrappingPythonCore)
 find_package(CGAL 5.5 REQUIRED)
 find_package(OpenCV 4.6 REQUIRED COMPONENTS core imgproc)
 find_package(glm REQUIRED)

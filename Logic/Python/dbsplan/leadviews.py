@@ -114,3 +114,23 @@ def model_close_up(model_name: str, states: Sequence[tuple] = ()) -> vtkDBSLead:
     for index, state, amplitude in states:
         lead.SetContact(index, STATES[state], amplitude, vtkDBSLead.Volt)
     return lead
+
+
+def quad_view(mri: vtkImageData, leads, focus, size=(800, 800)):
+    """vtkDBSQuadView of `mri` with the case leads, focused on `focus`:
+    slices greyed over the 1st..99.9th percentile (widened by 40 % so white
+    matter is not clipped), 3D views with the t1-cutaway preset."""
+    from . import render
+    from .vtkDBSWidgets import vtkDBSQuadView
+    import vtkmodules.vtkRenderingVolumeOpenGL2  # noqa: F401  (the GPU volume mapper)
+    import vtkmodules.vtkRenderingFreeType  # noqa: F401  (captions)
+    view = vtkDBSQuadView()
+    view.SetImage(mri)
+    low, high = render.intensity_window(mri, 1.0, 99.9)
+    view.SetSliceWindow(low, high + 0.4 * (high - low))
+    view.SetVolumeProperty(render.volume_property(mri, "t1-cutaway"))
+    for lead in leads:
+        view.AddLead(lead if isinstance(lead, vtkDBSLead) else vtk_lead(lead))
+    view.SetFocus(*focus)
+    view.SetSize(*size)
+    return view

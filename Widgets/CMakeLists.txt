@@ -1,0 +1,8 @@
+set(classes
+  vtkDBSLeadRepresentation
+  vtkDBSLeadToggleButtons
+  vtkDBSLeadWidget
+  vtkDBSQuadView)
+
+vtk_module_add_module(DBS::Widgets
+  CLASSES ${classes})

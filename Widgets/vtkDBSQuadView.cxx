@@ -1,0 +1,410 @@
+// DBSPlan — BSD 3-Clause licence, see LICENSE.
+#include "vtkDBSQuadView.h"
+
+#include "vtkCamera.h"
+#include "vtkColorTransferFunction.h"
+#include "vtkDBSLead.h"
+#include "vtkDBSLeadActor.h"
+#include "vtkDBSLeadSliceOverlay.h"
+#include "vtkDataArray.h"
+#include "vtkGPUVolumeRayCastMapper.h"
+#include "vtkImageData.h"
+#include "vtkImageProperty.h"
+#include "vtkImageResliceMapper.h"
+#include "vtkImageSlice.h"
+#include "vtkLookupTable.h"
+#include "vtkMatrix3x3.h"
+#include "vtkMatrix4x4.h"
+#include "vtkObjectFactory.h"
+#include "vtkPNGWriter.h"
+#include "vtkPiecewiseFunction.h"
+#include "vtkPointData.h"
+#include "vtkTextActor.h"
+#include "vtkTextProperty.h"
+#include "vtkVolume.h"
+#include "vtkVolumeProperty.h"
+#include "vtkWindowToImageFilter.h"
+
+#include <vtksys/SystemTools.hxx>
+
+#include <algorithm>
+#include <cstdio>
+#include <string>
+#include <unistd.h>
+
+vtkStandardNewMacro(vtkDBSQuadView);
+
+namespace
+{
+const double ViewportBounds[4][4] = {
+  { 0.0, 0.5, 0.5, 1.0 }, // axial, upper left
+  { 0.5, 0.5, 1.0, 1.0 }, // sagittal, upper right
+  { 0.0, 0.0, 0.5, 0.5 }, // MRI 3D, lower left
+  { 0.5, 0.0, 1.0, 0.5 }  // scene with leads, lower right
+};
+const char* const Captions[4] = { "axial", "sagittal", "MRI 3D", "leads 3D" };
+
+vtkSmartPointer<vtkTextActor> Caption(const char* text)
+{
+  auto actor = vtkSmartPointer<vtkTextActor>::New();
+  actor->SetInput(text);
+  actor->GetTextProperty()->SetFontSize(14);
+  actor->GetTextProperty()->SetColor(0.92, 0.92, 0.92);
+  actor->GetTextProperty()->SetVerticalJustificationToTop();
+  actor->GetPositionCoordinate()->SetCoordinateSystemToNormalizedViewport();
+  actor->GetPositionCoordinate()->SetValue(0.03, 0.97);
+  return actor;
+}
+} // namespace
+
+//------------------------------------------------------------------------------
+vtkDBSQuadView::vtkDBSQuadView()
+{
+  this->Window->SetSize(800, 800);
+  this->Window->SetMultiSamples(0); // deterministic pixels for baselines
+  for (int v = 0; v < 4; ++v)
+  {
+    this->Renderers[v]->SetViewport(ViewportBounds[v][0], ViewportBounds[v][1],
+      ViewportBounds[v][2], ViewportBounds[v][3]);
+    this->Renderers[v]->SetBackground(v < 2 ? 0.0 : 0.08, v < 2 ? 0.0 : 0.09, v < 2 ? 0.0 : 0.12);
+    this->Renderers[v]->AddViewProp(Caption(Captions[v]));
+    this->Window->AddRenderer(this->Renderers[v]);
+  }
+  // The two 3D views share one camera.
+  this->Renderers[Scene3D]->SetActiveCamera(this->Renderers[Volume3D]->GetActiveCamera());
+  this->AxialPlane->SetNormal(0.0, 0.0, 1.0);
+  this->SagittalPlane->SetNormal(1.0, 0.0, 0.0);
+  this->CutPlane->SetNormal(0.0, -1.0, 0.0);
+}
+
+vtkDBSQuadView::~vtkDBSQuadView() = default;
+
+//------------------------------------------------------------------------------
+void vtkDBSQuadView::SetImage(vtkImageData* image)
+{
+  this->Image = image;
+  this->Built = false;
+  this->Modified();
+}
+
+vtkImageData* vtkDBSQuadView::GetImage()
+{
+  return this->Image;
+}
+
+int vtkDBSQuadView::AddLead(vtkDBSLead* lead)
+{
+  if (!lead)
+  {
+    vtkErrorMacro("AddLead: no lead given");
+    return -1;
+  }
+  this->Leads.emplace_back(lead);
+  auto actor = vtkSmartPointer<vtkDBSLeadActor>::New();
+  actor->SetLead(lead);
+  this->LeadActors.push_back(actor);
+  this->Renderers[Scene3D]->AddViewProp(actor);
+  vtkPlane* planes[2] = { this->AxialPlane, this->SagittalPlane };
+  for (int v = 0; v < 2; ++v)
+  {
+    auto overlay = vtkSmartPointer<vtkDBSLeadSliceOverlay>::New();
+    overlay->SetLeadActor(actor);
+    overlay->SetSlicePlane(planes[v]);
+    overlay->SetSlabThickness(this->SlabThickness);
+    overlay->AddToRenderer(this->Renderers[v]);
+    this->Overlays.push_back(overlay);
+  }
+  this->Modified();
+  return static_cast<int>(this->Leads.size()) - 1;
+}
+
+vtkDBSLeadActor* vtkDBSQuadView::GetLeadActor(int index)
+{
+  return index >= 0 && index < this->GetNumberOfLeads() ? this->LeadActors[index].Get() : nullptr;
+}
+
+void vtkDBSQuadView::SetFocus(double x, double y, double z)
+{
+  this->Focus[0] = x;
+  this->Focus[1] = y;
+  this->Focus[2] = z;
+  this->AxialPlane->SetOrigin(this->Focus);
+  this->SagittalPlane->SetOrigin(this->Focus);
+  this->CutPlane->SetOrigin(this->Focus);
+  if (this->Built)
+  {
+    this->PlaceCameras();
+  }
+  this->Modified();
+}
+
+void vtkDBSQuadView::SetSliceWindow(double low, double high)
+{
+  this->SliceLow = low;
+  this->SliceHigh = high;
+  this->Built = false;
+  this->Modified();
+}
+
+void vtkDBSQuadView::SetVolumeProperty(vtkVolumeProperty* property)
+{
+  this->VolumeProperty = property;
+  this->Built = false;
+  this->Modified();
+}
+
+void vtkDBSQuadView::SetSize(int width, int height)
+{
+  this->Window->SetSize(width, height);
+}
+
+vtkRenderWindow* vtkDBSQuadView::GetRenderWindow()
+{
+  return this->Window;
+}
+
+vtkRenderer* vtkDBSQuadView::GetRenderer(int viewport)
+{
+  return viewport >= 0 && viewport < 4 ? this->Renderers[viewport].Get() : nullptr;
+}
+
+vtkPlane* vtkDBSQuadView::GetAxialPlane()
+{
+  return this->AxialPlane;
+}
+
+vtkPlane* vtkDBSQuadView::GetSagittalPlane()
+{
+  return this->SagittalPlane;
+}
+
+vtkCamera* vtkDBSQuadView::GetSceneCamera()
+{
+  return this->Renderers[Scene3D]->GetActiveCamera();
+}
+
+//------------------------------------------------------------------------------
+vtkSmartPointer<vtkImageSlice> vtkDBSQuadView::MakeSlice(vtkPlane* plane)
+{
+  vtkNew<vtkImageResliceMapper> mapper;
+  mapper->SetInputData(this->Plain);
+  mapper->SetSlicePlane(plane);
+  mapper->SliceFacesCameraOff();
+  mapper->SliceAtFocalPointOff();
+  auto slice = vtkSmartPointer<vtkImageSlice>::New();
+  slice->SetMapper(mapper);
+  double low = this->SliceLow, high = this->SliceHigh;
+  if (!(high > low))
+  {
+    double range[2];
+    this->Image->GetScalarRange(range);
+    low = range[0];
+    high = range[1] > range[0] ? range[1] : range[0] + 1.0;
+  }
+  slice->GetProperty()->SetColorWindow(high - low);
+  slice->GetProperty()->SetColorLevel(0.5 * (high + low));
+  slice->GetProperty()->SetInterpolationTypeToLinear();
+  vtkNew<vtkMatrix4x4> placement;
+  vtkMatrix3x3* d = this->Image->GetDirectionMatrix();
+  const double* origin = this->Image->GetOrigin();
+  for (int r = 0; r < 3; ++r)
+  {
+    for (int c = 0; c < 3; ++c)
+    {
+      placement->SetElement(r, c, d->GetElement(r, c));
+    }
+    placement->SetElement(r, 3, origin[r]);
+  }
+  slice->SetUserMatrix(placement);
+  this->Slices.push_back(slice);
+  return slice;
+}
+
+vtkSmartPointer<vtkVolume> vtkDBSQuadView::MakeVolume()
+{
+  vtkNew<vtkGPUVolumeRayCastMapper> mapper;
+  mapper->SetInputData(this->Plain);
+  mapper->SetBlendModeToComposite();
+  mapper->AutoAdjustSampleDistancesOff();
+  const double* s = this->Image->GetSpacing();
+  mapper->SetSampleDistance(0.5 * std::min(s[0], std::min(s[1], s[2])));
+  mapper->AddClippingPlane(this->CutPlane);
+  auto volume = vtkSmartPointer<vtkVolume>::New();
+  volume->SetMapper(mapper);
+  if (!this->VolumeProperty)
+  {
+    double range[2];
+    this->Image->GetScalarRange(range);
+    const double width = range[1] > range[0] ? range[1] - range[0] : 1.0;
+    vtkNew<vtkColorTransferFunction> colour;
+    colour->AddRGBPoint(range[0], 0.0, 0.0, 0.0);
+    colour->AddRGBPoint(range[0] + width, 1.0, 1.0, 1.0);
+    vtkNew<vtkPiecewiseFunction> opacity;
+    opacity->AddPoint(range[0] + 0.4 * width, 0.0);
+    opacity->AddPoint(range[0] + width, 1.0);
+    this->VolumeProperty = vtkSmartPointer<vtkVolumeProperty>::New();
+    this->VolumeProperty->SetColor(colour);
+    this->VolumeProperty->SetScalarOpacity(opacity);
+    this->VolumeProperty->SetInterpolationTypeToLinear();
+  }
+  volume->SetProperty(this->VolumeProperty);
+  vtkNew<vtkMatrix4x4> placement;
+  vtkMatrix3x3* d = this->Image->GetDirectionMatrix();
+  const double* origin = this->Image->GetOrigin();
+  for (int r = 0; r < 3; ++r)
+  {
+    for (int c = 0; c < 3; ++c)
+    {
+      placement->SetElement(r, c, d->GetElement(r, c));
+    }
+    placement->SetElement(r, 3, origin[r]);
+  }
+  volume->SetUserMatrix(placement);
+  return volume;
+}
+
+void vtkDBSQuadView::Build()
+{
+  // The mappers see an axis-aligned copy at the origin; the direction and
+  // origin go into each prop's matrix, so oblique images are placed right.
+  this->Plain = vtkSmartPointer<vtkImageData>::New();
+  this->Plain->ShallowCopy(this->Image);
+  this->Plain->SetOrigin(0.0, 0.0, 0.0);
+  vtkNew<vtkMatrix3x3> identity;
+  this->Plain->SetDirectionMatrix(identity);
+  for (auto& slice : this->Slices)
+  {
+    for (int v = 0; v < 4; ++v)
+    {
+      this->Renderers[v]->RemoveViewProp(slice);
+    }
+  }
+  this->Slices.clear();
+  for (int v = Volume3D; v <= Scene3D; ++v)
+  {
+    this->Renderers[v]->RemoveAllViewProps();
+    this->Renderers[v]->AddViewProp(Caption(Captions[v]));
+  }
+  this->Renderers[Axial]->AddViewProp(this->MakeSlice(this->AxialPlane));
+  this->Renderers[Sagittal]->AddViewProp(this->MakeSlice(this->SagittalPlane));
+  this->Renderers[Volume3D]->AddViewProp(this->MakeVolume());
+  this->Renderers[Scene3D]->AddViewProp(this->MakeVolume());
+  // In 3D the slice's background (air, below 5 % of the grey window) is
+  // transparent, so the slice does not hide the head below it.
+  vtkSmartPointer<vtkImageSlice> slice3D = this->MakeSlice(this->AxialPlane);
+  const double window = slice3D->GetProperty()->GetColorWindow();
+  const double level = slice3D->GetProperty()->GetColorLevel();
+  vtkNew<vtkLookupTable> grey;
+  grey->SetNumberOfTableValues(256);
+  grey->SetRange(level - 0.5 * window, level + 0.5 * window);
+  for (int i = 0; i < 256; ++i)
+  {
+    const double g = i / 255.0;
+    grey->SetTableValue(i, g, g, g, i < 13 ? 0.0 : 1.0);
+  }
+  grey->Build();
+  slice3D->GetProperty()->SetLookupTable(grey);
+  slice3D->GetProperty()->UseLookupTableScalarRangeOn();
+  this->Renderers[Scene3D]->AddViewProp(slice3D);
+  for (auto& actor : this->LeadActors)
+  {
+    this->Renderers[Scene3D]->AddViewProp(actor);
+  }
+  this->Built = true;
+  this->PlaceCameras();
+}
+
+void vtkDBSQuadView::PlaceCameras()
+{
+  const double* f = this->Focus;
+  // Axial from superior with anterior up; sagittal from the right with
+  // superior up.
+  const double positions[2][3] = { { f[0], f[1], f[2] + 300.0 }, { f[0] + 300.0, f[1], f[2] } };
+  const double up[2][3] = { { 0.0, 1.0, 0.0 }, { 0.0, 0.0, 1.0 } };
+  for (int v = 0; v < 2; ++v)
+  {
+    vtkCamera* camera = this->Renderers[v]->GetActiveCamera();
+    camera->ParallelProjectionOn();
+    camera->SetFocalPoint(f[0], f[1], f[2]);
+    camera->SetPosition(positions[v][0], positions[v][1], positions[v][2]);
+    camera->SetViewUp(up[v][0], up[v][1], up[v][2]);
+    camera->SetParallelScale(0.5 * this->SliceFieldOfView);
+    this->Renderers[v]->ResetCameraClippingRange();
+  }
+  // 3D: from anterior-right-superior, the whole head in view, centred on the focus.
+  vtkCamera* camera = this->GetSceneCamera();
+  camera->SetFocalPoint(f[0], f[1], f[2]);
+  camera->SetPosition(f[0] + 0.45 * 400.0, f[1] + 1.0 * 400.0, f[2] + 0.5 * 400.0);
+  camera->SetViewUp(0.0, 0.0, 1.0);
+  this->Renderers[Volume3D]->ResetCamera();
+  camera->SetFocalPoint(f[0], f[1], f[2]);
+  camera->Zoom(1.4);
+  this->Renderers[Volume3D]->ResetCameraClippingRange();
+  this->Renderers[Scene3D]->ResetCameraClippingRange();
+}
+
+//------------------------------------------------------------------------------
+void vtkDBSQuadView::Render()
+{
+  if (!this->Image || !this->Image->GetPointData()->GetScalars())
+  {
+    vtkErrorMacro("no image to show (SetImage)");
+    return;
+  }
+  if (!this->Built)
+  {
+    this->Build();
+  }
+  for (auto& overlay : this->Overlays)
+  {
+    overlay->SetSlabThickness(this->SlabThickness);
+  }
+  this->Window->SetOffScreenRendering(this->OffScreen ? 1 : 0);
+  this->Window->Render();
+}
+
+bool vtkDBSQuadView::WritePNG(const std::string& path)
+{
+  if (!this->Image || !this->Image->GetPointData()->GetScalars())
+  {
+    vtkErrorMacro("cannot write " << path << ": no image to show (SetImage)");
+    return false;
+  }
+  this->Render();
+  vtkNew<vtkWindowToImageFilter> grab;
+  grab->SetInput(this->Window);
+  grab->SetInputBufferTypeToRGB();
+  grab->ReadFrontBufferOff();
+  grab->Update();
+  const std::string folder = vtksys::SystemTools::GetFilenamePath(path);
+  const std::string temporary = (folder.empty() ? std::string(".") : folder) + "/.tmp-" +
+    std::to_string(getpid()) + "-" + vtksys::SystemTools::GetFilenameName(path);
+  vtkNew<vtkPNGWriter> writer;
+  writer->SetInputConnection(grab->GetOutputPort());
+  writer->SetFileName(temporary.c_str());
+  writer->Write();
+  if (writer->GetErrorCode() != 0 || !vtksys::SystemTools::FileExists(temporary))
+  {
+    vtksys::SystemTools::RemoveFile(temporary);
+    vtkErrorMacro("cannot write " << path);
+    return false;
+  }
+  if (std::rename(temporary.c_str(), path.c_str()) != 0)
+  {
+    vtksys::SystemTools::RemoveFile(temporary);
+    vtkErrorMacro("cannot rename " << temporary << " to " << path);
+    return false;
+  }
+  return true;
+}
+
+void vtkDBSQuadView::PrintSelf(ostream& os, vtkIndent indent)
+{
+  this->Superclass::PrintSelf(os, indent);
+  os << indent << "Focus: (" << this->Focus[0] << ", " << this->Focus[1] << ", " << this->Focus[2]
+     << ") mm\n";
+  os << indent << "SliceFieldOfView: " << this->SliceFieldOfView << " mm\n";
+  os << indent << "SlabThickness: " << this->SlabThickness << " mm\n";
+  os << indent << "Leads: " << this->Leads.size() << "\n";
+  os << indent << "OffScreen: " << this->OffScreen << "\n";
+}
