@@ -89,3 +89,20 @@ def test_unknown_model_from_cxx_lists_the_known_names():
     model.AddObserver("ErrorEvent", lambda obj, event: None)
     assert not model.Load("Nope 1")
     assert "known models: Abbott Infinity 6172, Boston Scientific Vercise" in model.GetErrorMessage()
+
+
+def test_run_writes_the_quad_view(tmp_path, small_case):
+    import subprocess
+    import sys
+    from vtkmodules.vtkIOImage import vtkPNGReader
+    small_case["outputs"] = ["quadview"]
+    small_case["snapshot"] = {"size": [240, 200]}
+    out = tmp_path / "out"
+    result = subprocess.run([sys.executable, "-m", "dbsplan", "run", str(write_case(tmp_path, small_case)),
+                             "-o", str(out), "-q"], capture_output=True, text=True)
+    assert result.returncode == 0, result.stderr
+    reader = vtkPNGReader()
+    reader.SetFileName(str(out / "quadview.png"))
+    reader.Update()
+    assert reader.GetOutput().GetDimensions()[:2] == (240, 200)
+    assert "quadview" in (out / "report.md").read_text()

@@ -24,6 +24,7 @@ OUTPUTS = {
     "labels": "the reference label map (phantom ground truth or inputs.reference_labels)",
     "snapshot": "snapshot.png: volume rendering of the MRI with the leads",
     "registration_check": "registration_check.png: MRI with the CT bone overlaid, three planes through the first target",
+    "quadview": "quadview.png: axial and sagittal slices with the leads, the MRI in 3D, the 3D scene with the leads",
 }
 IMAGE_FORMATS = ("nii.gz", "nii", "vti")
 INPUT_SUFFIXES = (".nii", ".nii.gz", ".nrrd", ".nhdr", ".vti")

@@ -116,10 +116,10 @@ def model_close_up(model_name: str, states: Sequence[tuple] = ()) -> vtkDBSLead:
     return lead
 
 
-def quad_view(mri: vtkImageData, leads, focus, size=(800, 800)):
+def quad_view(mri: vtkImageData, leads, focus, size=(800, 800), field_mm: float = 50.0):
     """vtkDBSQuadView of `mri` with the case leads, focused on `focus`:
-    slices greyed over the 1st..99.9th percentile (widened by 40 % so white
-    matter is not clipped), 3D views with the t1-cutaway preset."""
+    slices `field_mm` wide, greyed over the 1st..99.9th percentile (widened by
+    40 % so white matter is not clipped), 3D views with the t1-cutaway preset."""
     from . import render
     from .vtkDBSWidgets import vtkDBSQuadView
     import vtkmodules.vtkRenderingVolumeOpenGL2  # noqa: F401  (the GPU volume mapper)
@@ -132,5 +132,6 @@ def quad_view(mri: vtkImageData, leads, focus, size=(800, 800)):
     for lead in leads:
         view.AddLead(lead if isinstance(lead, vtkDBSLead) else vtk_lead(lead))
     view.SetFocus(*focus)
+    view.SetSliceFieldOfView(field_mm)
     view.SetSize(*size)
     return view

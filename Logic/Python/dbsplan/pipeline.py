@@ -62,6 +62,7 @@ OUTPUT_STAGES = {
     "labels": "write_labels",
     "snapshot": "snapshot",
     "registration_check": "registration_check",
+    "quadview": "quadview",
 }
 
 
@@ -119,6 +120,7 @@ class Plan:
             Stage("mri", f"{source} MRI", [], self._mri),
             Stage("write_mri", "write MRI", ["mri"], lambda: self._write("mri", "mri")),
             Stage("snapshot", "render snapshot", ["mri"], self._snapshot),
+            Stage("quadview", "render quad view", ["mri"], self._quadview),
         ]
         if c.has_ct:
             stages += [
@@ -269,6 +271,22 @@ class Plan:
         render.snapshot(self.values["mri"], self.case.leads, self._focus(),
                         self.case.snapshot_size, path)
         self.summary.outputs["snapshot"] = path
+        return path
+
+    def _quadview(self) -> Path:
+        from . import leadviews
+        path = self.outdir / "quadview.png"
+        focus = self._focus()
+        if self.case.leads:
+            # 4 mm up the first lead from its tip: the slices cross its contacts.
+            lead = self.case.leads[0]
+            axis = np.subtract(lead.entry, lead.target)
+            focus = focus + 4.0 * axis / np.linalg.norm(axis)
+        view = leadviews.quad_view(self.values["mri"], self.case.leads, focus,
+                                   self.case.snapshot_size)
+        if not view.WritePNG(str(path)):
+            raise PipelineError(f"cannot write '{path}'")
+        self.summary.outputs["quadview"] = path
         return path
 
     def _registration_check(self) -> Path:
