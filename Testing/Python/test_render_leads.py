@@ -1,6 +1,7 @@
 """Render baselines for leads: a close-up of every catalogue model (contacts
-coloured by state, segments visible), and a lead crossing an axial and a
-sagittal slice of the phantom (slab-clipped lead plus the exact outline)."""
+coloured by state, segments visible), and a lead crossing axial, sagittal,
+coronal and oblique slices of the phantom (slab-clipped lead plus the exact
+outline)."""
 import textwrap
 
 import numpy as np
@@ -69,25 +70,34 @@ LEAD = Lead(name="right", model="Medtronic 3389", target=[12.0, -3.0, -4.0], ent
                       Contact(index=3, state="anode", amplitude=1.0)])
 
 
-def slices_window(mri, actors, width=600, height=300):
-    """Axial (left) and sagittal (right) slices through the lead at s = 4 mm."""
+def slices_window(mri, actors, width=600, height=600):
+    """Slices through the lead at s = 4 mm: axial (upper left), sagittal
+    (upper right), coronal (lower left) and oblique, normal to the lead axis
+    (lower right: the outline is the lead's circular cross-section)."""
     window = render.offscreen_window((width, height))
     low, high = render.intensity_window(mri, 1.0, 99.9)
     window_levels = (low, high + 0.4 * (high - low))
     lead = actors[0].GetLead()
     point = [0.0, 0.0, 0.0]
     lead.LeadToWorld((4.0, 0.0, 0.0), point)
+    axis = [0.0, 0.0, 0.0]
+    lead.GetAxis(axis)
+    reference = [0.0, 0.0, 0.0]
+    lead.GetReferenceDirection(reference)
     views = []
-    for index, orientation in enumerate(("axial", "sagittal")):
-        renderer, prop, overlays = leadviews.slice_renderer(mri, actors, point, orientation,
-                                                            window_levels, field_mm=24.0)
-        renderer.SetViewport(index / 2.0, 0.0, (index + 1) / 2.0, 1.0)
+    for index, orientation in enumerate(("axial", "sagittal", "coronal", "oblique")):
+        renderer, prop, overlays = leadviews.slice_renderer(
+            mri, actors, point, orientation, window_levels, field_mm=24.0,
+            normal=axis, view_up=reference)
+        column, row = index % 2, index // 2
+        renderer.SetViewport(column / 2.0, 0.5 - row / 2.0, (column + 1) / 2.0, 1.0 - row / 2.0)
+        renderer.AddViewProp(leadviews.caption(orientation, 12))
         window.AddRenderer(renderer)
         views.append((renderer, prop, overlays))
     return window, views
 
 
-def test_lead_crossing_axial_and_sagittal_slices():
+def test_lead_crossing_axial_sagittal_coronal_and_oblique_slices():
     mri = phantom_mri()
     actor = leadviews.lead_actor(LEAD)
     window, _ = slices_window(mri, [actor])
