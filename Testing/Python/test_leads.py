@@ -106,3 +106,23 @@ def test_run_writes_the_quad_view(tmp_path, small_case):
     reader.Update()
     assert reader.GetOutput().GetDimensions()[:2] == (240, 200)
     assert "quadview" in (out / "report.md").read_text()
+
+
+def test_run_writes_lead_labels(tmp_path, small_case):
+    """The lead_labels output on a phantom case with 1.5 mm voxels: the
+    lead's insulation and its contacts appear over the brain, and a lead
+    outside the image is a note of the run."""
+    from dbsplan import imageio
+    from dbsplan.pipeline import Plan
+    small_case["inputs"]["phantom"] = {"dimensions": [40, 40, 40], "spacing": [1.5, 1.5, 1.5]}
+    small_case["outputs"] = ["lead_labels"]
+    small_case["leads"].append({"name": "far", "model": "Medtronic 3389", "target": [200, 0, 0],
+                                "entry": [230, 0, 40]})
+    case = load_case(write_case(tmp_path, small_case))
+    summary = Plan(case, tmp_path / "out", show_progress=False).run()
+    image = imageio.read_image(summary.outputs["lead_labels"])
+    values = imageio.scalars(image)
+    assert set(values.ravel()) >= {1, 2}  # brain (the 60 mm field is inside it), insulation
+    # The 3389 contacts (labels 3..6) are 1.5 mm long: at 1.5 mm voxels most show.
+    assert len(set(values.ravel()) & {3, 4, 5, 6}) >= 2
+    assert any("lead 'far' lies entirely outside the image" in note for note in summary.notes)

@@ -25,6 +25,7 @@ OUTPUTS = {
     "snapshot": "snapshot.png: volume rendering of the MRI with the leads",
     "registration_check": "registration_check.png: MRI with the CT bone overlaid, three planes through the first target",
     "quadview": "quadview.png: axial and sagittal slices with the leads, the MRI in 3D, the 3D scene with the leads",
+    "lead_labels": "lead_labels.<format>: the voxels inside each lead (insulation, contacts) over brain/outside",
 }
 IMAGE_FORMATS = ("nii.gz", "nii", "vti")
 INPUT_SUFFIXES = (".nii", ".nii.gz", ".nrrd", ".nhdr", ".vti")
@@ -310,8 +311,8 @@ def _outputs(value: Any, case: Case) -> None:
             raise CaseError(f"outputs[{i}]", f"{_show(name)} is listed twice")
         if name in ("ct", "ct_in_mri", "registration_check") and not case.has_ct:
             raise CaseError(f"outputs[{i}]", f"{_show(name)} needs a CT (inputs.ct or inputs.phantom)")
-        if name == "labels" and not case.has_labels:
-            raise CaseError(f"outputs[{i}]", "'labels' needs inputs.reference_labels or inputs.phantom")
+        if name in ("labels", "lead_labels") and not case.has_labels:
+            raise CaseError(f"outputs[{i}]", f"{_show(name)} needs inputs.reference_labels or inputs.phantom")
         case.outputs.append(name)
 
 

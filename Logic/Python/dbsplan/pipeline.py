@@ -63,6 +63,7 @@ OUTPUT_STAGES = {
     "snapshot": "snapshot",
     "registration_check": "registration_check",
     "quadview": "quadview",
+    "lead_labels": "write_lead_labels",
 }
 
 
@@ -137,6 +138,9 @@ class Plan:
                 Stage("labels", f"{source} reference labels", [], self._labels),
                 Stage("write_labels", "write labels", ["labels"],
                       lambda: self._write("labels", "labels")),
+                Stage("lead_labels", "voxelize the leads", ["labels"], self._lead_labels),
+                Stage("write_lead_labels", "write lead labels", ["lead_labels"],
+                      lambda: self._write("lead_labels", "lead_labels")),
             ]
         return stages
 
@@ -247,6 +251,43 @@ class Plan:
     def _ct_in_mri(self) -> vtkImageData:
         return resample_onto(self.values["ct"], self.summary.ct_to_mri, self.values["mri"],
                              background=-1000.0, progress=self.progress)
+
+    def _lead_labels(self) -> vtkImageData:
+        """vtkDBSLeadVoxelizer over the brain mask: the phantom's brain labels
+        (grey and white matter, ventricles, STN), else every non-zero
+        reference label."""
+        from vtkmodules.util.numpy_support import numpy_to_vtk
+        from . import leads
+        from .vtkDBSFilters import vtkDBSLeadVoxelizer
+        labels = self.values["labels"]
+        values = imageio.scalars(labels)
+        if self.phantom:
+            brain = (values >= vtkDBSHeadPhantomSource.GreyMatter) & \
+                    (values <= vtkDBSHeadPhantomSource.RightSTN)
+        else:
+            brain = values != 0
+        mask = vtkImageData()
+        mask.CopyStructure(labels)
+        mask.SetDirectionMatrix(labels.GetDirectionMatrix())
+        array = numpy_to_vtk(brain.astype(np.uint8).ravel(), deep=True)
+        array.SetName("brain")
+        mask.GetPointData().SetScalars(array)
+        voxelizer = vtkDBSLeadVoxelizer()
+        catcher = imageio._ErrorCatcher(voxelizer)
+        voxelizer.SetInputData(mask)
+        for lead in self.case.leads:
+            try:
+                voxelizer.AddLead(leads.vtk_lead(lead))
+            except leads.LeadError as error:
+                raise PipelineError(str(error)) from None
+        self.progress.watch(voxelizer)
+        voxelizer.Update()
+        if catcher.messages:
+            raise PipelineError(imageio._last_line(catcher.messages))
+        self.summary.notes += [f"lead_labels: {imageio._last_line([w])}" for w in catcher.warnings]
+        out = vtkImageData()
+        out.ShallowCopy(voxelizer.GetLabelOutput())
+        return out
 
     # -- outputs -----------------------------------------------------------------
 
