@@ -269,6 +269,37 @@ void TestConvergence()
   DBS_CHECK(previous < 1.05 * step * step / 6.0, "volume error at resolution 128: " << previous);
 }
 
+void TestExtremes()
+{
+  // Far from the origin (1e5 mm): still closed; contacts within rounding of
+  // the coordinates (1e5 * 1e-16 * a few).
+  vtkNew<vtkDBSLead> far;
+  far->SetModelName("Abbott Infinity 6172");
+  far->SetTarget(1e5, -1e5, 1e5);
+  far->SetEntry(1e5 + 10.0, -1e5 + 20.0, 1e5 + 30.0);
+  vtkNew<vtkDBSLeadSource> source;
+  source->SetLead(far);
+  source->Update();
+  DBS_CHECK(OpenEdges(source->GetOutput()) == 0, "far lead: closed");
+  DBS_CHECK(ConsistentlyOriented(source->GetOutput()), "far lead: oriented");
+
+  // Entry exactly at the active length: the last contact ends at the entry disc.
+  vtkNew<vtkDBSLead> shortest;
+  shortest->SetModelName("Medtronic 3389");
+  shortest->SetEntry(0.0, 0.0, shortest->GetModel()->GetActiveLength());
+  vtkNew<vtkDBSLeadSource> tight;
+  tight->SetLead(shortest);
+  tight->SetResolution(8);
+  tight->Update();
+  DBS_CHECK(OpenEdges(tight->GetOutput()) == 0, "shortest lead at resolution 8: closed");
+  CheckContacts(shortest, tight->GetOutput(), "shortest lead");
+
+  // Highest resolution.
+  tight->SetResolution(1024);
+  tight->Update();
+  DBS_CHECK(OpenEdges(tight->GetOutput()) == 0, "resolution 1024: closed");
+}
+
 void TestPipelineAndErrors()
 {
   vtkNew<vtkDBSLead> lead;
@@ -307,6 +338,7 @@ int main(int, char*[])
 {
   TestAllModels();
   TestConvergence();
+  TestExtremes();
   TestPipelineAndErrors();
   return dbstest::Summary("TestLeadSource");
 }
