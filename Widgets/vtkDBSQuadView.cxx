@@ -25,7 +25,15 @@
 #include "vtkVolumeProperty.h"
 #include "vtkWindowToImageFilter.h"
 
+#include "vtkAutoInit.h"
 #include <vtksys/SystemTools.hxx>
+
+// The quad view creates render windows, GPU volume mappers and text: make
+// sure the OpenGL implementations are registered even when the caller (a
+// Python script, say) has not loaded them.
+VTK_MODULE_INIT(vtkRenderingOpenGL2);
+VTK_MODULE_INIT(vtkRenderingVolumeOpenGL2);
+VTK_MODULE_INIT(vtkRenderingFreeType);
 
 #include <algorithm>
 #include <cstdio>

@@ -108,6 +108,11 @@ void vtkDBSLeadActor::GetPartColor(int part, double rgb[3])
   std::copy(rgba, rgba + 3, rgb);
 }
 
+double* vtkDBSLeadActor::GetBounds()
+{
+  return this->GetLead() ? this->Superclass::GetBounds() : nullptr;
+}
+
 int vtkDBSLeadActor::RenderOpaqueGeometry(vtkViewport* viewport)
 {
   this->UpdateColorsIfNeeded();

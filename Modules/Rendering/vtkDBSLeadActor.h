@@ -76,6 +76,10 @@ public:
   /// The actor drawing the mesh (for its vtkProperty).
   vtkActor* GetMeshActor();
 
+  /// The lead's bounds; nullptr while no lead is set (nothing to draw).
+  double* GetBounds() override;
+  using vtkAssembly::GetBounds;
+
   ///@{
   /// Keeps the colours current, then renders the parts.
   int RenderOpaqueGeometry(vtkViewport* viewport) override;
