@@ -1,6 +1,8 @@
 // DBSPlan — BSD 3-Clause licence, see LICENSE.
 #include "vtkDBSLeadRepresentation.h"
 
+#include "vtkCallbackCommand.h"
+#include "vtkCommand.h"
 #include "vtkDBSElectrodeModel.h"
 #include "vtkDBSLead.h"
 #include "vtkMath.h"
@@ -21,12 +23,16 @@ vtkDBSLeadRepresentation::vtkDBSLeadRepresentation()
   this->GetPoint2Representation()->GetProperty()->SetColor(0.2, 0.5, 1.0);
   this->GetLineProperty()->SetLineWidth(1.0);
   this->SetHandleSize(8.0);
+  this->LeadObserver = vtkCallbackCommand::New();
+  this->LeadObserver->SetCallback(&vtkDBSLeadRepresentation::OnLeadModified);
+  this->LeadObserver->SetClientData(this);
 }
 
 vtkDBSLeadRepresentation::~vtkDBSLeadRepresentation()
 {
   this->SetLead(nullptr);
   this->SetConstraintPlane(nullptr);
+  this->LeadObserver->Delete();
 }
 
 void vtkDBSLeadRepresentation::SetLead(vtkDBSLead* lead)
@@ -37,12 +43,14 @@ void vtkDBSLeadRepresentation::SetLead(vtkDBSLead* lead)
   }
   if (this->Lead)
   {
+    this->Lead->RemoveObserver(this->LeadObserverTag);
     this->Lead->UnRegister(this);
   }
   this->Lead = lead;
   if (lead)
   {
     lead->Register(this);
+    this->LeadObserverTag = lead->AddObserver(vtkCommand::ModifiedEvent, this->LeadObserver);
     this->PlaceOnLead();
   }
   this->Modified();
@@ -104,8 +112,23 @@ void vtkDBSLeadRepresentation::ApplyToLead()
   }
   this->SetPoint1WorldPosition(p[0]);
   this->SetPoint2WorldPosition(p[1]);
+  this->Applying = true;
   this->Lead->SetTarget(p[0]);
   this->Lead->SetEntry(p[1]);
+  this->Applying = false;
+}
+
+void vtkDBSLeadRepresentation::OnLeadModified(vtkObject*, unsigned long, void* self, void*)
+{
+  auto* representation = static_cast<vtkDBSLeadRepresentation*>(self);
+  if (!representation->Applying)
+  {
+    double t[3], e[3];
+    representation->Lead->GetTarget(t);
+    representation->Lead->GetEntry(e);
+    representation->SetPoint1WorldPosition(t);
+    representation->SetPoint2WorldPosition(e);
+  }
 }
 
 void vtkDBSLeadRepresentation::PrintSelf(ostream& os, vtkIndent indent)

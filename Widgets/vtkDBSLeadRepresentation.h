@@ -15,6 +15,9 @@
  * written into the lead. A move that would bring the entry closer to the
  * target than the model's active length is refused: the handles go back to
  * the lead's current points and a warning names the lead.
+ *
+ * The representation observes its lead: when anything else moves the lead
+ * (another view's widget, a script), the handles follow.
  */
 
 #ifndef vtkDBSLeadRepresentation_h
@@ -23,6 +26,7 @@
 #include "vtkDBSWidgetsModule.h" // For export macro
 #include "vtkLineRepresentation.h"
 
+class vtkCallbackCommand;
 class vtkDBSLead;
 class vtkPlane;
 
@@ -59,8 +63,13 @@ private:
   vtkDBSLeadRepresentation(const vtkDBSLeadRepresentation&) = delete;
   void operator=(const vtkDBSLeadRepresentation&) = delete;
 
+  static void OnLeadModified(vtkObject*, unsigned long, void* self, void*);
+
   vtkDBSLead* Lead = nullptr;
   vtkPlane* ConstraintPlane = nullptr;
+  vtkCallbackCommand* LeadObserver = nullptr;
+  unsigned long LeadObserverTag = 0;
+  bool Applying = false;
 };
 
 #endif

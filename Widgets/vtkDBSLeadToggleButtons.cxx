@@ -128,10 +128,21 @@ void vtkDBSLeadToggleButtons::GetButtonCenter(int index, double center[2])
 
 void vtkDBSLeadToggleButtons::Place()
 {
+  // The button representation works in pixels relative to its renderer's
+  // viewport (the balloon adds the renderer's origin when it tests a click).
+  int origin[2] = { 0, 0 };
+  if (this->Renderer && this->Renderer->GetRenderWindow())
+  {
+    const int* o = this->Renderer->GetOrigin();
+    origin[0] = o[0];
+    origin[1] = o[1];
+  }
   for (int i = 0; i < this->GetNumberOfButtons(); ++i)
   {
     double c[2];
     this->GetButtonCenter(i, c);
+    c[0] -= origin[0];
+    c[1] -= origin[1];
     const double h = 0.5 * this->ButtonSize;
     double bounds[6] = { c[0] - h, c[0] + h, c[1] - h, c[1] + h, 0.0, 0.0 };
     auto* representation =

@@ -5,6 +5,9 @@
 #include "vtkColorTransferFunction.h"
 #include "vtkDBSLead.h"
 #include "vtkDBSLeadActor.h"
+#include "vtkDBSLeadToggleButtons.h"
+#include "vtkDBSLeadWidget.h"
+#include "vtkRenderWindowInteractor.h"
 #include "vtkDBSLeadSliceOverlay.h"
 #include "vtkDataArray.h"
 #include "vtkGPUVolumeRayCastMapper.h"
@@ -122,6 +125,10 @@ int vtkDBSQuadView::AddLead(vtkDBSLead* lead)
     overlay->AddToRenderer(this->Renderers[v]);
     this->Overlays.push_back(overlay);
   }
+  if (this->Interactor)
+  {
+    this->SetInteractor(this->Interactor); // widgets and a button for the new lead
+  }
   this->Modified();
   return static_cast<int>(this->Leads.size()) - 1;
 }
@@ -129,6 +136,14 @@ int vtkDBSQuadView::AddLead(vtkDBSLead* lead)
 vtkDBSLeadActor* vtkDBSQuadView::GetLeadActor(int index)
 {
   return index >= 0 && index < this->GetNumberOfLeads() ? this->LeadActors[index].Get() : nullptr;
+}
+
+vtkDBSLeadSliceOverlay* vtkDBSQuadView::GetSliceOverlay(int lead, int viewport)
+{
+  const size_t index = static_cast<size_t>(2 * lead + viewport);
+  return lead >= 0 && (viewport == Axial || viewport == Sagittal) && index < this->Overlays.size()
+    ? this->Overlays[index].Get()
+    : nullptr;
 }
 
 void vtkDBSQuadView::SetFocus(double x, double y, double z)
@@ -349,6 +364,72 @@ void vtkDBSQuadView::PlaceCameras()
   camera->Zoom(1.4);
   this->Renderers[Volume3D]->ResetCameraClippingRange();
   this->Renderers[Scene3D]->ResetCameraClippingRange();
+}
+
+//------------------------------------------------------------------------------
+void vtkDBSQuadView::SetInteractor(vtkRenderWindowInteractor* interactor)
+{
+  for (auto& widget : this->Widgets)
+  {
+    widget->Off();
+  }
+  if (this->Buttons)
+  {
+    this->Buttons->Off();
+  }
+  this->Widgets.clear();
+  this->Buttons = nullptr;
+  this->Interactor = interactor;
+  if (!interactor)
+  {
+    return;
+  }
+  interactor->SetRenderWindow(this->Window);
+  this->Buttons = vtkSmartPointer<vtkDBSLeadToggleButtons>::New();
+  this->Buttons->SetInteractor(interactor);
+  this->Buttons->SetRenderer(this->Renderers[Scene3D]);
+  vtkPlane* planes[3] = { this->AxialPlane, this->SagittalPlane, nullptr };
+  const int viewports[3] = { Axial, Sagittal, Scene3D };
+  for (size_t l = 0; l < this->Leads.size(); ++l)
+  {
+    for (int v = 0; v < 3; ++v)
+    {
+      auto widget = vtkSmartPointer<vtkDBSLeadWidget>::New();
+      widget->SetInteractor(interactor);
+      widget->SetDefaultRenderer(this->Renderers[viewports[v]]);
+      widget->SetCurrentRenderer(this->Renderers[viewports[v]]);
+      widget->SetLead(this->Leads[l]);
+      widget->SetConstraintPlane(planes[v]);
+      this->Widgets.push_back(widget);
+    }
+    this->Buttons->AddLead(this->LeadActors[l]);
+  }
+}
+
+void vtkDBSQuadView::EnableInteraction()
+{
+  if (!this->Interactor)
+  {
+    vtkErrorMacro("EnableInteraction: set an interactor first (SetInteractor)");
+    return;
+  }
+  for (auto& widget : this->Widgets)
+  {
+    widget->On();
+  }
+  this->Buttons->On();
+}
+
+vtkDBSLeadWidget* vtkDBSQuadView::GetLeadWidget(int lead, int viewport)
+{
+  const int slot = viewport == Axial ? 0 : (viewport == Sagittal ? 1 : (viewport == Scene3D ? 2 : -1));
+  const size_t index = static_cast<size_t>(3 * lead + slot);
+  return lead >= 0 && slot >= 0 && index < this->Widgets.size() ? this->Widgets[index].Get() : nullptr;
+}
+
+vtkDBSLeadToggleButtons* vtkDBSQuadView::GetToggleButtons()
+{
+  return this->Buttons;
 }
 
 //------------------------------------------------------------------------------

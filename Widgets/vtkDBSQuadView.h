@@ -22,6 +22,13 @@
  * WritePNG() renders and writes the window atomically (temporary file in
  * the same folder, then rename) and reports errors naming the file.
  *
+ * SetInteractor() makes the view interactive: every lead gets a
+ * vtkDBSLeadWidget in each slice view (handles kept on that slice plane) and
+ * one in the 3D scene (free), all moving the same vtkDBSLead, and the 3D
+ * scene gets a vtkDBSLeadToggleButtons column that hides and shows each lead
+ * in every view. Widgets are enabled by EnableInteraction() (after a first
+ * Render(), so the viewports have their sizes).
+ *
  * @warning The volume property defaults to a ramp over the image's scalar
  * range; give a preset-based one (SetVolumeProperty) for a readable picture.
  */
@@ -41,6 +48,9 @@
 #include <vector> // For std::vector
 
 class vtkCamera;
+class vtkDBSLeadToggleButtons;
+class vtkDBSLeadWidget;
+class vtkRenderWindowInteractor;
 class vtkDBSLead;
 class vtkDBSLeadActor;
 class vtkDBSLeadSliceOverlay;
@@ -79,6 +89,9 @@ public:
   int AddLead(vtkDBSLead* lead);
   int GetNumberOfLeads() const { return static_cast<int>(this->LeadActors.size()); }
   vtkDBSLeadActor* GetLeadActor(int index);
+
+  /// The slab / outline overlay of lead `lead` in viewport Axial or Sagittal.
+  vtkDBSLeadSliceOverlay* GetSliceOverlay(int lead, int viewport);
 
   ///@{
   /// The point (world mm) the slices pass through and the 3D views look at.
@@ -121,6 +134,15 @@ public:
   vtkCamera* GetSceneCamera();
   ///@}
 
+  ///@{
+  /// Interaction: lead widgets in the slice views and the 3D scene, and the
+  /// toggle buttons (see the class description).
+  void SetInteractor(vtkRenderWindowInteractor* interactor);
+  void EnableInteraction();
+  vtkDBSLeadWidget* GetLeadWidget(int lead, int viewport);
+  vtkDBSLeadToggleButtons* GetToggleButtons();
+  ///@}
+
   /// Builds the scene if needed and renders.
   void Render();
 
@@ -159,6 +181,9 @@ private:
   std::vector<vtkSmartPointer<vtkDBSLeadActor>> LeadActors;
   std::vector<vtkSmartPointer<vtkDBSLeadSliceOverlay>> Overlays;
   std::vector<vtkSmartPointer<vtkImageSlice>> Slices;
+  vtkSmartPointer<vtkRenderWindowInteractor> Interactor;
+  std::vector<vtkSmartPointer<vtkDBSLeadWidget>> Widgets; // 3 per lead: axial, sagittal, scene
+  vtkSmartPointer<vtkDBSLeadToggleButtons> Buttons;
 };
 
 #endif

@@ -147,3 +147,45 @@ def test_widget_refuses_a_too_short_lead():
     length = np.linalg.norm(np.array(actor.GetLead().GetEntry()) - actor.GetLead().GetTarget())
     assert length >= actor.GetLead().GetModel().GetActiveLength()
     assert warnings, "the refused move is reported"
+
+
+def test_quad_view_drag_in_the_axial_view_moves_the_lead_in_every_view():
+    from dbsplan import imageio
+    from dbsplan.vtkDBSFilters import vtkDBSHeadPhantomSource
+    source = vtkDBSHeadPhantomSource()
+    source.SetDimensions(48, 48, 48)
+    source.SetSpacing(4.5, 4.5, 4.5)
+    source.Update()
+    mri = imageio.vtkImageData()
+    mri.DeepCopy(source.GetMRIOutput())
+    # Oblique, so that in the axial view the entry handle is not on top of the target.
+    lead = Lead(name="right", model="Medtronic 3389", target=[12.0, -3.0, 0.0], entry=[30.0, 20.0, 50.0])
+    view = leadviews.quad_view(mri, [lead], [12.0, -3.0, 0.0], (400, 400), field_mm=40.0)
+    interactor = vtkRenderWindowInteractor()
+    view.SetInteractor(interactor)
+    interactor.Initialize()
+    view.Render()
+    view.EnableInteraction()
+    view.Render()
+    vtk_lead = view.GetLeadActor(0).GetLead()
+    axial = view.GetRenderer(0)
+    start = display(axial, vtk_lead.GetTarget())
+    drag(interactor, start, (start[0] + 25, start[1] + 15))
+    target = np.array(vtk_lead.GetTarget())
+    assert target[2] == pytest.approx(0.0, abs=1e-9), "kept on the axial plane"
+    assert target[0] > 14.0 and target[1] > -1.0, f"moved right and anterior: {target}"
+    # The 3D scene's widget follows the lead.
+    scene_handle = view.GetLeadWidget(0, 3).GetLeadRepresentation().GetPoint1WorldPosition()
+    assert np.asarray(scene_handle) == pytest.approx(target)
+    # The toggle button in the 3D scene hides the lead everywhere.
+    centre = [0.0, 0.0]
+    view.GetToggleButtons().GetButtonCenter(0, centre)
+    click(interactor, *centre)
+    assert not view.GetLeadActor(0).GetVisibility()
+    for viewport in (0, 1):
+        overlay = view.GetSliceOverlay(0, viewport)
+        assert not overlay.GetSlabActor().GetVisibility()
+        assert not overlay.GetOutlineActor().GetVisibility()
+    click(interactor, *centre)
+    assert view.GetLeadActor(0).GetVisibility()
+    assert view.GetSliceOverlay(0, 1).GetOutlineActor().GetVisibility()
