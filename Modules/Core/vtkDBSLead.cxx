@@ -56,14 +56,17 @@ Frame MakeFrame(const double target[3], const double entry[3], double rotationDe
 } // namespace
 
 //------------------------------------------------------------------------------
-vtkDBSLead::vtkDBSLead()
-{
-  this->SetName("lead");
-}
+vtkDBSLead::vtkDBSLead() = default;
+vtkDBSLead::~vtkDBSLead() = default;
 
-vtkDBSLead::~vtkDBSLead()
+void vtkDBSLead::SetName(const char* name)
 {
-  this->SetName(nullptr);
+  const std::string value = name ? name : "";
+  if (value != this->Name)
+  {
+    this->Name = value;
+    this->Modified();
+  }
 }
 
 //------------------------------------------------------------------------------
@@ -87,7 +90,7 @@ bool vtkDBSLead::SetModelName(const std::string& name)
   model->AddObserver(vtkCommand::ErrorEvent, silence);
   if (!model->Load(name))
   {
-    vtkErrorMacro("lead '" << (this->Name ? this->Name : "") << "': " << model->GetErrorMessage());
+    vtkErrorMacro("lead '" << this->Name << "': " << model->GetErrorMessage());
     return false;
   }
   this->SetModel(model);
@@ -101,7 +104,7 @@ int vtkDBSLead::GetNumberOfContacts() const
 
 bool vtkDBSLead::SetContact(int k, int state, double amplitude, int unit)
 {
-  const char* name = this->Name ? this->Name : "";
+  const char* name = this->Name.c_str();
   if (k < 0 || k >= this->GetNumberOfContacts())
   {
     vtkErrorMacro("lead '" << name << "': contact index " << k << " is out of range [0, "
@@ -184,7 +187,7 @@ bool vtkDBSLead::Validate()
   if (!this->ValidationMessage.empty())
   {
     this->ValidationMessage =
-      "lead '" + std::string(this->Name ? this->Name : "") + "': " + this->ValidationMessage;
+      "lead '" + this->Name + "': " + this->ValidationMessage;
     vtkErrorMacro(<< this->ValidationMessage);
     return false;
   }
@@ -249,7 +252,7 @@ void vtkDBSLead::LeadToWorld(const double lead[3], double point[3]) const
 void vtkDBSLead::PrintSelf(ostream& os, vtkIndent indent)
 {
   this->Superclass::PrintSelf(os, indent);
-  os << indent << "Name: " << (this->Name ? this->Name : "(none)") << "\n";
+  os << indent << "Name: " << this->Name << "\n";
   os << indent << "Model: " << (this->Model ? this->Model->GetName() : "(none)") << "\n";
   os << indent << "Target: (" << this->Target[0] << ", " << this->Target[1] << ", "
      << this->Target[2] << ") mm\n";

@@ -64,9 +64,9 @@ public:
   };
 
   ///@{
-  /// The lead's name (used in every message about it).
-  vtkSetStringMacro(Name);
-  vtkGetStringMacro(Name);
+  /// The lead's name (used in every message about it; nullptr is stored as "").
+  void SetName(const char* name);
+  const char* GetName() const { return this->Name.c_str(); }
   ///@}
 
   ///@{
@@ -145,7 +145,7 @@ private:
     int Unit = Volt;
   };
 
-  char* Name = nullptr;
+  std::string Name = "lead";
   vtkSmartPointer<vtkDBSElectrodeModel> Model;
   double Target[3] = { 0.0, 0.0, 0.0 };
   double Entry[3] = { 0.0, 0.0, 1.0 };
