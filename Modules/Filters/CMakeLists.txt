@@ -2,6 +2,7 @@ set(classes
   vtkDBSAnisotropicDiffusion
   vtkDBSHeadPhantomSource
   vtkDBSHistogramEqualization
+  vtkDBSLeadVoxelizer
   vtkDBSPowerLawContrast)
 
 vtk_module_add_module(DBS::Filters

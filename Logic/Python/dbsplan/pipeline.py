@@ -63,6 +63,8 @@ OUTPUT_STAGES = {
     "labels": "write_labels",
     "snapshot": "snapshot",
     "registration_check": "registration_check",
+    "quadview": "quadview",
+    "lead_labels": "write_lead_labels",
 }
 
 
@@ -125,6 +127,7 @@ class Plan:
             Stage("preprocess_mri", "preprocess MRI", ["mri"], lambda: self._preprocess("mri")),
             Stage("write_mri", "write MRI", [mri], lambda: self._write(mri, "mri")),
             Stage("snapshot", "render snapshot", [mri], self._snapshot),
+            Stage("quadview", "render quad view", [mri], self._quadview),
         ]
         if c.has_ct:
             stages += [
@@ -142,6 +145,9 @@ class Plan:
                 Stage("labels", f"{source} reference labels", [], self._labels),
                 Stage("write_labels", "write labels", ["labels"],
                       lambda: self._write("labels", "labels")),
+                Stage("lead_labels", "voxelize the leads", ["labels"], self._lead_labels),
+                Stage("write_lead_labels", "write lead labels", ["lead_labels"],
+                      lambda: self._write("lead_labels", "lead_labels")),
             ]
         return stages
 
@@ -266,6 +272,43 @@ class Plan:
         return resample_onto(self._image("ct"), self.summary.ct_to_mri, self._image("mri"),
                              background=-1000.0, progress=self.progress)
 
+    def _lead_labels(self) -> vtkImageData:
+        """vtkDBSLeadVoxelizer over the brain mask: the phantom's brain labels
+        (grey and white matter, ventricles, STN), else every non-zero
+        reference label."""
+        from vtkmodules.util.numpy_support import numpy_to_vtk
+        from . import leads
+        from .vtkDBSFilters import vtkDBSLeadVoxelizer
+        labels = self.values["labels"]
+        values = imageio.scalars(labels)
+        if self.phantom:
+            brain = (values >= vtkDBSHeadPhantomSource.GreyMatter) & \
+                    (values <= vtkDBSHeadPhantomSource.RightSTN)
+        else:
+            brain = values != 0
+        mask = vtkImageData()
+        mask.CopyStructure(labels)
+        mask.SetDirectionMatrix(labels.GetDirectionMatrix())
+        array = numpy_to_vtk(brain.astype(np.uint8).ravel(), deep=True)
+        array.SetName("brain")
+        mask.GetPointData().SetScalars(array)
+        voxelizer = vtkDBSLeadVoxelizer()
+        catcher = imageio._ErrorCatcher(voxelizer)
+        voxelizer.SetInputData(mask)
+        for lead in self.case.leads:
+            try:
+                voxelizer.AddLead(leads.vtk_lead(lead))
+            except leads.LeadError as error:
+                raise PipelineError(str(error)) from None
+        self.progress.watch(voxelizer)
+        voxelizer.Update()
+        if catcher.messages:
+            raise PipelineError(imageio._last_line(catcher.messages))
+        self.summary.notes += [f"lead_labels: {imageio._last_line([w])}" for w in catcher.warnings]
+        out = vtkImageData()
+        out.ShallowCopy(voxelizer.GetLabelOutput())
+        return out
+
     # -- outputs -----------------------------------------------------------------
 
     def _write(self, value: str, output: str) -> Path:
@@ -289,6 +332,22 @@ class Plan:
         render.snapshot(self._image("mri"), self.case.leads, self._focus(),
                         self.case.snapshot_size, path)
         self.summary.outputs["snapshot"] = path
+        return path
+
+    def _quadview(self) -> Path:
+        from . import leadviews
+        path = self.outdir / "quadview.png"
+        focus = self._focus()
+        if self.case.leads:
+            # 4 mm up the first lead from its tip: the slices cross its contacts.
+            lead = self.case.leads[0]
+            axis = np.subtract(lead.entry, lead.target)
+            focus = focus + 4.0 * axis / np.linalg.norm(axis)
+        view = leadviews.quad_view(self._image("mri"), self.case.leads, focus,
+                                   self.case.snapshot_size)
+        if not view.WritePNG(str(path)):
+            raise PipelineError(f"cannot write '{path}'")
+        self.summary.outputs["quadview"] = path
         return path
 
     def _registration_check(self) -> Path:
