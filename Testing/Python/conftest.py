@@ -4,6 +4,19 @@ import json
 import pytest
 
 
+def phantom_mri(size: int, spacing: float):
+    """The phantom's MRI (only that port is computed) on a size^3 grid."""
+    from dbsplan import imageio
+    from dbsplan.vtkDBSFilters import vtkDBSHeadPhantomSource
+    source = vtkDBSHeadPhantomSource()
+    source.SetDimensions(size, size, size)
+    source.SetSpacing(spacing, spacing, spacing)
+    source.Update()
+    mri = imageio.vtkImageData()
+    mri.DeepCopy(source.GetMRIOutput())
+    return mri
+
+
 def write_case(folder, data, name="case.json"):
     path = folder / name
     path.write_text(json.dumps(data), encoding="utf-8")

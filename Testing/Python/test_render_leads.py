@@ -6,11 +6,12 @@ import textwrap
 
 import numpy as np
 import pytest
+
+import conftest
 from vtkmodules.vtkRenderingCore import vtkRenderer
 
-from dbsplan import catalogue, imageio, leadviews, render, testing
+from dbsplan import catalogue, leadviews, render, testing
 from dbsplan.case import Contact, Lead
-from dbsplan.vtkDBSFilters import vtkDBSHeadPhantomSource
 
 THRESHOLD = 10.0
 MODELS = catalogue.model_names()
@@ -56,13 +57,7 @@ def test_catalogue_models_close_up():
 
 
 def phantom_mri():
-    source = vtkDBSHeadPhantomSource()
-    source.SetDimensions(96, 96, 96)
-    source.SetSpacing(2.25, 2.25, 2.25)
-    source.Update()
-    mri = imageio.vtkImageData()
-    mri.DeepCopy(source.GetMRIOutput())
-    return mri
+    return conftest.phantom_mri(96, 2.25)
 
 
 LEAD = Lead(name="right", model="Medtronic 3389", target=[12.0, -3.0, -4.0], entry=[35.0, 25.0, 62.0],

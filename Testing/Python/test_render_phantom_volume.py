@@ -2,11 +2,11 @@
 with one lead, offscreen at 300 x 300. Proves the harness before the project's
 own mapper exists."""
 import pytest
-from vtkmodules.vtkRenderingCore import vtkRenderer
 
-from dbsplan import imageio, render, testing
+import conftest
+
+from dbsplan import render, testing
 from dbsplan.case import Contact, Lead
-from dbsplan.vtkDBSFilters import vtkDBSHeadPhantomSource
 
 # vtkTesting's mean per-pixel error; llvmpipe is deterministic on one machine,
 # the margin absorbs rounding between Mesa builds.
@@ -14,13 +14,7 @@ THRESHOLD = 10.0
 
 
 def phantom_mri():
-    source = vtkDBSHeadPhantomSource()
-    source.SetDimensions(64, 64, 64)
-    source.SetSpacing(3.4, 3.4, 3.4)
-    source.Update()
-    mri = imageio.vtkImageData()
-    mri.DeepCopy(source.GetMRIOutput())
-    return mri
+    return conftest.phantom_mri(64, 3.4)
 
 
 LEAD = Lead(name="right", model="Medtronic 3389", target=[12.0, -3.0, -4.0], entry=[35.0, 25.0, 62.0],

@@ -3,9 +3,10 @@ sagittal slices through the right target with slab-clipped leads, the MRI in
 3D and the 3D scene with the leads), and the links between the views."""
 import pytest
 
-from dbsplan import imageio, leadviews, render, testing
+import conftest
+
+from dbsplan import leadviews, render, testing
 from dbsplan.case import Contact, Lead
-from dbsplan.vtkDBSFilters import vtkDBSHeadPhantomSource
 
 THRESHOLD = 10.0
 
@@ -19,13 +20,7 @@ LEADS = [
 
 
 def phantom_mri():
-    source = vtkDBSHeadPhantomSource()
-    source.SetDimensions(96, 96, 96)
-    source.SetSpacing(2.25, 2.25, 2.25)
-    source.Update()
-    mri = imageio.vtkImageData()
-    mri.DeepCopy(source.GetMRIOutput())
-    return mri
+    return conftest.phantom_mri(96, 2.25)
 
 
 @pytest.fixture(scope="module")

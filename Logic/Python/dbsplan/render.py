@@ -134,13 +134,19 @@ def scene(mri: vtkImageData, leads, focus, size: Sequence[int],
     return window
 
 
-def capture(window: vtkRenderWindow) -> vtkImageData:
+def grabber(window: vtkRenderWindow) -> vtkWindowToImageFilter:
+    """Renders `window` and reads its back buffer (RGB) into a filter."""
     window.Render()
     grab = vtkWindowToImageFilter()
     grab.SetInput(window)
     grab.SetInputBufferTypeToRGB()
     grab.ReadFrontBufferOff()
     grab.Update()
+    return grab
+
+
+def capture(window: vtkRenderWindow) -> vtkImageData:
+    grab = grabber(window)
     image = vtkImageData()
     image.DeepCopy(grab.GetOutput())
     return image

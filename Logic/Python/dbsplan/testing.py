@@ -14,9 +14,10 @@ import os
 import shutil
 from pathlib import Path
 
-from vtkmodules.vtkRenderingCore import vtkWindowToImageFilter
-from vtkmodules.vtkTestingRendering import vtkTesting
 from vtkmodules.vtkIOImage import vtkPNGWriter
+from vtkmodules.vtkTestingRendering import vtkTesting
+
+from . import render
 
 
 def baseline_dir() -> Path:
@@ -32,21 +33,11 @@ def temporary_dir() -> Path:
     return path
 
 
-def _grab(window):
-    window.Render()
-    grab = vtkWindowToImageFilter()
-    grab.SetInput(window)
-    grab.SetInputBufferTypeToRGB()
-    grab.ReadFrontBufferOff()
-    grab.Update()
-    return grab
-
-
 def compare_with_baseline(window, name: str, threshold: float) -> float:
     """Renders `window`, compares it with the baseline `name`; returns the error."""
     baseline = baseline_dir() / f"{name}.png"
     temporary = temporary_dir()
-    grab = _grab(window)
+    grab = render.grabber(window)
     if not baseline.is_file():
         rendered = temporary / f"{name}.png"
         writer = vtkPNGWriter()
