@@ -110,22 +110,53 @@ struct Settings
   double Threshold;
 };
 
+// What the equalization decides for a voxel, before it is stored in the
+// output type: a level 0 .. G-1, or PassThrough (the voxel keeps its input
+// value: constant or empty groups, NaN). Working in codes keeps the heavy
+// kernels templated on the input type only; the typed store is one loop.
+using Code = std::uint16_t;
+constexpr Code PassThrough = 0xFFFF; // hence G <= 65535
+
+// Where EqualizeGroup puts its decisions: codes (any output type, stored
+// afterwards by StoreCodes), or straight into an output of the input's type
+// (the common 8/16-bit case, which then needs no second pass).
+struct CodeSink
+{
+  using Value = Code;
+  Code* Target;
+  template <class In>
+  void Pass(vtkIdType v, In) const { this->Target[v] = PassThrough; }
+  Value Level(double level) const { return static_cast<Code>(level); }
+  void Put(vtkIdType v, Value value) const { this->Target[v] = value; }
+};
+
+template <class In>
+struct DirectSink
+{
+  using Value = In;
+  In* Target;
+  void Pass(vtkIdType v, In x) const { this->Target[v] = x; }
+  Value Level(double level) const { return Store<In>(level); }
+  void Put(vtkIdType v, Value value) const { this->Target[v] = value; }
+};
+
+template <class Value>
 struct Scratch
 {
   std::vector<std::int64_t> Histogram;
+  std::vector<Value> Table;
 };
 
-// Histogram, cumulative transform and application for one group.
-template <class In, class Out>
-void EqualizeGroup(const In* in, Out* out, const Groups& groups, int group, const Settings& s,
-  Scratch& scratch, std::vector<Out>& table)
+// Histogram, cumulative transform and result for one group.
+template <class In, class Sink>
+void EqualizeGroup(const In* in, const Sink& sink, const Groups& groups, int group,
+  const Settings& s, Scratch<typename Sink::Value>& scratch)
 {
   std::vector<std::int64_t>& histogram = scratch.Histogram;
   histogram.assign(s.Bin.Bins, 0);
   std::int64_t counted = 0;
   // Integer data with one bin per value and every voxel counted (the common
-  // 8/16-bit case): index the histogram and, below, the output table by the
-  // value itself.
+  // 8/16-bit case): index the histogram and, below, the table by the value.
   constexpr bool integerInput = std::is_integral<In>::value;
   const bool direct = integerInput && s.Bin.PerValue && !s.Mask && !s.UseThreshold;
   const long long low = static_cast<long long>(s.Bin.Low);
@@ -158,58 +189,59 @@ void EqualizeGroup(const In* in, Out* out, const Groups& groups, int group, cons
   if (occupied <= 1)
   {
     // Nothing to spread: a constant (or empty) group passes through.
-    groups.ForEach(group, [&](vtkIdType v) { out[v] = Store<Out>(static_cast<double>(in[v])); });
+    groups.ForEach(group, [&](vtkIdType v) { sink.Pass(v, in[v]); });
     return;
   }
+  auto& table = scratch.Table;
   table.resize(histogram.size());
   std::int64_t cumulative = 0;
   const double factor = (s.Levels - 1.0) / static_cast<double>(counted);
   for (std::size_t p = 0; p < histogram.size(); ++p)
   {
     cumulative += histogram[p];
-    table[p] = Store<Out>(std::round(factor * static_cast<double>(cumulative)));
+    table[p] = sink.Level(std::round(factor * static_cast<double>(cumulative)));
   }
   if (direct)
   {
-    groups.ForEach(group, [&](vtkIdType v) { out[v] = table[static_cast<long long>(in[v]) - low]; });
+    groups.ForEach(group, [&](vtkIdType v) { sink.Put(v, table[static_cast<long long>(in[v]) - low]); });
     return;
   }
   groups.ForEach(group, [&](vtkIdType v) {
     const In x = in[v];
-    out[v] = (!integerInput && std::isnan(static_cast<double>(x))) ? Store<Out>(static_cast<double>(x))
-                                                                   : table[s.Bin(x)];
+    if (!integerInput && std::isnan(static_cast<double>(x)))
+    {
+      sink.Pass(v, x);
+    }
+    else
+    {
+      sink.Put(v, table[s.Bin(x)]);
+    }
   });
 }
 
-template <class In, class Out>
-struct GroupScratch
+template <class In, class Sink>
+void Equalize(const In* in, const Sink& sink, const Groups& groups, const Settings& s)
 {
-  Scratch Counts;
-  std::vector<Out> Table;
-};
-
-template <class In, class Out>
-void Equalize(const In* in, Out* out, const Groups& groups, const Settings& s)
-{
+  using LocalScratch = Scratch<typename Sink::Value>;
   if (groups.Axis < 0)
   {
-    GroupScratch<In, Out> scratch;
-    EqualizeGroup(in, out, groups, 0, s, scratch.Counts, scratch.Table);
+    LocalScratch scratch;
+    EqualizeGroup(in, sink, groups, 0, s, scratch);
     return;
   }
-  vtkSMPThreadLocal<GroupScratch<In, Out>> scratch;
+  vtkSMPThreadLocal<LocalScratch> scratch;
   vtkSMPTools::For(0, groups.Count(), [&](vtkIdType begin, vtkIdType end) {
-    GroupScratch<In, Out>& local = scratch.Local();
+    LocalScratch& local = scratch.Local();
     for (vtkIdType g = begin; g < end; ++g)
     {
-      EqualizeGroup(in, out, groups, static_cast<int>(g), s, local.Counts, local.Table);
+      EqualizeGroup(in, sink, groups, static_cast<int>(g), s, local);
     }
   });
 }
 
 // CLAHE through OpenCV, slice by slice.
-template <class In, class Out>
-void EqualizeCLAHE(const In* in, Out* out, const Groups& groups, double low, double high,
+template <class In>
+void EqualizeCLAHE(const In* in, Code* code, const Groups& groups, double low, double high,
   bool eightBit, double levels, double clipLimit, int tiles)
 {
   const int axis = groups.Axis;
@@ -237,9 +269,22 @@ void EqualizeCLAHE(const In* in, Out* out, const Groups& groups, double low, dou
     groups.ForEach(g, [&](vtkIdType v) {
       const double level = eightBit ? result.ptr<std::uint8_t>()[q] : result.ptr<std::uint16_t>()[q];
       ++q;
-      out[v] = Store<Out>(std::round(level / maximum * (levels - 1.0)));
+      code[v] = static_cast<Code>(std::round(level / maximum * (levels - 1.0)));
     });
   }
+}
+
+// The output: levels, or the input value where the code says so.
+template <class In, class Out>
+void StoreCodes(const In* in, const Code* code, Out* out, vtkIdType n)
+{
+  vtkSMPTools::For(0, n, [&](vtkIdType begin, vtkIdType end) {
+    for (vtkIdType v = begin; v < end; ++v)
+    {
+      out[v] = code[v] == PassThrough ? Store<Out>(static_cast<double>(in[v]))
+                                      : Store<Out>(static_cast<double>(code[v]));
+    }
+  });
 }
 
 template <class Out>
@@ -357,9 +402,13 @@ int vtkDBSHistogramEqualization::RequestData(
     return 0;
   }
   const int outType = this->ChooseOutputType(inScalars->GetDataType());
-  if (!TypeHolds(outType, 0.0))
+  if (outType != inScalars->GetDataType() && outType != VTK_UNSIGNED_CHAR &&
+    outType != VTK_UNSIGNED_SHORT && outType != VTK_UNSIGNED_INT && outType != VTK_FLOAT &&
+    outType != VTK_DOUBLE)
   {
-    vtkErrorMacro("OutputScalarType " << this->OutputScalarType << " is not a VTK scalar type.");
+    vtkErrorMacro("OutputScalarType " << this->OutputScalarType
+                                      << " is not supported: use the input's type, VTK_UNSIGNED_CHAR, "
+                                         "VTK_UNSIGNED_SHORT, VTK_UNSIGNED_INT, VTK_FLOAT or VTK_DOUBLE.");
     return 0;
   }
   int extent[6];
@@ -430,15 +479,35 @@ int vtkDBSHistogramEqualization::RequestData(
   const int tiles = this->TileGridSize;
   const double levels = this->NumberOfLevels;
 
+  // Output types are limited to the input's own and a few level types.
+  // Equalizing into the input's type writes the output directly; every
+  // other case goes through codes and one typed store.
+  std::vector<Code> codes;
   auto run = [&](const auto* in) {
+    using In = std::remove_const_t<std::remove_pointer_t<decltype(in)>>;
+    void* target = outScalars->GetVoidPointer(0);
+    if (mode != CLAHE && outType == inScalars->GetDataType())
+    {
+      Equalize(in, DirectSink<In>{ static_cast<In*>(target) }, groups, settings);
+      return;
+    }
+    codes.resize(static_cast<std::size_t>(n));
+    if (mode == CLAHE)
+    {
+      EqualizeCLAHE(in, codes.data(), groups, low, high, eightBit, levels, clip, tiles);
+    }
+    else
+    {
+      Equalize(in, CodeSink{ codes.data() }, groups, settings);
+    }
     switch (outType)
     {
-      vtkTemplateMacro(if (mode == CLAHE) {
-        EqualizeCLAHE(in, static_cast<VTK_TT*>(outScalars->GetVoidPointer(0)), groups, low, high,
-          eightBit, levels, clip, tiles);
-      } else {
-        Equalize(in, static_cast<VTK_TT*>(outScalars->GetVoidPointer(0)), groups, settings);
-      });
+      case VTK_UNSIGNED_CHAR: StoreCodes(in, codes.data(), static_cast<unsigned char*>(target), n); break;
+      case VTK_UNSIGNED_SHORT: StoreCodes(in, codes.data(), static_cast<unsigned short*>(target), n); break;
+      case VTK_UNSIGNED_INT: StoreCodes(in, codes.data(), static_cast<unsigned int*>(target), n); break;
+      case VTK_FLOAT: StoreCodes(in, codes.data(), static_cast<float*>(target), n); break;
+      case VTK_DOUBLE: StoreCodes(in, codes.data(), static_cast<double*>(target), n); break;
+      default: StoreCodes(in, codes.data(), static_cast<In*>(target), n); break; // the input's type
     }
   };
   switch (inScalars->GetDataType())

@@ -76,8 +76,8 @@ public:
   ///@}
 
   ///@{
-  /// G, the number of output levels, [2, 65536]. Default 256.
-  vtkSetClampMacro(NumberOfLevels, int, 2, 65536);
+  /// G, the number of output levels, [2, 65535]. Default 256.
+  vtkSetClampMacro(NumberOfLevels, int, 2, 65535);
   vtkGetMacro(NumberOfLevels, int);
   ///@}
 
@@ -109,7 +109,8 @@ public:
   ///@}
 
   ///@{
-  /// Output scalar type; -1 (default) chooses as the class doc says.
+  /// Output scalar type: -1 (default) chooses as the class doc says; else the
+  /// input's type, VTK_UNSIGNED_CHAR, _SHORT, _INT, VTK_FLOAT or VTK_DOUBLE.
   vtkSetMacro(OutputScalarType, int);
   vtkGetMacro(OutputScalarType, int);
   ///@}

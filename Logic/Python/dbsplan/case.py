@@ -277,7 +277,7 @@ PREPROCESSING_FILTERS = {
     "histogram_equalization": {
         "mode": (lambda v, k: _string(v, k, ("per_slice", "volume", "clahe")), "per_slice"),
         "slice_axis": (lambda v, k: _number(v, k, 0, 2, integer=True), 2),
-        "levels": (lambda v, k: _number(v, k, 2, 65536, integer=True), 256),
+        "levels": (lambda v, k: _number(v, k, 2, 65535, integer=True), 256),
         "bins": (lambda v, k: _number(v, k, 0, 1048576, integer=True), 0),
         "background_threshold": (lambda v, k: _number(v, k), None),
         "clip_limit": (lambda v, k: _number(v, k, 0.01, 1000.0), 2.0),
