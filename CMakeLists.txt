@@ -19,7 +19,7 @@ find_package(Python3 3.9 REQUIRED COMPONENTS Interpreter Development.Module)
 
 find_package(VTK 9.1 REQUIRED COMPONENTS
   CommonCore CommonDataModel CommonExecutionModel CommonMath CommonTransforms
-  CommonSystem ImagingCore IOImage IOXML RenderingCore RenderingOpenGL2
+  CommonSystem ImagingCore ImagingMorphological IOImage IOXML RenderingCore RenderingOpenGL2
   RenderingVolume RenderingVolumeOpenGL2 FiltersSources FiltersCore
   FiltersGeneral InteractionStyle TestingRendering WrappingPythonCore)
 find_package(CGAL 5.5 REQUIRED)
