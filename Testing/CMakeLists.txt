@@ -6,7 +6,8 @@ file(MAKE_DIRECTORY "${dbs_test_temp}")
 # --- C++ tests -------------------------------------------------------------
 set(dbs_cxx_tests
   TestHeadPhantomSource
-  TestImageIO)
+  TestImageIO
+  TestSkullStrip)
 foreach (test IN LISTS dbs_cxx_tests)
   add_executable(${test} Cxx/${test}.cxx)
   target_link_libraries(${test} PRIVATE DBS::Filters DBS::Logic

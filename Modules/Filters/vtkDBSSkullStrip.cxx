@@ -517,6 +517,7 @@ vtkDBSSkullStrip::vtkDBSSkullStrip()
   , LowSigmas(0.0)
   , HighSigmas(3.0)
   , MinimumBrainVolume(100.0)
+  , MaximumBrainVolume(2500.0)
   , MaximumLabelValues(64)
   , KeepSteps(false)
   , LowThreshold(0.0)
@@ -881,6 +882,16 @@ int vtkDBSSkullStrip::RequestData(
                              << this->MinimumBrainVolume << " ml; " << used.str() << hint << ".");
     return 0;
   }
+  if (this->BrainVolume > this->MaximumBrainVolume)
+  {
+    vtkErrorMacro("Step 7 (" << StepNames[FinalFillStep] << "): the region found is "
+                             << this->BrainVolume << " ml, more than MaximumBrainVolume "
+                             << this->MaximumBrainVolume
+                             << " ml: the erosions did not separate brain from scalp; "
+                             << used.str() << "; try larger erosion sizes, or check the input"
+                             << ".");
+    return 0;
+  }
 
   // --- step 8: outputs ----------------------------------------------------------
   vtkInformation* maskInfo = outputVector->GetInformationObject(MaskPort);
@@ -925,6 +936,7 @@ void vtkDBSSkullStrip::PrintSelf(ostream& os, vtkIndent indent)
   os << indent << "LowSigmas: " << this->LowSigmas << "\n";
   os << indent << "HighSigmas: " << this->HighSigmas << "\n";
   os << indent << "MinimumBrainVolume: " << this->MinimumBrainVolume << " ml\n";
+  os << indent << "MaximumBrainVolume: " << this->MaximumBrainVolume << " ml\n";
   os << indent << "MaximumLabelValues: " << this->MaximumLabelValues << "\n";
   os << indent << "KeepSteps: " << (this->KeepSteps ? "On" : "Off") << "\n";
   os << indent << "LowThreshold: " << this->LowThreshold << "\n";

@@ -52,7 +52,7 @@
  * constant image, a label image (an integer image with at most
  * MaximumLabelValues distinct values), a CT (more than 5 % of voxels below
  * -200, i.e. air in Hounsfield units), and a step that leaves no voxel or a
- * brain smaller than MinimumBrainVolume. Each message names the step, the
+ * brain smaller than MinimumBrainVolume or larger than MaximumBrainVolume. Each message names the step, the
  * thresholds and the statistics it used, and what to try.
  *
  * @warning The method relies on T1 contrast (dark skull and CSF around a
@@ -166,9 +166,14 @@ public:
   ///@}
 
   ///@{
-  /// A result smaller than this (ml, [0, 1e5]) is an error, not a brain. Default 100 ml.
-  vtkSetClampMacro(MinimumBrainVolume, double, 0.0, 1e5);
+  /// A result smaller than MinimumBrainVolume or larger than
+  /// MaximumBrainVolume (ml, each [0, 1e6]) is an error, not a brain: too
+  /// little survived, or the skull did not separate brain and scalp.
+  /// Defaults 100 ml and 2500 ml (adult brains are about 1000-1800 ml).
+  vtkSetClampMacro(MinimumBrainVolume, double, 0.0, 1e6);
   vtkGetMacro(MinimumBrainVolume, double);
+  vtkSetClampMacro(MaximumBrainVolume, double, 0.0, 1e6);
+  vtkGetMacro(MaximumBrainVolume, double);
   ///@}
 
   ///@{
@@ -235,6 +240,7 @@ protected:
   double LowSigmas;
   double HighSigmas;
   double MinimumBrainVolume;
+  double MaximumBrainVolume;
   int MaximumLabelValues;
   bool KeepSteps;
 

@@ -22,6 +22,8 @@ OUTPUTS = {
     "ct": "the CT in its own frame as an image file",
     "ct_in_mri": "the CT resampled onto the MRI grid through ct_to_mri",
     "labels": "the reference label map (phantom ground truth or inputs.reference_labels)",
+    "brain_mask": "brain_mask.<format>: skull-stripped brain mask of the MRI (0/1)",
+    "brain": "brain.<format>: the MRI with zeros outside the brain mask",
     "snapshot": "snapshot.png: volume rendering of the MRI with the leads",
     "registration_check": "registration_check.png: MRI with the CT bone overlaid, three planes through the first target",
 }

@@ -1,4 +1,4 @@
-"""The command line of DBSPlan (`./dbsplan run|validate|info`).
+"""The command line of DBSPlan (`./dbsplan run|validate|info|strip`).
 
 The launcher script handles set-up, building and tests; everything that
 works on plans and images lives here so it can be used from Python too.
@@ -70,6 +70,40 @@ def _info(args) -> int:
     return status
 
 
+def _strip(args) -> int:
+    from . import imageio
+    from .skullstrip import SkullStripError, strip
+    for path in [args.output] + ([args.masked] if args.masked else []):
+        if not str(path).lower().endswith((".nii", ".nii.gz", ".vti")):
+            print(f"dbsplan: error: '{path}': output must end in .nii, .nii.gz or .vti", file=sys.stderr)
+            return 2
+    try:
+        image = imageio.read_image(args.image)
+    except imageio.ImageIOError as error:
+        print(f"dbsplan: error: {error}", file=sys.stderr)
+        return 2
+    statistics = None
+    if args.statistics:
+        statistics = dict(zip(("ventricle_mean", "ventricle_sigma", "white_mean", "white_sigma"),
+                              args.statistics))
+    try:
+        result = strip(image, statistics=statistics)
+        imageio.write_image(result.mask, args.output)
+        if args.masked:
+            imageio.write_image(result.brain, args.masked)
+    except (SkullStripError, imageio.ImageIOError) as error:
+        print(f"dbsplan: error: {args.image}: {error}", file=sys.stderr)
+        return 1
+    if not args.quiet:
+        s = result.statistics
+        print(f"dbsplan: brain {result.volume_ml:.0f} ml; thresholds [{result.low_threshold:.4g}, "
+              f"{result.high_threshold:.4g}] (ventricles {s['ventricle_mean']:.4g} +- "
+              f"{s['ventricle_sigma']:.3g}, white matter {s['white_mean']:.4g} +- "
+              f"{s['white_sigma']:.3g}); {sum(result.step_seconds.values()):.2f} s")
+        print(f"  mask: {args.output}" + (f"\n  brain: {args.masked}" if args.masked else ""))
+    return 0
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(prog="dbsplan", description="Deep brain stimulation planning on VTK.")
     sub = parser.add_subparsers(dest="command", required=True)
@@ -91,6 +125,21 @@ def main(argv=None) -> int:
                           description="Print voxels, spacing, range and voxel-to-world matrix.")
     info.add_argument("images", metavar="IMAGE", nargs="+")
     info.set_defaults(func=_info)
+
+    strip = sub.add_parser("strip", help="skull-strip a T1 MRI into a brain mask",
+                           description="Brain mask of a T1 MRI by morphology (vtkDBSSkullStrip, "
+                                       "Documentation/SkullStrip.md); world geometry is kept. "
+                                       "Exit code 1 when no brain is found (the message names "
+                                       "the step and the thresholds).")
+    strip.add_argument("image", metavar="IN", help="T1 MRI (.nii, .nii.gz, .nrrd, .nhdr, .vti)")
+    strip.add_argument("-o", "--output", metavar="MASK", required=True,
+                       help="brain mask, 0/1 unsigned char (.nii, .nii.gz or .vti)")
+    strip.add_argument("--masked", metavar="OUT", help="also write the MRI with zeros outside the brain")
+    strip.add_argument("--statistics", metavar=("VMEAN", "VSIGMA", "WMEAN", "WSIGMA"), nargs=4,
+                       type=float, help="give the ventricle and white-matter mean and sigma "
+                                        "instead of estimating them from the histogram")
+    strip.add_argument("-q", "--quiet", action="store_true", help="print nothing on success")
+    strip.set_defaults(func=_strip)
 
     args = parser.parse_args(argv)
     return args.func(args)

@@ -60,6 +60,8 @@ OUTPUT_STAGES = {
     "ct": "write_ct",
     "ct_in_mri": "write_ct_in_mri",
     "labels": "write_labels",
+    "brain_mask": "write_brain_mask",
+    "brain": "write_brain",
     "snapshot": "snapshot",
     "registration_check": "registration_check",
 }
@@ -119,6 +121,11 @@ class Plan:
             Stage("mri", f"{source} MRI", [], self._mri),
             Stage("write_mri", "write MRI", ["mri"], lambda: self._write("mri", "mri")),
             Stage("snapshot", "render snapshot", ["mri"], self._snapshot),
+            Stage("skull_strip", "skull-strip the MRI", ["mri"], self._skull_strip),
+            Stage("write_brain_mask", "write brain mask", ["skull_strip"],
+                  lambda: self._write_strip("mask", "brain_mask")),
+            Stage("write_brain", "write brain", ["skull_strip"],
+                  lambda: self._write_strip("brain", "brain")),
         ]
         if c.has_ct:
             stages += [
@@ -246,7 +253,24 @@ class Plan:
         return resample_onto(self.values["ct"], self.summary.ct_to_mri, self.values["mri"],
                              background=-1000.0, progress=self.progress)
 
+    def _skull_strip(self):
+        from .skullstrip import SkullStripError, strip
+        try:
+            result = strip(self.values["mri"], progress=self.progress)
+        except SkullStripError as error:
+            raise PipelineError(str(error)) from None
+        self.summary.notes.append(
+            f"skull strip: brain {result.volume_ml:.0f} ml, thresholds "
+            f"[{result.low_threshold:.4g}, {result.high_threshold:.4g}] estimated from the histogram")
+        return result
+
     # -- outputs -----------------------------------------------------------------
+
+    def _write_strip(self, which: str, output: str) -> Path:
+        path = self.outdir / f"{output}.{self.case.output_format}"
+        imageio.write_image(getattr(self.values["skull_strip"], which), path)
+        self.summary.outputs[output] = path
+        return path
 
     def _write(self, value: str, output: str) -> Path:
         path = self.outdir / f"{output}.{self.case.output_format}"
