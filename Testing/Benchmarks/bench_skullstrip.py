@@ -151,7 +151,8 @@ def make_inputs():
     cases.append({"name": "real T1 (ITK KmeansTest, 128x128x62, 2x2x3 mm)", "key": "real",
                   "file": t1, "truth": reference})
     for key, dims, spacing, noise in (("phantom_1mm", (181, 217, 181), 1.0, 0.03),
-                                      ("phantom_2mm", (96, 96, 96), 2.25, 0.08)):
+                                      ("phantom_2mm", (96, 96, 96), 2.25, 0.08),
+                                      ("phantom_demo", (96, 96, 96), 2.25, 0.03)):
         p = dbsplan.vtkDBSHeadPhantomSource()
         p.SetDimensions(*dims)
         p.SetSpacing(spacing, spacing, spacing)
