@@ -894,12 +894,17 @@ int vtkDBSSkullStrip::RequestData(
   }
 
   // --- step 8: outputs ----------------------------------------------------------
-  vtkInformation* maskInfo = outputVector->GetInformationObject(MaskPort);
-  vtkInformation* brainInfo = outputVector->GetInformationObject(BrainPort);
-  this->AllocateOutputData(maskOut, maskInfo);
-  this->AllocateOutputData(brainOut, brainInfo);
-  maskOut->SetDirectionMatrix(input->GetDirectionMatrix());
-  brainOut->SetDirectionMatrix(input->GetDirectionMatrix());
+  // The whole input grid, whatever extent downstream asked for: the mask is
+  // only meaningful as a whole.
+  for (vtkImageData* out : { maskOut, brainOut })
+  {
+    out->SetExtent(input->GetExtent());
+    out->SetSpacing(input->GetSpacing());
+    out->SetOrigin(input->GetOrigin());
+    out->SetDirectionMatrix(input->GetDirectionMatrix());
+  }
+  maskOut->AllocateScalars(VTK_UNSIGNED_CHAR, 1);
+  brainOut->AllocateScalars(scalars->GetDataType(), 1);
   if (maskOut->GetNumberOfPoints() != n || brainOut->GetNumberOfPoints() != n ||
     brainOut->GetScalarType() != scalars->GetDataType())
   {

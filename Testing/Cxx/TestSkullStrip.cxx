@@ -16,6 +16,7 @@
 #include "vtkUnsignedShortArray.h"
 
 #include <cmath>
+#include <sstream>
 #include <string>
 
 namespace
@@ -107,6 +108,29 @@ void TestPhantomAccuracy()
   }
   DBS_CHECK(wrong == 0, wrong << " voxels of the masked MRI differ from input * mask");
   DBS_CHECK(f->GetStepOutput(1) == nullptr, "steps kept without KeepSteps");
+  std::ostringstream printed;
+  f->Print(printed);
+  DBS_CHECK(printed.str().find("LowThreshold: ") != std::string::npos, "PrintSelf lacks the thresholds");
+
+  // A non-zero extent start (a cropped image): the outputs keep the extent.
+  vtkNew<vtkImageData> shifted;
+  shifted->ShallowCopy(mri);
+  shifted->SetExtent(10, 105, -5, 90, 3, 98);
+  vtkNew<vtkDBSSkullStrip> g;
+  DBS_CHECK(Strip(g, shifted, messages), "shifted extent failed");
+  int extent[6];
+  g->GetMaskOutput()->GetExtent(extent);
+  DBS_CHECK(extent[0] == 10 && extent[2] == -5 && extent[5] == 98, "extent not kept");
+  if (g->GetMaskOutput()->GetNumberOfPoints() == mask->GetNumberOfPoints())
+  {
+    const auto* gm = static_cast<const unsigned char*>(g->GetMaskOutput()->GetScalarPointer());
+    long long differ = 0;
+    for (vtkIdType i = 0; i < mri->GetNumberOfPoints(); ++i)
+    {
+      differ += gm[i] != m[i];
+    }
+    DBS_CHECK(differ == 0, differ << " voxels differ after shifting the extent");
+  }
 }
 
 // Anisotropic grid with a direction matrix: accuracy, geometry, and step 2

@@ -112,3 +112,20 @@ def test_case_outputs_brain_mask_and_brain(tmp_path, small_case):
     assert dice(mask > 0, (labels >= 4) & (labels <= 8)) >= 0.9
     assert summary.outputs["brain"].name == "brain.nii.gz"
     assert any("skull strip" in note for note in summary.notes)
+
+
+def test_cli_given_statistics(tmp_path):
+    # The estimated statistics of the real T1, given by hand, reproduce its mask;
+    # statistics that select nothing fail at step 1 and say they were given.
+    auto = tmp_path / "auto.nii.gz"
+    assert run_cli("strip", T1, "-o", auto, "-q").returncode == 0
+    r = strip(imageio.read_image(T1)).statistics
+    given = tmp_path / "given.nii.gz"
+    result = run_cli("strip", T1, "-o", given, "--statistics", r["ventricle_mean"],
+                     r["ventricle_sigma"], r["white_mean"], r["white_sigma"])
+    assert result.returncode == 0, result.stderr
+    assert np.array_equal(imageio.scalars(imageio.read_image(auto)),
+                          imageio.scalars(imageio.read_image(given)))
+    result = run_cli("strip", T1, "-o", tmp_path / "none.nii.gz", "--statistics", 900, 1, 950, 1)
+    assert result.returncode == 1
+    assert "Step 1 (threshold)" in result.stderr and "(given)" in result.stderr
