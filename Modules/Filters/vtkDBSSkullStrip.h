@@ -6,14 +6,17 @@
  * The method follows the brain segmentation of T. Géraud, I. Bloch and
  * H. Maître, "3D segmentation of brain structures from MR images using
  * morphological approaches" (the steps as the DBSPlan design thesis uses
- * them). With I the input, η and σ the mean and standard deviation of the
+ * them; the equation numbers are those of this header and of
+ * Documentation/SkullStrip.md). With I the input, η and σ the mean and standard deviation of the
  * ventricles (v) and of the white matter (w), and B(s) the cube of edge s mm:
  *
  *  1. T  = { low <= I <= high },  low = η_v - LowSigmas·σ_v,  high = η_w + HighSigmas·σ_w   (1)
  *  2. E1 = T ⊖ B(BridgeErosionSize)          cut narrow brain-skin bridges                (2)
- *  3. F  = slice-wise hole filling of E1 (slices normal to the axis of largest spacing)     (3)
+ *  3. F  = E1 with slice holes up to MaximumSliceHoleArea filled (slices normal to the
+ *          axis of largest spacing; larger holes, such as the skull inside the scalp's
+ *          ring, stay open)                                                            (3)
  *  4. E2 = F ⊖ B(ConnectionErosionSize)      cut the large connections (eyes, ears)        (4)
- *  5. M  = largest 26-connected component of E2 (the marker)                               (5)
+ *  5. M  = largest face-connected component of E2 (the marker)                             (5)
  *  6. R  = largest component of (M ⊕ B(s_r)) ∧ T,  s_r = bridge + connection + margin     (6)
  *     (a conditional dilation: the cube is larger than the erosions, so it gives back
  *     what they took, and the minimum with T keeps the dark skull out)
@@ -24,8 +27,9 @@
  * the real spacing: a cube of edge s has half-width r = floor(s / (2 h)) voxels
  * on an axis of spacing h (the odd voxel count nearest s/h, ties up), so a
  * 2 mm cube is 1 voxel along a 2 mm axis and 3 along a 0.66 mm one. Erosion
- * and dilation are separable (three 1-D passes, each O(1) per voxel with a
- * sliding count); hole filling uses OpenCV's floodFill per slice; components
+ * and dilation are exact and separable (three 1-D passes, each O(1) per
+ * voxel with a sliding count; no stability limit or discretisation error
+ * beyond the voxel rounding of the cube size); hole filling uses OpenCV's floodFill per slice; components
  * come from vtkImageConnectivityFilter.
  *
  * Tissue statistics. With AutomaticStatistics on (the default) η and σ are
@@ -34,9 +38,11 @@
  * the whole histogram; its robust bounding box (1st to 99th percentile of the
  * head voxels' coordinates per axis) gives a central ellipsoid with half the
  * box's half-extents, which lies inside the brain for a head that fills the
- * field of view; a three-class Gaussian mixture (EM on the 256-bin histogram
- * of the ellipsoid's voxels) gives fluid (darkest class: ventricles and CSF),
- * grey matter and white matter (brightest class). Set AutomaticStatistics off
+ * field of view; two-threshold Otsu then EM for a three-Gaussian mixture on
+ * the 256-bin histogram of the ellipsoid's voxels gives fluid (darkest
+ * class: ventricles and CSF) and grey matter; white matter is the smoothed
+ * histogram's peak nearest the brightest class, its sigma the half width at
+ * half maximum of the peak's upper flank over sqrt(2 ln 2). Set AutomaticStatistics off
  * and VentricleMean/Sigma, WhiteMatterMean/Sigma to give them instead. After
  * an update, GetLowThreshold/GetHighThreshold and the Estimated* getters hold
  * what was used.
@@ -52,8 +58,9 @@
  * constant image, a label image (an integer image with at most
  * MaximumLabelValues distinct values), a CT (more than 5 % of voxels below
  * -200, i.e. air in Hounsfield units), and a step that leaves no voxel or a
- * brain smaller than MinimumBrainVolume or larger than MaximumBrainVolume. Each message names the step, the
- * thresholds and the statistics it used, and what to try.
+ * brain smaller than MinimumBrainVolume or larger than MaximumBrainVolume.
+ * Each message names the step, the thresholds and the statistics it used,
+ * and what to try.
  *
  * @warning The method relies on T1 contrast (dark skull and CSF around a
  * brighter brain) and on a dark skull separating brain from scalp somewhere
