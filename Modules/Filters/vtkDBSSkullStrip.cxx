@@ -721,6 +721,21 @@ int vtkDBSSkullStrip::RequestData(
            "VentricleMean/Sigma and WhiteMatterMean/Sigma.");
       return 0;
     }
+    // T1 contrast: white matter is several times brighter than fluid above
+    // the air level (ratio 0.6-0.75 on the phantom and real heads). A CT
+    // stored with an offset (air 0, soft tissue ~1040) has all brain tissue
+    // within a few per cent of that distance.
+    const double contrast = (st.White - st.Ventricle) / std::max(st.White - scan.Min, 1e-300);
+    if (!(contrast >= 0.1))
+    {
+      vtkErrorMacro("Step 1 (threshold): the brain's classes (fluid "
+        << st.Ventricle << ", white matter " << st.White << ") differ by only "
+        << std::round(1000.0 * contrast) / 10.0 << " % of their distance from the background ("
+        << scan.Min << "): no T1 contrast; this looks like a CT (Hounsfield units with an "
+                       "offset) or a non-T1 image; pass the T1 MRI of the case, or give the "
+                       "statistics (AutomaticStatistics off).");
+      return 0;
+    }
   }
   else
   {

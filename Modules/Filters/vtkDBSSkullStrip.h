@@ -57,7 +57,9 @@
  * image, more than one component, non-positive or non-finite spacing, a
  * constant image, a label image (an integer image with at most
  * MaximumLabelValues distinct values), a CT (more than 5 % of voxels below
- * -200, i.e. air in Hounsfield units), and a step that leaves no voxel or a
+ * -200, i.e. air in Hounsfield units; or, stored with an offset, estimated
+ * fluid and white matter within 10 % of their distance from the image
+ * minimum, where T1 heads give 60-75 %), and a step that leaves no voxel or a
  * brain smaller than MinimumBrainVolume or larger than MaximumBrainVolume.
  * Each message names the step, the thresholds and the statistics it used,
  * and what to try.

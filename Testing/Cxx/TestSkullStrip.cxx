@@ -272,6 +272,19 @@ void TestRefusedInputs()
   CheckRefused(labels, "label image", "label image");
   auto ct = Phantom(64, 64, 64, 3.2, 3.2, 3.2, vtkDBSHeadPhantomSource::CTPort);
   CheckRefused(ct, "CT in Hounsfield units", "CT");
+  // A CT stored with an offset (HU + 1024, unsigned): no negative values, but no T1 contrast.
+  {
+    vtkNew<vtkImageData> offset;
+    offset->CopyStructure(ct);
+    vtkNew<vtkUnsignedShortArray> values;
+    values->SetNumberOfValues(ct->GetNumberOfPoints());
+    for (vtkIdType i = 0; i < ct->GetNumberOfPoints(); ++i)
+    {
+      values->SetValue(i, static_cast<unsigned short>(ct->GetPointData()->GetScalars()->GetTuple1(i) + 1024));
+    }
+    offset->GetPointData()->SetScalars(values);
+    CheckRefused(offset, "no T1 contrast", "CT with an offset");
+  }
   // Non-positive spacing.
   auto mri = Phantom(64, 64, 64, 3.2, 3.2, 3.2, vtkDBSHeadPhantomSource::MRIPort);
   vtkNew<vtkImageData> bad;
