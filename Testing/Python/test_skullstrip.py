@@ -129,3 +129,15 @@ def test_cli_given_statistics(tmp_path):
     result = run_cli("strip", T1, "-o", tmp_path / "none.nii.gz", "--statistics", 900, 1, 950, 1)
     assert result.returncode == 1
     assert "Step 1 (threshold)" in result.stderr and "(given)" in result.stderr
+
+
+def test_cli_writes_the_steps(tmp_path):
+    result = run_cli("strip", T1, "-o", tmp_path / "mask.nii.gz", "--steps", tmp_path / "steps", "-q")
+    assert result.returncode == 0, result.stderr
+    names = sorted(p.name for p in (tmp_path / "steps").iterdir())
+    assert names == ["step1_threshold.nii.gz", "step2_bridge_erosion.nii.gz",
+                     "step3_slice_hole_filling.nii.gz", "step4_connection_erosion.nii.gz",
+                     "step5_largest_component.nii.gz", "step6_conditional_dilation.nii.gz",
+                     "step7_hole_filling_in_all_directions.nii.gz"]
+    last = imageio.scalars(imageio.read_image(tmp_path / "steps" / names[-1]))
+    assert np.array_equal(last, imageio.scalars(imageio.read_image(tmp_path / "mask.nii.gz")))

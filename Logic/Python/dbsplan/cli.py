@@ -87,10 +87,16 @@ def _strip(args) -> int:
         statistics = dict(zip(("ventricle_mean", "ventricle_sigma", "white_mean", "white_sigma"),
                               args.statistics))
     try:
-        result = strip(image, statistics=statistics)
+        result = strip(image, statistics=statistics, keep_steps=bool(args.steps))
         imageio.write_image(result.mask, args.output)
         if args.masked:
             imageio.write_image(result.brain, args.masked)
+        if args.steps:
+            from .vtkDBSFilters import vtkDBSSkullStrip
+            Path(args.steps).mkdir(parents=True, exist_ok=True)
+            for number, step in result.steps.items():
+                name = vtkDBSSkullStrip.GetStepName(number).split(" (")[0].replace(" ", "_")
+                imageio.write_image(step, Path(args.steps) / f"step{number}_{name}.nii.gz")
     except (SkullStripError, imageio.ImageIOError) as error:
         print(f"dbsplan: error: {args.image}: {error}", file=sys.stderr)
         return 1
@@ -138,6 +144,8 @@ def main(argv=None) -> int:
     strip.add_argument("--statistics", metavar=("VMEAN", "VSIGMA", "WMEAN", "WSIGMA"), nargs=4,
                        type=float, help="give the ventricle and white-matter mean and sigma "
                                         "instead of estimating them from the histogram")
+    strip.add_argument("--steps", metavar="DIR", help="also write the binary image of each step "
+                                                      "1-7 into DIR (stepN_NAME.nii.gz)")
     strip.add_argument("-q", "--quiet", action="store_true", help="print nothing on success")
     strip.set_defaults(func=_strip)
 
