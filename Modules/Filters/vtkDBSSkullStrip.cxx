@@ -505,9 +505,10 @@ struct vtkDBSSkullStrip::Internals
 
 //------------------------------------------------------------------------------
 vtkDBSSkullStrip::vtkDBSSkullStrip()
-  : BridgeErosionSize(4.0)
-  , ConnectionErosionSize(8.0)
+  : BridgeErosionSize(2.0)
+  , ConnectionErosionSize(6.0)
   , ReconstructionMargin(1.0)
+  , MinimumErosionRadius(1)
   , MaximumSliceHoleArea(1000.0)
   , AutomaticStatistics(true)
   , VentricleMean(0.0)
@@ -773,8 +774,15 @@ int vtkDBSSkullStrip::RequestData(
   int bridge[3], connection[3], reconstruction[3];
   for (int a = 0; a < 3; ++a)
   {
-    bridge[a] = morph::CubeRadius(this->BridgeErosionSize, spacing[a]);
-    connection[a] = morph::CubeRadius(this->ConnectionErosionSize, spacing[a]);
+    // A bridge is at least one voxel thick, so an erosion meant to cut one
+    // must take at least MinimumErosionRadius voxels whatever the spacing.
+    const int least = this->MinimumErosionRadius;
+    bridge[a] = this->BridgeErosionSize > 0
+      ? std::max(least, morph::CubeRadius(this->BridgeErosionSize, spacing[a]))
+      : 0;
+    connection[a] = this->ConnectionErosionSize > 0
+      ? std::max(least, morph::CubeRadius(this->ConnectionErosionSize, spacing[a]))
+      : 0;
     const int margin = std::max(1, morph::CubeRadius(2.0 * this->ReconstructionMargin, spacing[a]));
     reconstruction[a] = bridge[a] + connection[a] + margin;
   }
@@ -947,6 +955,7 @@ void vtkDBSSkullStrip::PrintSelf(ostream& os, vtkIndent indent)
   os << indent << "BridgeErosionSize: " << this->BridgeErosionSize << " mm\n";
   os << indent << "ConnectionErosionSize: " << this->ConnectionErosionSize << " mm\n";
   os << indent << "MaximumSliceHoleArea: " << this->MaximumSliceHoleArea << " mm2\n";
+  os << indent << "MinimumErosionRadius: " << this->MinimumErosionRadius << " voxels\n";
   os << indent << "ReconstructionMargin: " << this->ReconstructionMargin << " mm\n";
   os << indent << "AutomaticStatistics: " << (this->AutomaticStatistics ? "On" : "Off") << "\n";
   os << indent << "VentricleMean: " << this->VentricleMean << "\n";

@@ -114,16 +114,26 @@ public:
   static const char* GetStepName(int step);
 
   ///@{
-  /// Edge of the cube of step 2, in mm, [0, 50]. Default 4 mm (the paper's 2 mm
-  /// erodes nothing on 2 mm voxels; see Documentation/SkullStrip.md).
+  /// Edge of the cube of step 2, in mm, [0, 50]. Default 2 mm (the paper's).
+  /// With MinimumErosionRadius 1 it still erodes one voxel on 2 mm voxels.
   vtkSetClampMacro(BridgeErosionSize, double, 0.0, 50.0);
   vtkGetMacro(BridgeErosionSize, double);
   ///@}
 
   ///@{
-  /// Edge of the cube of step 4, in mm, [0, 50]. Default 8 mm (paper: 5 mm).
+  /// Edge of the cube of step 4, in mm, [0, 50]. Default 6 mm (paper: 5 mm;
+  /// measured in Documentation/SkullStrip.md).
   vtkSetClampMacro(ConnectionErosionSize, double, 0.0, 50.0);
   vtkGetMacro(ConnectionErosionSize, double);
+  ///@}
+
+  ///@{
+  /// Least half-width in voxels of the erosion cubes of steps 2 and 4 along
+  /// every axis, [0, 10] (a cube of size 0 stays off). Default 1: on coarse
+  /// voxels (2 x 2 x 3 mm) the millimetre sizes round to no erosion at all and
+  /// brain and scalp stay joined; 0 gives the plain millimetre rule.
+  vtkSetClampMacro(MinimumErosionRadius, int, 0, 10);
+  vtkGetMacro(MinimumErosionRadius, int);
   ///@}
 
   ///@{
@@ -241,6 +251,7 @@ protected:
   double ConnectionErosionSize;
   double ReconstructionMargin;
   double MaximumSliceHoleArea;
+  int MinimumErosionRadius;
   bool AutomaticStatistics;
   double VentricleMean;
   double VentricleSigma;

@@ -22,7 +22,7 @@ from pathlib import Path
 import numpy as np
 from vtkmodules.vtkCommonCore import vtkPoints, vtkSMPTools
 from vtkmodules.vtkCommonDataModel import vtkImageData, vtkPolyData, vtkStaticPointLocator
-from vtkmodules.vtkImagingMorphological import vtkImageContinuousErode3D
+from vtkmodules.vtkImagingMorphological import vtkImageContinuousDilate3D, vtkImageContinuousErode3D
 from vtkmodules.vtkIOImage import vtkPNGWriter
 from vtkmodules.util.numpy_support import numpy_to_vtk
 
@@ -37,6 +37,7 @@ DATA = Path("/usr/share/doc/insighttoolkit5-examples/examples/Data")
 DOCS = ROOT / "Documentation"
 OURS_REPEATS = 5
 BET_REPEATS = 3
+LOAD = os.getloadavg()
 
 
 def say(text):
@@ -201,28 +202,38 @@ def run_bet(cases):
         say(f"{case['key']}: brainextractor {case['bet_seconds']:.1f} s")
 
 
-def library_erosion_seconds(case):
-    """The library alternative for a cube erosion: vtkImageContinuousErode3D
-    as three 1-D passes (its kernel is an ellipsoid; a 1-D one is a line),
-    on the step-3 image of the 1 mm phantom, with step 4's radius."""
-    result = strip(case["image"], keep_steps=True)
-    step3 = result.steps[3]
-    r = int(np.floor(8.0 / 2.0 / case["image"].GetSpacing()[0] + 1e-9))
-    times = []
+def library_morphology_seconds(case):
+    """The library alternative for the cube erosions and the dilation:
+    vtkImageContinuousErode3D / Dilate3D as three 1-D passes each (their
+    kernel is an ellipsoid; a 1-D one is a line, three make the cube), on the
+    step-1 image of the 1 mm phantom with the radii of steps 2, 4 and 6.
+    Ours: the seconds of steps 2, 4 and 6 (step 6 also holds the minimum
+    with T and a component labelling, so it is an upper bound)."""
+    f = dbsplan.vtkDBSSkullStrip()
+    h = case["image"].GetSpacing()[0]
+    radius = lambda size: max(1, int(np.floor(size / 2.0 / h + 1e-9)))
+    r2, r4 = radius(f.GetBridgeErosionSize()), radius(f.GetConnectionErosionSize())
+    r6 = r2 + r4 + max(1, int(np.floor(f.GetReconstructionMargin() / h + 1e-9)))
+    step1 = strip(case["image"], keep_steps=True).steps[1]
+    library = []
     for _ in range(3):
-        current = step3
         started = time.perf_counter()
-        for kernel in ((2 * r + 1, 1, 1), (1, 2 * r + 1, 1), (1, 1, 2 * r + 1)):
-            erode = vtkImageContinuousErode3D()
-            erode.SetInputData(current)
-            erode.SetKernelSize(*kernel)
-            erode.Update()
-            current = erode.GetOutput()
-        times.append(time.perf_counter() - started)
+        for r, kind in ((r2, vtkImageContinuousErode3D), (r4, vtkImageContinuousErode3D),
+                        (r6, vtkImageContinuousDilate3D)):
+            current = step1
+            for kernel in ((2 * r + 1, 1, 1), (1, 2 * r + 1, 1), (1, 1, 2 * r + 1)):
+                op = kind()
+                op.SetInputData(current)
+                op.SetKernelSize(*kernel)
+                op.Update()
+                current = op.GetOutput()
+        library.append(time.perf_counter() - started)
     ours = []
     for _ in range(3):
-        ours.append(strip(case["image"]).step_seconds["connection erosion"])
-    return statistics.median(times), statistics.median(ours), r
+        seconds = strip(case["image"]).step_seconds
+        ours.append(seconds["bridge erosion"] + seconds["connection erosion"]
+                    + seconds["conditional dilation"])
+    return statistics.median(library), statistics.median(ours), (r2, r4, r6)
 
 
 def step_figure(case):
@@ -285,7 +296,9 @@ def write_table(cases, library, threads):
         "Written by `./dbsplan bench skullstrip` (`Testing/Benchmarks/bench_skullstrip.py`);"
         " do not edit by hand.",
         "",
-        f"Machine: {os.cpu_count()} cores; vtkSMPTools backend `{vtkSMPTools.GetBackend()}` "
+        f"Machine: {os.cpu_count()} cores, load average {LOAD[0]:.1f} at the start and "
+        f"{os.getloadavg()[0]:.1f} at the end (other work shares the cores: seconds vary with "
+        f"it, the ratios less); vtkSMPTools backend `{vtkSMPTools.GetBackend()}` "
         f"with {threads} threads. Seconds are medians of {OURS_REPEATS} runs (ours) and "
         f"{BET_REPEATS} runs (brainextractor 0.3.0, default parameters, 1000 iterations; "
         "its numba compilation is done in a warm-up run first and not counted). Both read "
@@ -313,12 +326,13 @@ def write_table(cases, library, threads):
         "Left: real T1, slice k = 30; right: 1 mm phantom, slice k = 100. Green: reference, "
         "red: vtkDBSSkullStrip, cyan: brainextractor.",
         "",
-        "## Library cube erosion vs the hand-written one",
+        "## Library morphology vs the hand-written one",
         "",
-        f"Step 4 on the 1 mm phantom (cube radius {library[2]} voxels): "
-        f"vtkImageContinuousErode3D as three 1-D passes {library[0]:.3f} s, the separable "
-        f"sliding-count erosion of `dbsBinaryMorphology` {library[1]:.3f} s "
-        f"({library[0] / max(library[1], 1e-9):.0f}x).",
+        f"Steps 2, 4 and 6 on the 1 mm phantom (cube radii {library[2][0]}, {library[2][1]} and "
+        f"{library[2][2]} voxels): vtkImageContinuousErode3D/Dilate3D as three 1-D passes each "
+        f"{library[0]:.3f} s; the separable sliding-count morphology of `dbsBinaryMorphology` "
+        f"{library[1]:.3f} s for the same three steps including step 6's minimum with T and "
+        f"its component labelling ({library[0] / max(library[1], 1e-9):.1f}x).",
         "",
         "Per-step seconds of vtkDBSSkullStrip on the 1 mm phantom (one run):",
         "",
@@ -344,7 +358,7 @@ def main():
     for case in cases:
         case["ours_metrics"] = metrics(case["ours"], case["truth"], case["image"])
         case["bet_metrics"] = metrics(case["bet"], case["truth"], case["image"])
-    library = library_erosion_seconds(cases[1])
+    library = library_morphology_seconds(cases[1])
     step_figure(cases[0])
     overlay_figure(cases)
     write_table(cases, library, threads)

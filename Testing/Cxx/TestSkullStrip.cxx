@@ -133,8 +133,54 @@ void TestPhantomAccuracy()
   }
 }
 
+// Step 2 of `f` must be step 1 eroded by the box of half-widths `radius`:
+// checked by brute force on every third voxel along each axis.
+void CheckBridgeErosion(vtkDBSSkullStrip* f, const int radius[3], const char* what)
+{
+  vtkImageData* s1 = f->GetStepOutput(vtkDBSSkullStrip::ThresholdStep);
+  vtkImageData* s2 = f->GetStepOutput(vtkDBSSkullStrip::BridgeErosionStep);
+  DBS_CHECK(s1 && s2, what << ": steps 1 and 2 not kept");
+  if (!s1 || !s2)
+  {
+    return;
+  }
+  int d[3];
+  s1->GetDimensions(d);
+  const auto* a = static_cast<const unsigned char*>(s1->GetScalarPointer());
+  const auto* b = static_cast<const unsigned char*>(s2->GetScalarPointer());
+  long long checked = 0, wrong = 0, eroded = 0;
+  for (int k = 0; k < d[2]; k += 3)
+  {
+    for (int j = 0; j < d[1]; j += 3)
+    {
+      for (int i = 0; i < d[0]; i += 3)
+      {
+        bool all = true;
+        for (int z = k - radius[2]; z <= k + radius[2] && all; ++z)
+        {
+          for (int y = j - radius[1]; y <= j + radius[1] && all; ++y)
+          {
+            for (int x = i - radius[0]; x <= i + radius[0] && all; ++x)
+            {
+              all = x >= 0 && y >= 0 && z >= 0 && x < d[0] && y < d[1] && z < d[2] &&
+                a[(static_cast<vtkIdType>(z) * d[1] + y) * d[0] + x];
+            }
+          }
+        }
+        const vtkIdType centre = (static_cast<vtkIdType>(k) * d[1] + j) * d[0] + i;
+        ++checked;
+        eroded += a[centre] && !all;
+        wrong += all != (b[centre] != 0);
+      }
+    }
+  }
+  DBS_CHECK(eroded > 0, what << ": the check saw no eroded voxel");
+  DBS_CHECK(wrong == 0, what << ": " << wrong << " of " << checked
+                             << " voxels of step 2 differ from a brute-force box erosion");
+}
+
 // Anisotropic grid with a direction matrix: accuracy, geometry, and step 2
-// equal to step 1 eroded by the per-axis voxel radii floor(4 mm / (2 h)).
+// equal to step 1 eroded by the per-axis voxel radii max(1, floor(s / (2 h))).
 void TestAnisotropic()
 {
   const double s[3] = { 0.9, 2.0, 1.3 };
@@ -160,43 +206,19 @@ void TestAnisotropic()
         "direction matrix not kept");
     }
   }
-  vtkImageData* s1 = f->GetStepOutput(vtkDBSSkullStrip::ThresholdStep);
-  vtkImageData* s2 = f->GetStepOutput(vtkDBSSkullStrip::BridgeErosionStep);
-  DBS_CHECK(s1 && s2, "steps 1 and 2 not kept");
-  if (!s1 || !s2)
-  {
-    return;
-  }
-  const int radius[3] = { 2, 1, 1 }; // floor(4/1.8), floor(4/4), floor(4/2.6)
-  int d[3];
-  s1->GetDimensions(d);
-  const auto* a = static_cast<const unsigned char*>(s1->GetScalarPointer());
-  const auto* b = static_cast<const unsigned char*>(s2->GetScalarPointer());
-  long long checked = 0, wrong = 0;
-  for (int k = 0; k < d[2]; k += 3)
-  {
-    for (int j = 0; j < d[1]; j += 3)
-    {
-      for (int i = 0; i < d[0]; i += 3)
-      {
-        bool all = true;
-        for (int z = k - radius[2]; z <= k + radius[2] && all; ++z)
-        {
-          for (int y = j - radius[1]; y <= j + radius[1] && all; ++y)
-          {
-            for (int x = i - radius[0]; x <= i + radius[0] && all; ++x)
-            {
-              all = x >= 0 && y >= 0 && z >= 0 && x < d[0] && y < d[1] && z < d[2] &&
-                a[(static_cast<vtkIdType>(z) * d[1] + y) * d[0] + x];
-            }
-          }
-        }
-        ++checked;
-        wrong += all != (b[(static_cast<vtkIdType>(k) * d[1] + j) * d[0] + i] != 0);
-      }
-    }
-  }
-  DBS_CHECK(wrong == 0, wrong << " of " << checked << " voxels of step 2 differ from a brute-force box erosion");
+  // floor(2/1.8) = 1, floor(2/4) = 0 and floor(2/2.6) = 0, the last two raised
+  // to MinimumErosionRadius 1.
+  const int defaults[3] = { 1, 1, 1 };
+  CheckBridgeErosion(f, defaults, "default 2 mm cube");
+  // The plain millimetre rule with a 4 mm cube: floor(4/1.8), floor(4/4), floor(4/2.6).
+  vtkNew<vtkDBSSkullStrip> g;
+  g->KeepStepsOn();
+  g->SetMinimumErosionRadius(0);
+  g->SetBridgeErosionSize(4.0);
+  g->SetConnectionErosionSize(8.0);
+  DBS_CHECK(Strip(g, mri, messages), "anisotropic phantom with 4 mm cubes failed");
+  const int plain[3] = { 2, 1, 1 };
+  CheckBridgeErosion(g, plain, "4 mm cube, no minimum radius");
 }
 
 // The thresholds scale with the image: x1e6 and x1e-6 (double) give the same mask.

@@ -37,7 +37,7 @@ def phantom(port, dims=(64, 64, 64), spacing=3.2):
 
 def test_real_t1_matches_reference():
     # The reference's non-zero voxels (labels 4, 5, 6) are the brain mask
-    # (Documentation/SkullStrip.md). Measured 0.963.
+    # (Documentation/SkullStrip.md). Measured 0.959.
     result = strip(imageio.read_image(T1))
     reference = imageio.scalars(imageio.read_image(REFERENCE)) > 0
     mask = imageio.scalars(result.mask) > 0

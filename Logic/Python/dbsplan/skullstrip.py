@@ -36,6 +36,7 @@ OPTIONS = {
     "bridge_erosion_mm": "BridgeErosionSize",
     "connection_erosion_mm": "ConnectionErosionSize",
     "max_slice_hole_mm2": "MaximumSliceHoleArea",
+    "minimum_erosion_voxels": "MinimumErosionRadius",
     "reconstruction_margin_mm": "ReconstructionMargin",
     "low_sigmas": "LowSigmas",
     "high_sigmas": "HighSigmas",
@@ -58,7 +59,8 @@ def strip(image: vtkImageData, statistics: Optional[Dict[str, float]] = None,
     for key, value in options.items():
         if key not in OPTIONS:
             raise TypeError(f"unknown skull-strip option {key!r} (allowed: {', '.join(OPTIONS)})")
-        getattr(f, "Set" + OPTIONS[key])(float(value))
+        setter = getattr(f, "Set" + OPTIONS[key])
+        setter(int(value) if key == "minimum_erosion_voxels" else float(value))
     if statistics:
         f.AutomaticStatisticsOff()
         f.SetVentricleMean(statistics["ventricle_mean"])
