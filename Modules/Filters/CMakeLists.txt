@@ -3,13 +3,20 @@ set(classes
   vtkDBSHeadPhantomSource
   vtkDBSHistogramEqualization
   vtkDBSLeadVoxelizer
-  vtkDBSPowerLawContrast)
+  vtkDBSPowerLawContrast
+  vtkDBSSkullStrip)
+
+# Skull stripping's binary morphology (not a VTK class).
+set(private_classes
+  dbsBinaryMorphology)
 
 vtk_module_add_module(DBS::Filters
-  CLASSES ${classes})
+  CLASSES ${classes}
+  PRIVATE_CLASSES ${private_classes})
 
 # GLM is header-only; its vector types keep the geometry close to the GLSL
-# that the renderer uses for the same computations. OpenCV provides CLAHE.
+# that the renderer uses for the same computations. OpenCV provides CLAHE
+# and fills the holes of 2-D slices in vtkDBSSkullStrip.
 vtk_module_link(DBS::Filters PRIVATE glm::glm opencv_core opencv_imgproc)
 
 # The diffusion kernel's polynomial exp clamps its argument with a float
