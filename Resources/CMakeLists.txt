@@ -1,3 +1,3 @@
-install(DIRECTORY Electrodes Presets Cases
+install(DIRECTORY Electrodes Presets Cases Conductivity
   DESTINATION "${CMAKE_INSTALL_DATADIR}/dbsplan/Resources"
   COMPONENT resources)

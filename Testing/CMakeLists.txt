@@ -9,11 +9,12 @@ set(dbs_cxx_tests
   TestHeadPhantomSource
   TestImageIO
   TestElectrodeModel
+  TestFieldSolver
   TestLeadSource
   TestLeadVoxelizer)
 foreach (test IN LISTS dbs_cxx_tests)
   add_executable(${test} Cxx/${test}.cxx)
-  target_link_libraries(${test} PRIVATE DBS::Core DBS::Rendering DBS::Filters DBS::Logic
+  target_link_libraries(${test} PRIVATE DBS::Core DBS::Rendering DBS::Filters DBS::Field DBS::Logic
     VTK::CommonCore VTK::CommonDataModel VTK::CommonMath VTK::FiltersCore VTK::IOImage VTK::vtksys)
   target_include_directories(${test} PRIVATE "${CMAKE_CURRENT_SOURCE_DIR}/Cxx")
   add_test(NAME ${test} COMMAND ${test} "${dbs_test_temp}")

@@ -26,6 +26,7 @@ OUTPUTS = {
     "registration_check": "registration_check.png: MRI with the CT bone overlaid, three planes through the first target",
     "quadview": "quadview.png: axial and sagittal slices with the leads, the MRI in 3D, the 3D scene with the leads",
     "lead_labels": "lead_labels.<format>: the voxels inside each lead (insulation, contacts) over brain/outside",
+    "field": "field_potential, field_magnitude and vta .<format>: the finite-element field of the active contacts on the MRI grid",
 }
 IMAGE_FORMATS = ("nii.gz", "nii", "vti")
 INPUT_SUFFIXES = (".nii", ".nii.gz", ".nrrd", ".nhdr", ".vti")
@@ -375,6 +376,8 @@ def _outputs(value: Any, case: Case) -> None:
             raise CaseError(f"outputs[{i}]", f"{_show(name)} is listed twice")
         if name in ("ct", "ct_in_mri", "registration_check") and not case.has_ct:
             raise CaseError(f"outputs[{i}]", f"{_show(name)} needs a CT (inputs.ct or inputs.phantom)")
+        if name == "field" and not any(c.state != "off" for lead in case.leads for c in lead.contacts):
+            raise CaseError(f"outputs[{i}]", f"{_show(name)} needs a lead with an active contact")
         if name in ("labels", "lead_labels") and not case.has_labels:
             raise CaseError(f"outputs[{i}]", f"{_show(name)} needs inputs.reference_labels or inputs.phantom")
         case.outputs.append(name)

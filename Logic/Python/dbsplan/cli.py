@@ -1,4 +1,4 @@
-"""The command line of DBSPlan (`./dbsplan run|validate|info`).
+"""The command line of DBSPlan (`./dbsplan run|solve|validate|info`).
 
 The launcher script handles set-up, building and tests; everything that
 works on plans and images lives here so it can be used from Python too.
@@ -17,6 +17,10 @@ def _run(args) -> int:
     except CaseError as error:
         print(f"dbsplan: error: {error}", file=sys.stderr)
         return 2
+    return _run_case(case, args)
+
+
+def _run_case(case, args) -> int:
     from .pipeline import Plan, PipelineError
     from .report import write_report
     outdir = Path(args.output) if args.output else Path("out") / case.name
@@ -33,6 +37,22 @@ def _run(args) -> int:
         for name, path in summary.outputs.items():
             print(f"  {name}: {path}")
     return 0
+
+
+def _solve(args) -> int:
+    """`dbsplan solve CASE`: the case's field outputs only (potential, |E|, VTA)."""
+    try:
+        case = load_case(args.case)
+    except CaseError as error:
+        print(f"dbsplan: error: {error}", file=sys.stderr)
+        return 2
+    if not any(c.state != "off" for lead in case.leads for c in lead.contacts):
+        print("dbsplan: error: nothing to solve: the case has no lead with an active contact",
+              file=sys.stderr)
+        return 2
+    case.outputs = ["field"]
+    args.quiet = getattr(args, "quiet", False)
+    return _run_case(case, args)
 
 
 def _validate(args) -> int:
@@ -81,6 +101,15 @@ def main(argv=None) -> int:
     run.add_argument("-o", "--output", metavar="OUTDIR", help="output folder (default out/<case name>)")
     run.add_argument("-q", "--quiet", action="store_true", help="no progress output")
     run.set_defaults(func=_run)
+
+    solve = sub.add_parser("solve", help="solve the electric field of a case's active contacts",
+                           description="Validate CASE, solve div(sigma grad V) = 0 around every "
+                                       "lead with an active contact and write the potential, |E| "
+                                       "and VTA volumes and report.md (impedance, VTA volume).")
+    solve.add_argument("case", metavar="CASE.json")
+    solve.add_argument("-o", "--output", metavar="OUTDIR", help="output folder (default out/<case name>)")
+    solve.add_argument("-q", "--quiet", action="store_true", help="no progress output")
+    solve.set_defaults(func=_solve)
 
     validate = sub.add_parser("validate", help="check a case file without running it",
                               description="Validate CASE and list the stages a run would build.")

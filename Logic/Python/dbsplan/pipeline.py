@@ -53,6 +53,7 @@ class RunSummary:
     preprocessing: Dict[str, List[str]] = field(default_factory=dict)
     ct_to_mri: np.ndarray = None
     seconds: float = 0.0
+    fields: List[object] = field(default_factory=list)  # dbsplan.field.LeadField per solved lead
 
 
 # Which stage produces each output a case can ask for.
@@ -65,6 +66,7 @@ OUTPUT_STAGES = {
     "registration_check": "registration_check",
     "quadview": "quadview",
     "lead_labels": "write_lead_labels",
+    "field": "write_field",
 }
 
 
@@ -128,6 +130,9 @@ class Plan:
             Stage("write_mri", "write MRI", [mri], lambda: self._write(mri, "mri")),
             Stage("snapshot", "render snapshot", [mri], self._snapshot),
             Stage("quadview", "render quad view", [mri], self._quadview),
+            Stage("solve_field", "solve the electric field", [], self._solve_field),
+            Stage("write_field", "write potential, |E| and VTA", [mri, "solve_field"],
+                  lambda: self._write_field(mri)),
         ]
         if c.has_ct:
             stages += [
@@ -308,6 +313,34 @@ class Plan:
         out = vtkImageData()
         out.ShallowCopy(voxelizer.GetLabelOutput())
         return out
+
+    def _solve_field(self):
+        """vtkDBSFieldSolver per lead with an active contact (see dbsplan.field)."""
+        from . import field as fieldmodel
+        from . import leads
+        results = []
+        for lead in self.case.leads:
+            if all(c.state == "off" for c in lead.contacts):
+                continue
+            try:
+                results.append(fieldmodel.solve_lead(leads.vtk_lead(lead)))
+            except (leads.LeadError, fieldmodel.FieldError) as error:
+                raise PipelineError(str(error)) from None
+        if not results:
+            raise PipelineError("nothing to solve: every contact of every lead is off")
+        self.summary.fields = results
+        return results
+
+    def _write_field(self, mri: str) -> List[Path]:
+        from . import field as fieldmodel
+        images = fieldmodel.resample(self.values["solve_field"], self._image(mri))
+        paths = []
+        for image, name in zip(images, ("field_potential", "field_magnitude", "vta")):
+            path = self.outdir / f"{name}.{self.case.output_format}"
+            imageio.write_image(image, path)
+            self.summary.outputs[name] = path
+            paths.append(path)
+        return paths
 
     # -- outputs -----------------------------------------------------------------
 

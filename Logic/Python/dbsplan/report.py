@@ -76,6 +76,22 @@ def render_report(summary: RunSummary) -> str:
     else:
         out += ["No leads in this case.", ""]
 
+    if summary.fields:
+        out += ["## Field", "",
+                "Finite-element solution of div(σ∇V) = 0 (vtkDBSFieldSolver, P1, homogeneous "
+                "brain, insulation non-conducting, inactive contacts floating, box surface 0 V); "
+                "VTA: |E| ≥ 0.2 V/mm.", ""]
+        rows = []
+        for f in summary.fields:
+            for c in f.contacts:
+                rows.append([f.lead, str(c.index), c.state, f"{c.potential_v:.3f}",
+                             f"{1e3 * c.current_a:.4f}", f"{c.impedance_ohm:.0f}",
+                             f"{f.vta_mm3:.1f}", str(f.unknowns), str(f.iterations),
+                             f"{f.residual:.1e}"])
+        out += [_table(["lead", "contact", "state", "potential (V)", "current (mA)",
+                        "impedance (Ω)", "VTA (mm³)", "unknowns", "CG iterations", "residual"],
+                       rows), ""]
+
     out += ["## Stages", "", "Only the stages that the requested outputs need were run.", ""]
     out += [_table(["stage", "seconds"], [[s.title, f"{s.seconds:.2f}"] for s in summary.stages]), ""]
 

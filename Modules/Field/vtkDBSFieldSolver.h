@@ -1,0 +1,222 @@
+// DBSPlan — BSD 3-Clause licence, see LICENSE.
+/**
+ * @class   vtkDBSFieldSolver
+ * @brief   Finite-element solver for the stationary current problem
+ *          div(sigma grad V) = 0 on a labelled tetrahedral mesh (P1 or P2
+ *          Lagrange elements), with voltage-controlled, current-controlled and
+ *          floating contacts.
+ *
+ * Method. Galerkin finite elements (e.g. Braess, "Finite Elements", ch. II;
+ * for DBS: Butson & McIntyre, Clin Neurophysiol 2005): find V in the
+ * Lagrange space V_h of order p = Order (1 or 2) with the Dirichlet data
+ * such that  sum_T sigma_T int_T grad V . grad phi dx = 0  for every basis
+ * function phi vanishing on the Dirichlet nodes. sigma_T is the conductivity
+ * of tetrahedron T's label (S/m, SetLabelConductivity). Element matrices are
+ * exact: P1 has constant gradients (K_ij = sigma |T| grad l_i . grad l_j,
+ * l the barycentric coordinates); P2 (basis l_i(2 l_i - 1), 4 l_i l_j) uses
+ * the 4-point degree-2 rule, exact for its quadratic integrand. Assembly is
+ * parallel over cells (vtkSMPTools). The linear system K_FF u_F = -K_FD u_D
+ * is solved (diagonally scaled to unit diagonal) by conjugate gradients with an incomplete Cholesky
+ * preconditioner (Eigen; the solver sits behind dbs::field::LinearSolver so
+ * another back end can replace it). The relative residual of the scaled system is
+ * checked after every solve: a solve that does not reach 10 x Tolerance is an
+ * error and no field is returned.
+ *
+ * Error orders (smooth solution, quasi-uniform mesh, exact geometry): L2
+ * error O(h^(p+1)), H1 / |E| error O(h^p). A curved interface or boundary
+ * approximated by flat faces limits P2 to O(h^2).
+ *
+ * Input: vtkUnstructuredGrid of linear tetrahedra (VTK_TETRA) in mm with an
+ * integer cell array "label" (the mesher's convention; the voxelizer's label
+ * table "LabelNames" in field data is passed on).
+ *
+ * Boundary conditions:
+ * - SetLabelPotential(label, V): every node of a cell with that label is a
+ *   Dirichlet node (voltage-controlled contact; also used by the tests).
+ * - SetLabelCurrent(label, A): current-controlled contact, equipotential at an
+ *   unknown potential, total current A into the tissue. Solved by
+ *   superposition: one base solve (current contacts at 0 V) plus one unit
+ *   solve per current contact (it at 1 V, every other Dirichlet value 0);
+ *   the contact potentials c solve G c = I - I_base with the transfer
+ *   conductances G from the unit solves.
+ * - SetLabelFloating(label): equipotential with zero net current (one
+ *   shared unknown for all its nodes; zero net current is then the natural
+ *   condition).
+ * - Outer boundary (faces of one conducting cell only): with
+ *   GroundOuterBoundary on, Dirichlet OuterBoundaryPotential, or the value of
+ *   BoundaryPotentialFunction when one is set (exact solutions in the tests);
+ *   off: insulating (zero normal current). A node that is both on the outer
+ *   boundary and in a contact takes the contact's condition.
+ * - Interfaces to labels with conductivity 0 (insulation) are insulating;
+ *   nodes touched only by non-conducting cells have no potential (NaN).
+ *
+ * Outputs: the mesh (P1: the input's tetrahedra; P2: VTK_QUADRATIC_TETRA with
+ * the edge nodes added) with point array "potential" (V), cell arrays "E"
+ * (= -grad V at the cell centre, V/mm), "|E|" and "conductivity". After
+ * Update: the current (A) and potential of each contact label, its impedance
+ * (V_label - V_ground) / I_label, the iterations and residual, the volume of
+ * tissue activated (conducting cells with |E| >= VTAThreshold, mm^3).
+ *
+ * Units: with sigma in S/m and lengths in mm, currents are
+ * 1e-3 * sum of reactions (S/m * mm = 1e-3 S).
+ *
+ * @warning Memory: the element matrices are stored before assembly (16 or 100
+ * doubles per cell). Nothing to solve (no contact condition and no boundary
+ * function), no reference potential (only current and floating contacts
+ * without a grounded boundary), a label without a conductivity, two contact
+ * labels sharing a node, or non-tetrahedral cells are errors.
+ */
+#ifndef vtkDBSFieldSolver_h
+#define vtkDBSFieldSolver_h
+
+#include "vtkDBSFieldModule.h" // For export macro
+#include "vtkUnstructuredGridAlgorithm.h"
+
+#include <map>    // For the label tables
+#include <memory> // For the solution state
+#include <vector> // For the solution state
+
+class vtkImplicitFunction;
+
+class VTKDBSFIELD_EXPORT vtkDBSFieldSolver : public vtkUnstructuredGridAlgorithm
+{
+public:
+  static vtkDBSFieldSolver* New();
+  vtkTypeMacro(vtkDBSFieldSolver, vtkUnstructuredGridAlgorithm);
+  void PrintSelf(ostream& os, vtkIndent indent) override;
+
+  ///@{
+  /// Element order: 1 (P1, linear) or 2 (P2, quadratic). Default 1.
+  vtkSetClampMacro(Order, int, 1, 2);
+  vtkGetMacro(Order, int);
+  ///@}
+
+  ///@{
+  /// Relative residual tolerance of the conjugate gradients (default 1e-10).
+  vtkSetClampMacro(Tolerance, double, 1e-15, 1e-2);
+  vtkGetMacro(Tolerance, double);
+  ///@}
+
+  ///@{
+  /// Iteration limit per solve (default 20000).
+  vtkSetClampMacro(MaximumIterations, int, 1, 100000000);
+  vtkGetMacro(MaximumIterations, int);
+  ///@}
+
+  ///@{
+  /// Conductivity of a label in S/m (0: non-conducting, e.g. insulation).
+  /// A negative or non-finite value is an error and is not stored.
+  void SetLabelConductivity(int label, double siemensPerMetre);
+  double GetLabelConductivity(int label) const; ///< -1 when not set
+  void RemoveAllLabelConductivities();
+  ///@}
+
+  ///@{
+  /// Contact conditions per label (see the class description). Setting one
+  /// replaces the label's previous condition.
+  void SetLabelPotential(int label, double volts);
+  void SetLabelCurrent(int label, double amperes);
+  void SetLabelFloating(int label);
+  void RemoveLabelCondition(int label);
+  void RemoveAllLabelConditions();
+  ///@}
+
+  ///@{
+  /// Dirichlet condition on the outer boundary (default on, 0 V).
+  vtkSetMacro(GroundOuterBoundary, bool);
+  vtkGetMacro(GroundOuterBoundary, bool);
+  vtkBooleanMacro(GroundOuterBoundary, bool);
+  vtkSetClampMacro(OuterBoundaryPotential, double, -1e6, 1e6);
+  vtkGetMacro(OuterBoundaryPotential, double);
+  ///@}
+
+  ///@{
+  /// Outer-boundary potential as a function of position (V; mm), used
+  /// instead of OuterBoundaryPotential when set and GroundOuterBoundary is on.
+  void SetBoundaryPotentialFunction(vtkImplicitFunction* function);
+  vtkGetObjectMacro(BoundaryPotentialFunction, vtkImplicitFunction);
+  ///@}
+
+  ///@{
+  /// |E| threshold of the volume of tissue activated, V/mm (default 0.2).
+  vtkSetClampMacro(VTAThreshold, double, 0.0, 1e12);
+  vtkGetMacro(VTAThreshold, double);
+  ///@}
+
+  ///@{
+  /// Results of the last Update.
+  int GetNumberOfIterations() const { return this->Iterations; } ///< sum over solves
+  int GetNumberOfSolves() const { return this->Solves; }
+  double GetResidual() const { return this->Residual; } ///< largest relative residual
+  vtkIdType GetNumberOfUnknowns() const { return this->Unknowns; }
+  double GetAssemblySeconds() const { return this->AssemblySeconds; }
+  double GetSolveSeconds() const { return this->SolveSeconds; }
+  double GetMinimumPotential() const { return this->PotentialRange[0]; }
+  double GetMaximumPotential() const { return this->PotentialRange[1]; }
+  double GetActivatedVolume() const { return this->ActivatedVolume; } ///< mm^3
+  double GetConductingVolume() const { return this->ConductingVolume; } ///< mm^3
+  /// Current (A) from a contact label into the tissue (NaN if not a contact).
+  double GetContactCurrent(int label) const;
+  /// Potential (V) of a contact label (solved for current and floating ones).
+  double GetContactPotential(int label) const;
+  /// (V_label - V_ground) / I_label in ohms (NaN when no current flows).
+  double GetContactImpedance(int label) const;
+  /// Current (A) into the grounded outer boundary (negative: flowing out of the tissue).
+  double GetOuterBoundaryCurrent() const { return this->OuterCurrent; }
+  ///@}
+
+  /// L2 and H1-seminorm errors of the last solution against an exact
+  /// potential (its EvaluateGradient must be grad V), over the conducting
+  /// cells with a degree-7 conical Gauss rule (64 points per cell):
+  /// norms = { |u - u_h|_L2, |u|_L2, |grad(u - u_h)|_L2, |grad u|_L2 }.
+  /// Returns false without a solution.
+  bool ComputeErrorNorms(vtkImplicitFunction* exact, double norms[4]);
+
+protected:
+  vtkDBSFieldSolver();
+  ~vtkDBSFieldSolver() override;
+
+  int FillInputPortInformation(int port, vtkInformation* info) override;
+  int RequestData(vtkInformation*, vtkInformationVector**, vtkInformationVector*) override;
+
+private:
+  vtkDBSFieldSolver(const vtkDBSFieldSolver&) = delete;
+  void operator=(const vtkDBSFieldSolver&) = delete;
+
+  struct Condition
+  {
+    int Type; // 0 potential, 1 current, 2 floating
+    double Value;
+  };
+  struct ContactResult
+  {
+    double Current;
+    double Potential;
+  };
+  struct Solution;
+
+  int Order = 1;
+  double Tolerance = 1e-10;
+  int MaximumIterations = 20000;
+  bool GroundOuterBoundary = true;
+  double OuterBoundaryPotential = 0.0;
+  vtkImplicitFunction* BoundaryPotentialFunction = nullptr;
+  double VTAThreshold = 0.2;
+  std::map<int, double> Conductivities;
+  std::map<int, Condition> Conditions;
+
+  int Iterations = 0;
+  int Solves = 0;
+  double Residual = 0.0;
+  vtkIdType Unknowns = 0;
+  double AssemblySeconds = 0.0;
+  double SolveSeconds = 0.0;
+  double PotentialRange[2] = { 0.0, 0.0 };
+  double ActivatedVolume = 0.0;
+  double ConductingVolume = 0.0;
+  double OuterCurrent = 0.0;
+  std::map<int, ContactResult> Results;
+  std::unique_ptr<Solution> Last;
+};
+
+#endif
