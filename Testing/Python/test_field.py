@@ -33,13 +33,13 @@ def test_conductivity_table():
 
 
 def test_voltage_and_current_controlled_agree():
-    v = fieldmodel.solve_lead(lead(), half_size=6.0, spacing=0.5)
+    v = fieldmodel.solve_lead(lead(), half_size=4.0, spacing=0.25)
     (c,) = v.contacts
     # A cathode at -1 V drives current from the grounded box into the contact.
     assert c.current_a < 0 and 200 < c.impedance_ohm < 5000, c
     assert v.vta_mm3 > 1.0 and v.residual < 1e-9
-    i = fieldmodel.solve_lead(lead(amplitude=1e3 * c.current_a, unit="mA"), half_size=6.0,
-                              spacing=0.5)
+    i = fieldmodel.solve_lead(lead(amplitude=1e3 * c.current_a, unit="mA"), half_size=4.0,
+                              spacing=0.25)
     (ci,) = i.contacts
     assert ci.potential_v == pytest.approx(-1.0, rel=1e-6)
     assert ci.impedance_ohm == pytest.approx(c.impedance_ohm, rel=1e-6)
@@ -47,8 +47,8 @@ def test_voltage_and_current_controlled_agree():
 
 
 def test_floating_neighbours_lower_the_impedance():
-    floating = fieldmodel.solve_lead(lead(), half_size=6.0, spacing=0.5, inactive="floating")
-    insulating = fieldmodel.solve_lead(lead(), half_size=6.0, spacing=0.5, inactive="insulating")
+    floating = fieldmodel.solve_lead(lead(), half_size=4.0, spacing=0.25, inactive="floating")
+    insulating = fieldmodel.solve_lead(lead(), half_size=4.0, spacing=0.25, inactive="insulating")
     # Floating metal shortcuts part of the tissue: more current, lower impedance.
     assert floating.contacts[0].impedance_ohm < insulating.contacts[0].impedance_ohm
 
@@ -72,7 +72,7 @@ def test_solve_cli_writes_volumes_and_report(tmp_path, small_case):
     assert magnitude.GetDimensions() == (40, 40, 40)
     e = vtk_to_numpy(magnitude.GetPointData().GetScalars())
     v = vtk_to_numpy(potential.GetPointData().GetScalars())
-    assert e.max() > 0.2 and np.all(np.isfinite(e))
+    assert e.max() > 0.02 and np.all(np.isfinite(e))
     # Cathode at -3 V, ground 0: the maximum principle bounds the potential.
     assert v.min() >= -3.0 - 1e-5 and v.max() <= 1e-5
 

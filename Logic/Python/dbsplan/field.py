@@ -17,6 +17,7 @@ from typing import Dict, List
 import numpy as np
 from vtkmodules.vtkCommonDataModel import vtkImageData
 
+from . import imageio
 from .resources import load_json, resource
 
 
@@ -61,10 +62,12 @@ def _error_catcher(obj):
     return imageio._ErrorCatcher(obj)
 
 
-def solve_lead(lead, sigma: float = None, half_size: float = 10.0, spacing: float = 0.4,
+def solve_lead(lead, sigma: float = None, half_size: float = 6.0, spacing: float = 0.25,
                order: int = 1, inactive: str = "floating", threshold: float = 0.2) -> LeadField:
     """Solves the field of one vtkDBSLead in a cube of half-size `half_size`
-    mm around its active contacts (voxel mesh of `spacing` mm)."""
+    mm around its active contacts (voxel mesh of `spacing` mm). Voxels must be
+    smaller than the gap between contacts / sqrt(3) (0.29 mm for a 3389), else
+    neighbouring contacts share mesh nodes and the solver refuses them."""
     from .vtkDBSFilters import vtkDBSLeadVoxelizer
     from .vtkDBSField import vtkDBSFieldSolver, vtkDBSVoxelTetraMesher
     from .vtkDBSCore import vtkDBSLead
@@ -115,7 +118,7 @@ def solve_lead(lead, sigma: float = None, half_size: float = 10.0, spacing: floa
             solver.SetLabelCurrent(label, 1e-3 * lead.GetContactAmplitude(k))
     solver.Update()
     if catcher.messages:
-        raise FieldError(f"lead '{lead.GetName()}': {catcher.messages[-1].strip()}")
+        raise FieldError(f"lead '{lead.GetName()}': {imageio._last_line(catcher.messages)}")
     names = {vtkDBSLead.Cathode: "cathode", vtkDBSLead.Anode: "anode"}
     contacts = []
     for k in active:

@@ -132,7 +132,7 @@ class Plan:
             Stage("quadview", "render quad view", [mri], self._quadview),
             Stage("solve_field", "solve the electric field", [], self._solve_field),
             Stage("write_field", "write potential, |E| and VTA", [mri, "solve_field"],
-                  lambda: self._write_field(mri)),
+                  self._write_field),
         ]
         if c.has_ct:
             stages += [
@@ -331,9 +331,9 @@ class Plan:
         self.summary.fields = results
         return results
 
-    def _write_field(self, mri: str) -> List[Path]:
+    def _write_field(self) -> List[Path]:
         from . import field as fieldmodel
-        images = fieldmodel.resample(self.values["solve_field"], self._image(mri))
+        images = fieldmodel.resample(self.values["solve_field"], self._image("mri"))
         paths = []
         for image, name in zip(images, ("field_potential", "field_magnitude", "vta")):
             path = self.outdir / f"{name}.{self.case.output_format}"
