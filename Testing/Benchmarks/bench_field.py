@@ -9,7 +9,7 @@
   3. Two-layer sphere (sigma2 = sigma1 / 10 beyond r = 1 mm) on a radially
      mapped spherical wedge 0.5 <= r <= 2 mm.
   4. A 3389 lead in homogeneous 0.2 S/m brain, contact 1 at -1 V, ground on
-     the surface of a 20 mm sphere around it (staircase of voxels), other
+     the surface of an 8 mm sphere around it (staircase of voxels), other
      contacts insulating and, separately, floating: impedance and VTA
      (|E| >= 0.2 V/mm) under refinement of the voxel mesh.
   5. Peer: OSS-DBS v2 (PyPI ossdbs, ~1.7 GB) is installed and run only with
@@ -139,13 +139,13 @@ def table(rows):
 
 
 def lead_case(spacing, inactive):
-    """3389, contact 1 at -1 V, 0.2 S/m, ground on a 20 mm sphere (voxel staircase)."""
+    """3389, contact 1 at -1 V, 0.2 S/m, ground on an 8 mm sphere (voxel staircase)."""
     from dbsplan.case import Lead, Contact
     lead = leadmodule.vtk_lead(Lead(name="bench", model="Medtronic 3389", target=(0.0, 0.0, 0.0),
                                     entry=(0.0, 0.0, 60.0), rotation_deg=0.0,
                                     contacts=[Contact(1, "cathode", -1.0, "V")]))
     centre = np.array([0.0, 0.0, 4.25])
-    radius = 20.0
+    radius = 8.0
     n = int(np.ceil(2 * radius / spacing))
     idx = (np.arange(n) - 0.5 * (n - 1)) * spacing
     z, y, x = np.meshgrid(idx, idx, idx, indexing="ij")
@@ -214,7 +214,7 @@ def main():
                              {1: 0.2, 2: 0.02})
     lead_rows = []
     for inactive in ("insulating", "floating"):
-        for spacing in (1.0, 0.7, 0.5):
+        for spacing in (0.28, 0.25, 0.2):
             r = lead_case(spacing, inactive)
             lead_rows.append(r)
             print(f"bench: 3389 {inactive} h={spacing}: {r['unknowns']} unknowns, {r['seconds']:.2f} s, "
@@ -259,7 +259,10 @@ def main():
         table(layer_rows), "",
         "The interface is a polyhedral approximation of the sphere, so P2 is limited to "
         "second order here (geometry error), as the class documentation says.", "",
-        "## 3389 lead, contact 1 at -1 V, 0.2 S/m, ground on a 20 mm sphere", "",
+        "## 3389 lead, contact 1 at -1 V, 0.2 S/m, ground on an 8 mm sphere", "",
+        "The issue asks for a 20 mm sphere; with voxel meshes that needs more than 1e7 "
+        "tetrahedra at the voxel size the 3389's 0.5 mm contact gaps require (h < 0.5/sqrt(3) "
+        "mm, else neighbouring contacts share nodes), so this run uses 8 mm.", "",
         "Voxel meshes of the lead (vtkDBSLeadVoxelizer labels, 1.27 mm lead as a staircase) "
         "— the CGAL mesher (issue 7) will replace them; the impedance converges slowly "
         "because the voxelized contact surface changes with h.", "", "\n".join(lead_table), "",
