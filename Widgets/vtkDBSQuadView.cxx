@@ -243,6 +243,18 @@ vtkSmartPointer<vtkImageSlice> vtkDBSQuadView::MakeSlice(vtkPlane* plane)
   return slice;
 }
 
+void vtkDBSQuadView::SetSceneVolume(vtkVolume* volume)
+{
+  this->SceneVolume = volume;
+  this->Built = false;
+  this->Modified();
+}
+
+vtkVolume* vtkDBSQuadView::GetSceneVolume()
+{
+  return this->SceneVolume;
+}
+
 vtkSmartPointer<vtkVolume> vtkDBSQuadView::MakeVolume()
 {
   vtkNew<vtkGPUVolumeRayCastMapper> mapper;
@@ -311,7 +323,14 @@ void vtkDBSQuadView::Build()
   this->Renderers[Axial]->AddViewProp(this->MakeSlice(this->AxialPlane));
   this->Renderers[Sagittal]->AddViewProp(this->MakeSlice(this->SagittalPlane));
   this->Renderers[Volume3D]->AddViewProp(this->MakeVolume());
-  this->Renderers[Scene3D]->AddViewProp(this->MakeVolume());
+  if (this->SceneVolume)
+  {
+    this->Renderers[Scene3D]->AddViewProp(this->SceneVolume);
+  }
+  else
+  {
+    this->Renderers[Scene3D]->AddViewProp(this->MakeVolume());
+  }
   // In 3D the slice's background (air, below 5 % of the grey window) is
   // transparent, so the slice does not hide the head below it.
   vtkSmartPointer<vtkImageSlice> slice3D = this->MakeSlice(this->AxialPlane);

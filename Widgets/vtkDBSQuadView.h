@@ -119,6 +119,14 @@ public:
   void SetVolumeProperty(vtkVolumeProperty* property);
 
   ///@{
+  /// The volume of the 3D scene viewport, in place of the MRI through
+  /// vtkGPUVolumeRayCastMapper: e.g. a vtkDBSMultiVolumeMapper volume fusing
+  /// MRI, CT and fields (its rays stop at the leads). nullptr: the MRI.
+  void SetSceneVolume(vtkVolume* volume);
+  vtkVolume* GetSceneVolume();
+  ///@}
+
+  ///@{
   /// Window size in pixels, and offscreen rendering.
   void SetSize(int width, int height);
   vtkSetMacro(OffScreen, bool);
@@ -172,6 +180,7 @@ private:
   bool OffScreen = true;
   bool Built = false;
   vtkSmartPointer<vtkVolumeProperty> VolumeProperty;
+  vtkSmartPointer<vtkVolume> SceneVolume;
   vtkNew<vtkRenderWindow> Window;
   vtkNew<vtkRenderer> Renderers[4];
   vtkNew<vtkPlane> AxialPlane;

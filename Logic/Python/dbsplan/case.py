@@ -26,6 +26,7 @@ OUTPUTS = {
     "registration_check": "registration_check.png: MRI with the CT bone overlaid, three planes through the first target",
     "quadview": "quadview.png: axial and sagittal slices with the leads, the MRI in 3D, the 3D scene with the leads",
     "lead_labels": "lead_labels.<format>: the voxels inside each lead (insulation, contacts) over brain/outside",
+    "fused": "fused.png: brain (masked MRI), skull (CT), fields around the active contacts and the leads in one volume rendering (vtkDBSMultiVolumeMapper)",
 }
 IMAGE_FORMATS = ("nii.gz", "nii", "vti")
 INPUT_SUFFIXES = (".nii", ".nii.gz", ".nrrd", ".nhdr", ".vti")

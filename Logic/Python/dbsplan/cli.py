@@ -1,4 +1,4 @@
-"""The command line of DBSPlan (`./dbsplan run|validate|info`).
+"""The command line of DBSPlan (`./dbsplan run|validate|info|render`).
 
 The launcher script handles set-up, building and tests; everything that
 works on plans and images lives here so it can be used from Python too.
@@ -32,6 +32,29 @@ def _run(args) -> int:
               f"report: {report}")
         for name, path in summary.outputs.items():
             print(f"  {name}: {path}")
+    return 0
+
+
+def _render(args) -> int:
+    """The fused 3D picture of a case (fused.png) and nothing else."""
+    try:
+        case = load_case(args.case)
+    except CaseError as error:
+        print(f"dbsplan: error: {error}", file=sys.stderr)
+        return 2
+    from .pipeline import Plan, PipelineError
+    if args.size:
+        case.snapshot_size = list(args.size)
+    case.outputs = ["fused"]
+    outdir = Path(args.output) if args.output else Path("out") / case.name
+    try:
+        summary = Plan(case, outdir, show_progress=not args.quiet).run()
+    except PipelineError as error:
+        print(f"dbsplan: error: {error}", file=sys.stderr)
+        return 1
+    for note in summary.notes:
+        print(f"dbsplan: note: {note}", file=sys.stderr)
+    print(summary.outputs["fused"])
     return 0
 
 
@@ -81,6 +104,18 @@ def main(argv=None) -> int:
     run.add_argument("-o", "--output", metavar="OUTDIR", help="output folder (default out/<case name>)")
     run.add_argument("-q", "--quiet", action="store_true", help="no progress output")
     run.set_defaults(func=_run)
+
+    render = sub.add_parser("render", help="render the fused 3D scene of a case into fused.png",
+                            description="Brain (masked MRI), skull (CT through ct_to_mri), fields "
+                                        "around the active contacts and the leads in one volume "
+                                        "rendering (vtkDBSMultiVolumeMapper), written to "
+                                        "OUTDIR/fused.png.")
+    render.add_argument("case", metavar="CASE.json")
+    render.add_argument("-o", "--output", metavar="OUTDIR", help="output folder (default out/<case name>)")
+    render.add_argument("--size", type=int, nargs=2, metavar=("W", "H"),
+                        help="image size in pixels (default the case's snapshot size)")
+    render.add_argument("-q", "--quiet", action="store_true", help="no progress output")
+    render.set_defaults(func=_render)
 
     validate = sub.add_parser("validate", help="check a case file without running it",
                               description="Validate CASE and list the stages a run would build.")

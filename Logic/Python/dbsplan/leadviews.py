@@ -116,10 +116,13 @@ def model_close_up(model_name: str, states: Sequence[tuple] = ()) -> vtkDBSLead:
     return lead
 
 
-def quad_view(mri: vtkImageData, leads, focus, size=(800, 800), field_mm: float = 50.0):
+def quad_view(mri: vtkImageData, leads, focus, size=(800, 800), field_mm: float = 50.0,
+              scene_volume=None):
     """vtkDBSQuadView of `mri` with the case leads, focused on `focus`:
     slices `field_mm` wide, greyed over the 1st..99.9th percentile (widened by
-    40 % so white matter is not clipped), 3D views with the t1-cutaway preset."""
+    40 % so white matter is not clipped), 3D views with the t1-cutaway preset;
+    `scene_volume` (e.g. dbsplan.fusion.fused_volume) replaces the MRI in the
+    3D scene viewport."""
     from . import render
     from .vtkDBSWidgets import vtkDBSQuadView
     import vtkmodules.vtkRenderingVolumeOpenGL2  # noqa: F401  (the GPU volume mapper)
@@ -134,4 +137,6 @@ def quad_view(mri: vtkImageData, leads, focus, size=(800, 800), field_mm: float 
     view.SetFocus(*focus)
     view.SetSliceFieldOfView(field_mm)
     view.SetSize(*size)
+    if scene_volume is not None:
+        view.SetSceneVolume(scene_volume)
     return view

@@ -65,6 +65,7 @@ OUTPUT_STAGES = {
     "registration_check": "registration_check",
     "quadview": "quadview",
     "lead_labels": "write_lead_labels",
+    "fused": "fused",
 }
 
 
@@ -127,7 +128,9 @@ class Plan:
             Stage("preprocess_mri", "preprocess MRI", ["mri"], lambda: self._preprocess("mri")),
             Stage("write_mri", "write MRI", [mri], lambda: self._write(mri, "mri")),
             Stage("snapshot", "render snapshot", [mri], self._snapshot),
-            Stage("quadview", "render quad view", [mri], self._quadview),
+            Stage("quadview", "render quad view",
+                  [mri] + ([ct] if c.has_ct else []) + (["labels"] if c.has_labels else []),
+                  self._quadview),
         ]
         if c.has_ct:
             stages += [
@@ -149,6 +152,9 @@ class Plan:
                 Stage("write_lead_labels", "write lead labels", ["lead_labels"],
                       lambda: self._write("lead_labels", "lead_labels")),
             ]
+        fused_needs = [mri] + ([ct] if c.has_ct else []) + (["labels"] if c.has_labels else [])
+        stages.append(Stage("fused", "render fused MRI + CT + fields + leads", fused_needs,
+                            self._fused))
         return stages
 
     def needed(self) -> List[str]:
@@ -344,10 +350,62 @@ class Plan:
             axis = np.subtract(lead.entry, lead.target)
             focus = focus + 4.0 * axis / np.linalg.norm(axis)
         view = leadviews.quad_view(self._image("mri"), self.case.leads, focus,
-                                   self.case.snapshot_size)
+                                   self.case.snapshot_size, scene_volume=self._fused_volume())
         if not view.WritePNG(str(path)):
             raise PipelineError(f"cannot write '{path}'")
         self.summary.outputs["quadview"] = path
+        return path
+
+    def _brain_mask(self):
+        """The brain as a boolean array on the MRI grid: the phantom's brain
+        labels (grey and white matter, ventricles, STN), else the non-zero
+        reference labels; None without labels."""
+        if "labels" not in self.values:
+            return None
+        values = imageio.scalars(self.values["labels"])
+        if self.phantom:
+            return (values >= vtkDBSHeadPhantomSource.GreyMatter) & \
+                   (values <= vtkDBSHeadPhantomSource.RightSTN)
+        return values != 0
+
+    def _fused_volume(self):
+        """The fused volume (vtkDBSMultiVolumeMapper) of the case when it has
+        a CT and labels (the brain mask), else None (the MRI alone)."""
+        from . import fusion
+        if "labels" not in self.values or not self.case.has_ct:
+            return None
+        ct_name = self.image_stage["ct"]
+        if ct_name not in self.values:
+            return None
+        brain = self._brain_mask()
+        mri = self._image("mri")
+        return fusion.fused_volume(fusion.brain_masked(mri, brain), self.values[ct_name],
+                                   self.summary.ct_to_mri, self.case.leads)
+
+    def _fused(self) -> Path:
+        from . import fusion, render
+        path = self.outdir / "fused.png"
+        mri = self._image("mri")
+        brain = self._brain_mask()
+        if brain is None:
+            self.summary.notes.append("fused: no reference labels, so no brain mask; the whole "
+                                      "MRI above 0 counts as brain and hides the CT")
+            brain = imageio.scalars(mri) > 0
+        if brain.size != mri.GetNumberOfPoints():
+            raise PipelineError("fused: the reference labels are not on the MRI grid "
+                                f"({brain.size} voxels, the MRI {mri.GetNumberOfPoints()})")
+        ct = self._image("ct") if self.case.has_ct else None
+        window = fusion.fused_scene(fusion.brain_masked(mri, brain), ct, self.summary.ct_to_mri,
+                                    self.case.leads, self._focus(), self.case.snapshot_size)
+        image = render.capture(window)
+        mapper = window.GetRenderers().GetFirstRenderer().GetVolumes().GetLastProp().GetMapper()
+        if not mapper.GetLastRenderSucceeded():
+            raise PipelineError("fused: vtkDBSMultiVolumeMapper could not render (see the error "
+                                "above)")
+        render.check_not_blank(image, "fused")
+        window.Finalize()
+        render.write_png(image, path)
+        self.summary.outputs["fused"] = path
         return path
 
     def _registration_check(self) -> Path:

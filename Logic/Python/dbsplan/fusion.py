@@ -1,0 +1,171 @@
+"""The fused 3D scene through DBS::Rendering's vtkDBSMultiVolumeMapper: the
+brain from the (brain-masked) MRI, the skull from the CT through its CT->MRI
+matrix, parametric fields around the active contacts, and the leads as
+opaque geometry that the rays stop at.
+
+    volume = fusion.fused_volume(masked_mri, ct, ct_to_mri, leads)
+    window = fusion.fused_scene(masked_mri, ct, ct_to_mri, leads, focus, (512, 512))
+"""
+from typing import Sequence
+
+import numpy as np
+from vtkmodules.util.numpy_support import numpy_to_vtk
+from vtkmodules.vtkCommonDataModel import vtkImageData, vtkPiecewiseFunction
+from vtkmodules.vtkCommonMath import vtkMatrix4x4
+from vtkmodules.vtkRenderingCore import (vtkColorTransferFunction, vtkRenderer, vtkVolume,
+                                         vtkVolumeProperty)
+import vtkmodules.vtkRenderingOpenGL2  # noqa: F401  (registers the OpenGL render window)
+
+from . import imageio
+from .vtkDBSRendering import vtkDBSMultiVolumeMapper
+
+BONE_HU = 300.0
+# Contact states whose contacts carry a field (the active ones).
+ACTIVE_STATES = ("cathode", "anode")
+
+
+def brain_masked(mri: vtkImageData, brain: np.ndarray) -> vtkImageData:
+    """A float copy of `mri` that is 0 outside `brain` (boolean, VTK point
+    order) and at least a small positive value inside, so the fused rule's
+    "MRI > 0" is exactly the mask."""
+    values = imageio.scalars(mri).astype(np.float32)
+    if brain.shape != values.shape:
+        raise ValueError(f"brain mask has {brain.size} voxels, the MRI {values.size}")
+    values = np.where(brain, np.maximum(values, 1e-3), 0.0).astype(np.float32)
+    image = vtkImageData()
+    image.CopyStructure(mri)
+    image.SetDirectionMatrix(mri.GetDirectionMatrix())
+    array = numpy_to_vtk(values, deep=True)
+    array.SetName("mri")
+    image.GetPointData().SetScalars(array)
+    return image
+
+
+def mri_property(mri: vtkImageData, preset_name: str = "t1-cutaway") -> vtkVolumeProperty:
+    from . import render
+    prop = render.volume_property(mri, preset_name)
+    prop.ShadeOff()
+    return prop
+
+
+def ct_property(bone_hu: float = BONE_HU) -> vtkVolumeProperty:
+    """Bone ivory, translucent at the bone threshold, denser towards cortical bone."""
+    colour = vtkColorTransferFunction()
+    colour.AddRGBPoint(bone_hu, 0.85, 0.78, 0.62)
+    colour.AddRGBPoint(1500.0, 1.0, 0.98, 0.92)
+    opacity = vtkPiecewiseFunction()
+    opacity.AddPoint(bone_hu, 0.0)
+    opacity.AddPoint(bone_hu + 200.0, 0.15)
+    opacity.AddPoint(1500.0, 0.6)
+    prop = vtkVolumeProperty()
+    prop.SetColor(colour)
+    prop.SetScalarOpacity(opacity)
+    prop.SetScalarOpacityUnitDistance(1.0)
+    prop.SetInterpolationTypeToLinear()
+    return prop
+
+
+def field_property() -> vtkVolumeProperty:
+    """Parametric fields: red-orange at the contact, yellow at the surface
+    (rho = 1), transparent beyond."""
+    colour = vtkColorTransferFunction()
+    colour.AddRGBPoint(0.0, 1.0, 0.25, 0.05)
+    colour.AddRGBPoint(1.0, 1.0, 0.9, 0.2)
+    opacity = vtkPiecewiseFunction()
+    opacity.AddPoint(0.0, 0.5)
+    opacity.AddPoint(0.9, 0.25)
+    opacity.AddPoint(1.0, 0.0)
+    prop = vtkVolumeProperty()
+    prop.SetColor(colour)
+    prop.SetScalarOpacity(opacity)
+    prop.SetScalarOpacityUnitDistance(1.0)
+    return prop
+
+
+def matrix4(values) -> vtkMatrix4x4:
+    matrix = vtkMatrix4x4()
+    values = np.asarray(values, dtype=float)
+    for r in range(4):
+        for c in range(4):
+            matrix.SetElement(r, c, values[r, c])
+    return matrix
+
+
+def contact_fields(lead, radius_mm: float = 2.5):
+    """(centre, axis, radius along, radius across) of an ellipsoid around each
+    active contact of a case lead: centred on the contact (the middle of its
+    catalogue interval on the lead axis), 1.4x longer along the lead, the
+    shape of the reference's parametric field."""
+    from .catalogue import find_model
+    from .leads import vtk_lead
+    model = find_model(lead.model)
+    frame = vtk_lead(lead)
+    frame.Validate()
+    axis = [0.0, 0.0, 0.0]
+    frame.GetAxis(axis)
+    fields = []
+    for contact in lead.contacts:
+        if contact.state not in ACTIVE_STATES:
+            continue
+        _, start, length = model.contacts[contact.index]
+        centre = [0.0, 0.0, 0.0]
+        frame.LeadToWorld([start + 0.5 * length, 0.0, 0.0], centre)
+        fields.append((centre, axis, 1.4 * radius_mm, radius_mm))
+    return fields
+
+
+def fused_volume(mri: vtkImageData, ct: vtkImageData = None, ct_to_mri=None, leads=(),
+                 brain_mode: bool = True, corridor_mm: float = 4.0, fields: bool = True,
+                 sample_distance: float = None, clipping_planes=(),
+                 bone_hu: float = BONE_HU) -> vtkVolume:
+    """vtkVolume with a vtkDBSMultiVolumeMapper of the brain-masked `mri` and
+    (optionally) `ct` placed by the 4x4 `ct_to_mri` (CT frame -> MRI world)."""
+    mapper = vtkDBSMultiVolumeMapper()
+    mapper.SetMRIInputData(mri)
+    mapper.SetInputProperty(vtkDBSMultiVolumeMapper.MRIPort, mri_property(mri))
+    if ct is not None:
+        mapper.SetCTInputData(ct)
+        mapper.SetInputProperty(vtkDBSMultiVolumeMapper.CTPort, ct_property(bone_hu))
+        if ct_to_mri is not None:
+            mapper.SetInputTransform(vtkDBSMultiVolumeMapper.CTPort, matrix4(ct_to_mri))
+        mapper.SetBoneThreshold(bone_hu)
+    mapper.SetBrainThreshold(0.0)
+    mapper.SetSampleDistance(sample_distance or 0.5 * min(mri.GetSpacing()))
+    for plane in clipping_planes:
+        mapper.AddClippingPlane(plane)
+    for lead in leads:
+        mapper.AddLeadCorridor(list(map(float, lead.entry)), list(map(float, lead.target)),
+                               corridor_mm)
+        if fields:
+            for centre, axis, along, across in contact_fields(lead):
+                mapper.AddFieldEllipsoid(list(centre), list(axis), along, across)
+    mapper.SetBrainMode(bool(brain_mode and leads))
+    if mapper.GetNumberOfFields():
+        mapper.SetFieldProperty(field_property())
+    volume = vtkVolume()
+    volume.SetMapper(mapper)
+    volume.SetProperty(mapper.GetInputProperty(vtkDBSMultiVolumeMapper.MRIPort))
+    return volume
+
+
+def fused_scene(mri: vtkImageData, ct, ct_to_mri, leads, focus, size: Sequence[int],
+                **options):
+    """The fused volume with the leads, seen from anterior-right-superior."""
+    from . import render
+    renderer = vtkRenderer()
+    renderer.SetBackground(0.08, 0.09, 0.12)
+    renderer.AddVolume(fused_volume(mri, ct, ct_to_mri, leads, **options))
+    for lead in leads:
+        for actor in render.lead_actors(lead):
+            renderer.AddActor(actor)
+    window = render.offscreen_window(size)
+    window.AddRenderer(renderer)
+    camera = renderer.GetActiveCamera()
+    camera.SetFocalPoint(*focus)
+    camera.SetPosition(*(np.asarray(focus) + np.array([0.45, 1.0, 0.5]) * 400.0))
+    camera.SetViewUp(0.0, 0.0, 1.0)
+    renderer.ResetCamera()
+    camera.SetFocalPoint(*focus)
+    camera.Zoom(1.4)
+    renderer.ResetCameraClippingRange()
+    return window

@@ -1,0 +1,215 @@
+/**
+ * @class   vtkDBSMultiVolumeMapper
+ * @brief   GPU ray caster that fuses a brain-masked MRI, a CT, a field volume
+ *          and parametric fields in one pass, with leads as opaque geometry.
+ *
+ * Inputs, each on its own port and each with its own vtkImageData geometry
+ * (origin, spacing, direction matrix, any extent), its own input-to-world
+ * matrix (SetInputTransform: the CT->MRI registration, any affine matrix) and
+ * its own vtkVolumeProperty (colour and scalar opacity; SetInputProperty):
+ *  - port 0, MRI (brain-masked: 0 outside the brain); without its own
+ *    property it uses the vtkVolume's property;
+ *  - port 1, CT (any scalar type, int16 with negative HU included);
+ *  - port 2, field volume (a float image such as the solved potential or |E|).
+ * Scalars are read as float (single component, any type); NaN reads as the
+ * lowest float so it never passes a threshold.
+ *
+ * Method: one fragment per pixel of a screen quad casts the ray through the
+ * inverse of the camera's composite projection (NDC -> world mm), clips it to
+ * the union of the inputs' boxes of voxel centres and to the depth of the
+ * opaque geometry already drawn (the leads), and samples it every
+ * SampleDistance mm at t_k = t_0 + (k + 1/2) s. Each input is sampled
+ * trilinearly in its own index space. The fused rule at a sample: if the MRI
+ * sample is inside the brain (value > BrainThreshold) the MRI contributes,
+ * otherwise the CT contributes where value >= BoneThreshold, except, in brain
+ * mode, within the lead corridors (cylinders of given radius around the
+ * segment entry-target). Blend modes:
+ *  - composite: front-to-back, C += (1 - A) a c, A += (1 - A) a, with the table
+ *    opacity a0 corrected for the step, a = 1 - (1 - a0)^(s / s0) (s0 the
+ *    property's scalar opacity unit distance; Max, "Display of surfaces from
+ *    volume data", IEEE CG&A 1988, Eq. 1 for the compositing; Engel et al.,
+ *    Real-Time Volume Graphics, 2006, Eq. 1.10 for the correction); the field
+ *    volume and the parametric fields lie over the tissue at the same sample;
+ *    rays stop once A >= 0.995 (early ray termination);
+ *  - maximum intensity: the contributing sample with the highest value
+ *    normalised to its table range, shown with its table colour and opacity;
+ *  - iso-surface: the first contributing sample at or above its input's iso
+ *    value (the property's first iso-surface value), shaded by Blinn-Phong
+ *    with a headlight from the central-difference gradient.
+ * Clipping: the mapper's clipping planes (any number of vtkPlane, the side
+ * the normal points to stays) and an axis-aligned clip box (six planes).
+ * Parametric fields (AddFieldSphere, AddFieldEllipsoid) are coloured through
+ * FieldProperty as a function of rho, the distance to the contact centre in
+ * units of the field's radii (rho = 1 on its surface).
+ *
+ * The fragment shader is generated from Resources/Shaders (embedded at build
+ * time) for the scene: only the parts for the inputs present, the blend
+ * mode, the clipping planes, the corridors and the field type, and compiled
+ * again only when that text changes (GetShaderBuildCount counts the builds).
+ * vtkDBSMultiVolumeReferenceRenderer is the same algorithm on the CPU.
+ *
+ * @warning Sampling error is O(s) in the composite integral (Riemann sum with
+ * midpoints) plus the table's piecewise-linear error. Gradient opacity and
+ * shading in composite mode are not implemented; no empty-space skipping;
+ * every input needs at least 2 voxels along each axis. Needs OpenGL 3.2
+ * (float 3D textures); Render reports an error and leaves the frame alone
+ * when the context cannot run the shader (GetLastRenderSucceeded() is false).
+ */
+#ifndef vtkDBSMultiVolumeMapper_h
+#define vtkDBSMultiVolumeMapper_h
+
+#include "vtkDBSRenderingModule.h" // for export macro
+#include "vtkVolumeMapper.h"
+
+#include <memory> // for std::unique_ptr
+#include <string> // for the shader source
+
+class vtkAlgorithmOutput;
+class vtkImageData;
+class vtkMatrix4x4;
+class vtkVolumeProperty;
+struct vtkDBSMultiVolumeScene;
+
+class VTKDBSRENDERING_EXPORT vtkDBSMultiVolumeMapper : public vtkVolumeMapper
+{
+public:
+  static vtkDBSMultiVolumeMapper* New();
+  vtkTypeMacro(vtkDBSMultiVolumeMapper, vtkVolumeMapper);
+  void PrintSelf(ostream& os, vtkIndent indent) override;
+
+  enum Port
+  {
+    MRIPort = 0,
+    CTPort = 1,
+    FieldPort = 2
+  };
+
+  ///@{
+  /// The inputs (see the class description for their roles).
+  void SetMRIInputData(vtkImageData* image);
+  void SetMRIInputConnection(vtkAlgorithmOutput* output);
+  void SetCTInputData(vtkImageData* image);
+  void SetCTInputConnection(vtkAlgorithmOutput* output);
+  void SetFieldInputData(vtkImageData* image);
+  void SetFieldInputConnection(vtkAlgorithmOutput* output);
+  vtkImageData* GetInputImage(int port);
+  ///@}
+
+  ///@{
+  /// Transfer functions of one input (colour and scalar opacity, unit
+  /// distance, iso value). Port 0 falls back to the vtkVolume's property.
+  void SetInputProperty(int port, vtkVolumeProperty* property);
+  vtkVolumeProperty* GetInputProperty(int port);
+  ///@}
+
+  ///@{
+  /// Input space -> world (the vtkVolume's matrix is applied after it);
+  /// nullptr is the identity.
+  void SetInputTransform(int port, vtkMatrix4x4* matrix);
+  vtkMatrix4x4* GetInputTransform(int port);
+  ///@}
+
+  ///@{
+  /// MRI values above BrainThreshold are brain; CT values at or above
+  /// BoneThreshold are bone.
+  vtkSetMacro(BrainThreshold, double);
+  vtkGetMacro(BrainThreshold, double);
+  vtkSetMacro(BoneThreshold, double);
+  vtkGetMacro(BoneThreshold, double);
+  ///@}
+
+  ///@{
+  /// Ray step in mm (world), and the coarser step used while the window
+  /// asks for interactive frame rates (DesiredUpdateRate >= 1).
+  vtkSetClampMacro(SampleDistance, double, 0.01, 100.0);
+  vtkGetMacro(SampleDistance, double);
+  vtkSetClampMacro(InteractiveSampleDistance, double, 0.01, 100.0);
+  vtkGetMacro(InteractiveSampleDistance, double);
+  ///@}
+
+  ///@{
+  /// Brain mode: the CT is removed within the lead corridors.
+  vtkSetMacro(BrainMode, bool);
+  vtkGetMacro(BrainMode, bool);
+  vtkBooleanMacro(BrainMode, bool);
+  void AddLeadCorridor(const double entry[3], const double target[3], double radius);
+  void RemoveAllLeadCorridors();
+  int GetNumberOfLeadCorridors() const;
+  ///@}
+
+  ///@{
+  /// Parametric fields around active contacts and their transfer function
+  /// (colour and opacity against rho; rho = 1 on the field's surface).
+  void AddFieldSphere(const double centre[3], double radius);
+  void AddFieldEllipsoid(
+    const double centre[3], const double axis[3], double radiusAlong, double radiusAcross);
+  void RemoveAllFields();
+  int GetNumberOfFields() const;
+  void SetFieldProperty(vtkVolumeProperty* property);
+  vtkVolumeProperty* GetFieldProperty();
+  ///@}
+
+  ///@{
+  /// Axis-aligned clip box in world mm (xmin, xmax, ymin, ymax, zmin, zmax).
+  vtkSetVector6Macro(ClipBox, double);
+  vtkGetVector6Macro(ClipBox, double);
+  vtkSetMacro(ClipBoxEnabled, bool);
+  vtkGetMacro(ClipBoxEnabled, bool);
+  vtkBooleanMacro(ClipBoxEnabled, bool);
+  ///@}
+
+  ///@{
+  /// Iso-surface shading: ambient, diffuse, specular weights and power.
+  vtkSetVector3Macro(Shading, double);
+  vtkGetVector3Macro(Shading, double);
+  vtkSetClampMacro(SpecularPower, double, 1.0, 256.0);
+  vtkGetMacro(SpecularPower, double);
+  ///@}
+
+  /// The fragment shader of the last render (empty before the first).
+  const char* GetLastFragmentShaderSource() const { return this->LastFragmentShader.c_str(); }
+  /// How many times the shader program was generated and compiled.
+  vtkGetMacro(ShaderBuildCount, int);
+  /// False when the last Render reported an error and drew nothing.
+  vtkGetMacro(LastRenderSucceeded, bool);
+
+  void Render(vtkRenderer* renderer, vtkVolume* volume) override;
+  void ReleaseGraphicsResources(vtkWindow* window) override;
+  double* GetBounds() override;
+  using vtkVolumeMapper::GetBounds;
+
+  /**
+   * The scene as the GPU path and the CPU reference see it, for a viewport of
+   * the renderer's tiled aspect ratio; false (with an error) on bad input.
+   */
+  bool BuildScene(vtkRenderer* renderer, vtkVolume* volume, double sampleDistance,
+    vtkDBSMultiVolumeScene& scene);
+  /// The fragment shader text generated for `scene`.
+  static std::string GenerateFragmentShader(const vtkDBSMultiVolumeScene& scene);
+
+protected:
+  vtkDBSMultiVolumeMapper();
+  ~vtkDBSMultiVolumeMapper() override;
+  int FillInputPortInformation(int port, vtkInformation* info) override;
+
+  double BrainThreshold = 0.0;
+  double BoneThreshold = 300.0;
+  double SampleDistance = 1.0;
+  double InteractiveSampleDistance = 2.0;
+  bool BrainMode = false;
+  double ClipBox[6] = { -1e30, 1e30, -1e30, 1e30, -1e30, 1e30 };
+  bool ClipBoxEnabled = false;
+  double Shading[3] = { 0.25, 0.7, 0.25 };
+  double SpecularPower = 20.0;
+  int ShaderBuildCount = 0;
+  bool LastRenderSucceeded = false;
+  std::string LastFragmentShader;
+
+private:
+  vtkDBSMultiVolumeMapper(const vtkDBSMultiVolumeMapper&) = delete;
+  void operator=(const vtkDBSMultiVolumeMapper&) = delete;
+  struct Internals;
+  std::unique_ptr<Internals> Internal;
+};
+
+#endif

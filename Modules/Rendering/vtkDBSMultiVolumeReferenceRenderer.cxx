@@ -1,0 +1,373 @@
+#include "vtkDBSMultiVolumeReferenceRenderer.h"
+
+#include "vtkDBSMultiVolumeMapper.h"
+#include "vtkDBSMultiVolumeScene.h"
+
+#include "vtkCamera.h"
+#include "vtkFloatArray.h"
+#include "vtkImageData.h"
+#include "vtkMatrix4x4.h"
+#include "vtkObjectFactory.h"
+#include "vtkPointData.h"
+#include "vtkRenderer.h"
+#include "vtkSMPTools.h"
+
+#include <glm/glm.hpp>
+
+#include <algorithm>
+#include <cmath>
+
+vtkStandardNewMacro(vtkDBSMultiVolumeReferenceRenderer);
+
+namespace
+{
+using Scene = vtkDBSMultiVolumeScene;
+using Channel = vtkDBSMultiVolumeChannel;
+
+// The shader's functions, one for one (Resources/Shaders/vtkDBSMultiVolume*.glsl).
+
+glm::vec4 lookupTable(const std::vector<glm::vec4>& table, glm::vec2 range, float value)
+{
+  const float u = glm::clamp((value - range.x) / (range.y - range.x), 0.0f, 1.0f);
+  const float x = u * static_cast<float>(table.size() - 1);
+  const int i0 = std::min(static_cast<int>(std::floor(x)), static_cast<int>(table.size()) - 1);
+  const int i1 = std::min(i0 + 1, static_cast<int>(table.size()) - 1);
+  return glm::mix(table[i0], table[i1], x - static_cast<float>(i0));
+}
+
+float correctOpacity(float a, float unitDistance, float stepMM)
+{
+  return 1.0f - std::pow(1.0f - glm::clamp(a, 0.0f, 1.0f), stepMM / unitDistance);
+}
+
+// GL_LINEAR with clamp-to-edge at texture coordinate (index + 0.5) / dims.
+float texel(const Channel& c, glm::vec3 index)
+{
+  const glm::vec3 top = glm::vec3(c.Dimensions) - 1.0f;
+  index = glm::clamp(index, glm::vec3(0.0f), top);
+  const glm::ivec3 i0 = glm::min(glm::ivec3(glm::floor(index)), c.Dimensions - 1);
+  const glm::ivec3 i1 = glm::min(i0 + 1, c.Dimensions - 1);
+  const glm::vec3 f = index - glm::vec3(i0);
+  auto at = [&c](int x, int y, int z) {
+    return c.Values[(static_cast<size_t>(z) * c.Dimensions.y + y) * c.Dimensions.x + x];
+  };
+  const float c00 = glm::mix(at(i0.x, i0.y, i0.z), at(i1.x, i0.y, i0.z), f.x);
+  const float c10 = glm::mix(at(i0.x, i1.y, i0.z), at(i1.x, i1.y, i0.z), f.x);
+  const float c01 = glm::mix(at(i0.x, i0.y, i1.z), at(i1.x, i0.y, i1.z), f.x);
+  const float c11 = glm::mix(at(i0.x, i1.y, i1.z), at(i1.x, i1.y, i1.z), f.x);
+  return glm::mix(glm::mix(c00, c10, f.y), glm::mix(c01, c11, f.y), f.z);
+}
+
+bool sampleChannel(const Channel& c, glm::vec3 p, float& value)
+{
+  const glm::vec3 index = glm::vec3(c.WorldToIndex * glm::vec4(p, 1.0f));
+  value = 0.0f;
+  const glm::vec3 top = glm::vec3(c.Dimensions) - 1.0f;
+  if (glm::any(glm::lessThan(index, glm::vec3(0.0f))) || glm::any(glm::greaterThan(index, top)))
+  {
+    return false;
+  }
+  value = texel(c, index);
+  return true;
+}
+
+void rayRange(const Channel& c, glm::vec3 o, glm::vec3 d, glm::vec2& range)
+{
+  const glm::vec3 io = glm::vec3(c.WorldToIndex * glm::vec4(o, 1.0f));
+  const glm::vec3 id = glm::mat3(c.WorldToIndex) * d;
+  glm::vec3 safe;
+  for (int a = 0; a < 3; ++a)
+  {
+    safe[a] = std::abs(id[a]) < 1e-12f ? 1e-12f : id[a];
+  }
+  const glm::vec3 t0 = (glm::vec3(0.0f) - io) / safe;
+  const glm::vec3 t1 = (glm::vec3(c.Dimensions) - 1.0f - io) / safe;
+  const glm::vec3 lo = glm::min(t0, t1);
+  const glm::vec3 hi = glm::max(t0, t1);
+  const float enter = std::max(std::max(lo.x, lo.y), lo.z);
+  const float leave = std::min(std::min(hi.x, hi.y), hi.z);
+  if (enter < leave)
+  {
+    range = glm::vec2(std::min(range.x, enter), std::max(range.y, leave));
+  }
+}
+
+bool insideClip(const Scene& s, glm::vec3 p)
+{
+  for (const glm::vec4& plane : s.ClipPlanes)
+  {
+    if (glm::dot(glm::vec3(plane), p) + plane.w < 0.0f)
+    {
+      return false;
+    }
+  }
+  return true;
+}
+
+bool inCorridor(const Scene& s, glm::vec3 p)
+{
+  for (const auto& c : s.Corridors)
+  {
+    const glm::vec3 ab = c.B - c.A;
+    const float t = glm::clamp(glm::dot(p - c.A, ab) / std::max(glm::dot(ab, ab), 1e-12f), 0.0f, 1.0f);
+    if (glm::length(p - c.A - t * ab) < c.Radius)
+    {
+      return true;
+    }
+  }
+  return false;
+}
+
+int fusedChannel(const Scene& s, glm::vec3 p, float& value)
+{
+  value = 0.0f;
+  const Channel& mri = s.Channels[Scene::MRI];
+  const Channel& ct = s.Channels[Scene::CT];
+  if (mri.Present && sampleChannel(mri, p, value) && value > s.BrainThreshold)
+  {
+    return 1;
+  }
+  if (ct.Present && sampleChannel(ct, p, value) && value >= s.BoneThreshold &&
+    (s.Corridors.empty() || !inCorridor(s, p)))
+  {
+    return 2;
+  }
+  return 0;
+}
+
+glm::vec4 channelColour(const Scene& s, int channel, float value)
+{
+  if (channel == 0)
+  {
+    return glm::vec4(0.0f);
+  }
+  const Channel& c = s.Channels[channel - 1];
+  return lookupTable(c.Table, c.TableRange, value);
+}
+
+glm::vec3 channelNormal(const Scene& s, int channel, glm::vec3 p)
+{
+  const Channel& c = s.Channels[channel - 1];
+  const glm::vec3 index = glm::vec3(c.WorldToIndex * glm::vec4(p, 1.0f));
+  const glm::vec3 g = 0.5f *
+    glm::vec3(texel(c, index + glm::vec3(1, 0, 0)) - texel(c, index - glm::vec3(1, 0, 0)),
+      texel(c, index + glm::vec3(0, 1, 0)) - texel(c, index - glm::vec3(0, 1, 0)),
+      texel(c, index + glm::vec3(0, 0, 1)) - texel(c, index - glm::vec3(0, 0, 1)));
+  const glm::vec3 world = glm::transpose(glm::mat3(c.WorldToIndex)) * g;
+  const float n = glm::length(world);
+  return n > 0.0f ? -world / n : glm::vec3(0.0f);
+}
+
+// Field volume and parametric fields over the tissue sample s.
+glm::vec4 fieldsOver(const Scene& sc, glm::vec3 p, glm::vec4 s)
+{
+  const Channel& field = sc.Channels[Scene::Field];
+  float fieldValue;
+  if (field.Present && sampleChannel(field, p, fieldValue))
+  {
+    const glm::vec4 f = lookupTable(field.Table, field.TableRange, fieldValue);
+    const float fa = correctOpacity(f.a, field.UnitDistance, sc.StepMM);
+    s = glm::vec4(glm::vec3(f) * fa, fa) + (1.0f - fa) * s;
+  }
+  for (const glm::mat4& blob : sc.Blobs)
+  {
+    const float rho = glm::length(glm::vec3(blob * glm::vec4(p, 1.0f)));
+    if (rho <= sc.BlobTableRange.y)
+    {
+      const glm::vec4 f = lookupTable(sc.BlobTable, sc.BlobTableRange, rho);
+      const float fa = correctOpacity(f.a, sc.BlobUnitDistance, sc.StepMM);
+      s = glm::vec4(glm::vec3(f) * fa, fa) + (1.0f - fa) * s;
+    }
+  }
+  return s;
+}
+
+glm::vec4 castRay(const Scene& s, glm::vec2 texCoord, float depth)
+{
+  const glm::vec2 ndc = 2.0f * texCoord - 1.0f;
+  const glm::vec4 nearH = s.NDCToWorld * glm::vec4(ndc, -1.0f, 1.0f);
+  const glm::vec4 farH = s.NDCToWorld * glm::vec4(ndc, 1.0f, 1.0f);
+  const glm::vec3 nearP = glm::vec3(nearH) / nearH.w;
+  const glm::vec3 farP = glm::vec3(farH) / farH.w;
+  const glm::vec3 dir = glm::normalize(farP - nearP);
+  float tMax = glm::length(farP - nearP);
+  if (depth < 1.0f)
+  {
+    const glm::vec4 hitH = s.NDCToWorld * glm::vec4(ndc, 2.0f * depth - 1.0f, 1.0f);
+    tMax = std::min(tMax, glm::dot(glm::vec3(hitH) / hitH.w - nearP, dir));
+  }
+  glm::vec2 range(1e30f, -1e30f);
+  for (const Channel& c : s.Channels)
+  {
+    if (c.Present)
+    {
+      rayRange(c, nearP, dir, range);
+    }
+  }
+  range.x = std::max(range.x, 0.0f);
+  range.y = std::min(range.y, tMax);
+  if (range.x >= range.y)
+  {
+    return glm::vec4(0.0f);
+  }
+  glm::vec4 colour(0.0f);
+  float best = -1.0f;
+  int bestChannel = 0;
+  float bestValue = 0.0f;
+  for (int k = 0; k < s.MaximumSteps; ++k)
+  {
+    const float t = range.x + (static_cast<float>(k) + 0.5f) * s.StepMM;
+    if (t >= range.y)
+    {
+      break;
+    }
+    const glm::vec3 p = nearP + t * dir;
+    if (!insideClip(s, p))
+    {
+      continue;
+    }
+    float value;
+    const int channel = fusedChannel(s, p, value);
+    if (s.BlendMode == Scene::Composite)
+    {
+      glm::vec4 sample(0.0f);
+      if (channel != 0)
+      {
+        const glm::vec4 c = channelColour(s, channel, value);
+        const float a = correctOpacity(c.a, s.Channels[channel - 1].UnitDistance, s.StepMM);
+        sample = glm::vec4(glm::vec3(c) * a, a);
+      }
+      sample = fieldsOver(s, p, sample);
+      colour += (1.0f - colour.a) * sample;
+      if (colour.a >= 0.995f)
+      {
+        break;
+      }
+    }
+    else if (s.BlendMode == Scene::Maximum)
+    {
+      if (channel != 0)
+      {
+        const glm::vec2 r = s.Channels[channel - 1].TableRange;
+        const float level = (value - r.x) / (r.y - r.x);
+        if (level > best)
+        {
+          best = level;
+          bestChannel = channel;
+          bestValue = value;
+        }
+      }
+    }
+    else if (channel != 0 && value >= s.Channels[channel - 1].IsoValue)
+    {
+      const glm::vec3 n = channelNormal(s, channel, p);
+      const glm::vec3 l = -dir;
+      const float diffuse = std::abs(glm::dot(n, l));
+      const float specular = std::pow(std::max(std::abs(glm::dot(n, l)), 0.0f), s.SpecularPower);
+      const glm::vec3 c = glm::vec3(channelColour(s, channel, value));
+      return glm::vec4(glm::clamp(c * (s.Shading.x + s.Shading.y * diffuse) + s.Shading.z * specular,
+                         0.0f, 1.0f),
+        1.0f);
+    }
+  }
+  if (s.BlendMode == Scene::Maximum)
+  {
+    const glm::vec4 c = channelColour(s, bestChannel, bestValue);
+    return glm::vec4(glm::vec3(c) * c.a, c.a);
+  }
+  return colour;
+}
+} // namespace
+
+vtkDBSMultiVolumeReferenceRenderer::vtkDBSMultiVolumeReferenceRenderer() = default;
+vtkDBSMultiVolumeReferenceRenderer::~vtkDBSMultiVolumeReferenceRenderer() = default;
+
+void vtkDBSMultiVolumeReferenceRenderer::SetDepthImage(vtkImageData* depth)
+{
+  this->Depth = depth;
+  this->Modified();
+}
+
+vtkImageData* vtkDBSMultiVolumeReferenceRenderer::GetDepthImage()
+{
+  return this->Depth;
+}
+
+vtkImageData* vtkDBSMultiVolumeReferenceRenderer::Render(vtkDBSMultiVolumeMapper* mapper,
+  vtkRenderer* renderer, vtkVolume* volume, int width, int height)
+{
+  if (!mapper || !renderer || !volume)
+  {
+    vtkErrorMacro("Render needs a mapper, a renderer and a volume");
+    return nullptr;
+  }
+  if (width < 1 || height < 1 || width > 16384 || height > 16384)
+  {
+    vtkErrorMacro("image size " << width << " x " << height << " is outside 1..16384");
+    return nullptr;
+  }
+  const float* depth = nullptr;
+  if (this->Depth)
+  {
+    int dims[3];
+    this->Depth->GetDimensions(dims);
+    vtkFloatArray* values = vtkFloatArray::SafeDownCast(this->Depth->GetPointData()->GetScalars());
+    if (!values || dims[0] != width || dims[1] != height)
+    {
+      vtkErrorMacro("the depth image must be float and " << width << " x " << height << " (is "
+                                                         << dims[0] << " x " << dims[1] << ")");
+      return nullptr;
+    }
+    depth = values->GetPointer(0);
+  }
+  Scene scene;
+  const double step = this->SampleDistance > 0.0 ? this->SampleDistance : mapper->GetSampleDistance();
+  if (!mapper->BuildScene(renderer, volume, step, scene))
+  {
+    return nullptr;
+  }
+  // The camera for this image's aspect ratio.
+  vtkMatrix4x4* worldToNDC = renderer->GetActiveCamera()->GetCompositeProjectionTransformMatrix(
+    static_cast<double>(width) / height, -1, 1);
+  vtkNew<vtkMatrix4x4> ndcToWorld;
+  vtkMatrix4x4::Invert(worldToNDC, ndcToWorld);
+  for (int row = 0; row < 4; ++row)
+  {
+    for (int column = 0; column < 4; ++column)
+    {
+      scene.NDCToWorld[column][row] = static_cast<float>(ndcToWorld->GetElement(row, column));
+    }
+  }
+
+  this->Output = vtkSmartPointer<vtkImageData>::New();
+  this->Output->SetDimensions(width, height, 1);
+  vtkNew<vtkFloatArray> rgba;
+  rgba->SetName("RGBA");
+  rgba->SetNumberOfComponents(4);
+  rgba->SetNumberOfTuples(static_cast<vtkIdType>(width) * height);
+  float* out = rgba->GetPointer(0);
+  vtkSMPTools::For(0, height, [&](vtkIdType first, vtkIdType last) {
+    for (vtkIdType y = first; y < last; ++y)
+    {
+      for (int x = 0; x < width; ++x)
+      {
+        const size_t pixel = static_cast<size_t>(y) * width + x;
+        const glm::vec2 texCoord((x + 0.5f) / width, (y + 0.5f) / height);
+        const glm::vec4 c = castRay(scene, texCoord, depth ? depth[pixel] : 1.0f);
+        for (int k = 0; k < 4; ++k)
+        {
+          out[4 * pixel + k] = c[k];
+        }
+      }
+    }
+  });
+  this->Output->GetPointData()->SetScalars(rgba);
+  return this->Output;
+}
+
+void vtkDBSMultiVolumeReferenceRenderer::PrintSelf(ostream& os, vtkIndent indent)
+{
+  this->Superclass::PrintSelf(os, indent);
+  os << indent << "SampleDistance: " << this->SampleDistance << " mm (0: the mapper's)\n";
+  os << indent << "DepthImage: " << (this->Depth ? "set" : "none") << "\n";
+}

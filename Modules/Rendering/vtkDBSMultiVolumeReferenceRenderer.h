@@ -1,0 +1,72 @@
+/**
+ * @class   vtkDBSMultiVolumeReferenceRenderer
+ * @brief   CPU reference of vtkDBSMultiVolumeMapper: the same rays, samples,
+ *          fused rule, tables and blend modes in C++ (GLM), for tests.
+ *
+ * Render() takes the mapper's scene (vtkDBSMultiVolumeMapper::BuildScene) for
+ * the given renderer, volume and image size and casts one ray per pixel
+ * centre, exactly as the generated fragment shader does: trilinear samples
+ * with clamp-to-edge at voxel centres, tables looked up linearly between
+ * entries, opacity correction a = 1 - (1 - a0)^(s / s0), front-to-back
+ * compositing with termination at A >= 0.995, maximum intensity and first-hit
+ * iso-surface. The functions in the .cxx carry the shader functions' names.
+ * The output is a float RGBA image (premultiplied colour over transparent
+ * black) of the requested size; an optional window-depth image (one float
+ * per pixel in [0, 1], 1 = no geometry) ends rays like the leads' depth does.
+ *
+ * @warning Differences from the GPU image come from float rounding, the GPU's
+ * fixed-point texture filtering weights (8 bits on llvmpipe) and rays that
+ * graze a threshold; the tests state their tolerances.
+ */
+#ifndef vtkDBSMultiVolumeReferenceRenderer_h
+#define vtkDBSMultiVolumeReferenceRenderer_h
+
+#include "vtkDBSRenderingModule.h" // for export macro
+#include "vtkObject.h"
+#include "vtkSmartPointer.h" // for the output
+
+class vtkDBSMultiVolumeMapper;
+class vtkImageData;
+class vtkRenderer;
+class vtkVolume;
+
+class VTKDBSRENDERING_EXPORT vtkDBSMultiVolumeReferenceRenderer : public vtkObject
+{
+public:
+  static vtkDBSMultiVolumeReferenceRenderer* New();
+  vtkTypeMacro(vtkDBSMultiVolumeReferenceRenderer, vtkObject);
+  void PrintSelf(ostream& os, vtkIndent indent) override;
+
+  ///@{
+  /// Step in mm; 0 uses the mapper's SampleDistance.
+  vtkSetClampMacro(SampleDistance, double, 0.0, 100.0);
+  vtkGetMacro(SampleDistance, double);
+  ///@}
+
+  ///@{
+  /// Optional window depth per pixel (float, width x height, 1 = far).
+  void SetDepthImage(vtkImageData* depth);
+  vtkImageData* GetDepthImage();
+  ///@}
+
+  /**
+   * Renders the mapper's scene seen by `renderer`'s camera at width x height
+   * pixels; nullptr (with an error) when the scene cannot be built.
+   */
+  vtkImageData* Render(vtkDBSMultiVolumeMapper* mapper, vtkRenderer* renderer,
+    vtkVolume* volume, int width, int height);
+
+protected:
+  vtkDBSMultiVolumeReferenceRenderer();
+  ~vtkDBSMultiVolumeReferenceRenderer() override;
+
+  double SampleDistance = 0.0;
+  vtkSmartPointer<vtkImageData> Depth;
+  vtkSmartPointer<vtkImageData> Output;
+
+private:
+  vtkDBSMultiVolumeReferenceRenderer(const vtkDBSMultiVolumeReferenceRenderer&) = delete;
+  void operator=(const vtkDBSMultiVolumeReferenceRenderer&) = delete;
+};
+
+#endif
