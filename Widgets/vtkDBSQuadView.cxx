@@ -24,7 +24,9 @@
 #include "vtkPointData.h"
 #include "vtkTextActor.h"
 #include "vtkTextProperty.h"
+#include "vtkPlaneCollection.h"
 #include "vtkVolume.h"
+#include "vtkAbstractVolumeMapper.h"
 #include "vtkVolumeProperty.h"
 #include "vtkWindowToImageFilter.h"
 
@@ -325,6 +327,13 @@ void vtkDBSQuadView::Build()
   this->Renderers[Volume3D]->AddViewProp(this->MakeVolume());
   if (this->SceneVolume)
   {
+    // Cut open like the MRI volume, so the leads inside the brain show.
+    vtkAbstractVolumeMapper* mapper = this->SceneVolume->GetMapper();
+    if (mapper &&
+      (!mapper->GetClippingPlanes() || !mapper->GetClippingPlanes()->IsItemPresent(this->CutPlane)))
+    {
+      mapper->AddClippingPlane(this->CutPlane);
+    }
     this->Renderers[Scene3D]->AddViewProp(this->SceneVolume);
   }
   else

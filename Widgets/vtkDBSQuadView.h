@@ -15,8 +15,10 @@
  * Linking: the two slice planes are shared by the slice views, the slices
  * shown in the fused 3D view and the leads' slab clipping, so SetFocus()
  * (or moving a plane) moves all of them; the two 3D viewports share one
- * camera. Until the multi-volume mapper exists the volume is drawn by VTK's
- * vtkGPUVolumeRayCastMapper.
+ * camera. The MRI volume viewport uses VTK's vtkGPUVolumeRayCastMapper; the
+ * 3D scene viewport shows SetSceneVolume()'s volume when one is given (the
+ * fused vtkDBSMultiVolumeMapper volume, cut open by the same coronal plane),
+ * else the MRI the same way.
  *
  * The window renders offscreen when OffScreen is on (the default);
  * WritePNG() renders and writes the window atomically (temporary file in

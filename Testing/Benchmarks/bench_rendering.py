@@ -52,16 +52,16 @@ from vtkmodules.vtkCommonDataModel import vtkImageData, vtkPiecewiseFunction  # 
 from vtkmodules.vtkRenderingCore import (vtkColorTransferFunction, vtkRenderer,  # noqa: E402
                                          vtkRenderWindow, vtkVolume, vtkVolumeProperty,
                                          vtkWindowToImageFilter)
-from vtkmodules.vtkRenderingVolume import vtkGPUVolumeRayCastMapper  # noqa: E402
-from vtkmodules.vtkRenderingVolumeOpenGL2 import vtkMultiVolume  # noqa: E402
+from vtkmodules.vtkRenderingVolume import vtkGPUVolumeRayCastMapper, vtkMultiVolume  # noqa: E402
 import vtkmodules.vtkRenderingOpenGL2  # noqa: E402,F401
+import vtkmodules.vtkRenderingVolumeOpenGL2  # noqa: E402,F401  (the GPU mapper implementation)
 
 from dbsplan.vtkDBSRendering import (vtkDBSMultiVolumeMapper,  # noqa: E402
                                      vtkDBSMultiVolumeReferenceRenderer)
 
 N = 256
 SIZE = 512
-FRAMES = 7
+FRAMES = 5
 
 
 def volumes(n):
@@ -138,8 +138,8 @@ def frame_time(window, renderer):
         camera.Azimuth(2.0)
         start = time.perf_counter()
         window.Render()
-        # Rendering is asynchronous: reading the pixels waits for the frame.
-        window.GetPixelData(0, 0, 0, 0, 0)
+        # Rendering is asynchronous: glFinish waits for the frame.
+        window.WaitForCompletion()
         times.append(time.perf_counter() - start)
     return statistics.median(times)
 
