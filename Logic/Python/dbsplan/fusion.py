@@ -28,7 +28,8 @@ def brain_masked(mri: vtkImageData, brain: np.ndarray) -> vtkImageData:
     """A float copy of `mri` that is 0 outside `brain` (boolean, VTK point
     order) and at least a small positive value inside, so the fused rule's
     "MRI > 0" is exactly the mask."""
-    values = imageio.scalars(mri).astype(np.float32)
+    values = imageio.scalars(mri).astype(np.float32).ravel()
+    brain = np.asarray(brain).ravel()
     if brain.shape != values.shape:
         raise ValueError(f"brain mask has {brain.size} voxels, the MRI {values.size}")
     values = np.where(brain, np.maximum(values, 1e-3), 0.0).astype(np.float32)
