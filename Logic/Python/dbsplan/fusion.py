@@ -150,12 +150,21 @@ def fused_volume(mri: vtkImageData, ct: vtkImageData = None, ct_to_mri=None, lea
 
 
 def fused_scene(mri: vtkImageData, ct, ct_to_mri, leads, focus, size: Sequence[int],
-                **options):
-    """The fused volume with the leads, seen from anterior-right-superior."""
+                cut: bool = True, **options):
+    """The fused volume with the leads, seen from anterior-right-superior;
+    with `cut`, the head is cut open by a coronal plane through `focus` (the
+    posterior half stays), so the leads and fields inside show."""
+    from vtkmodules.vtkCommonDataModel import vtkPlane
     from . import render
+    planes = list(options.pop("clipping_planes", ()))
+    if cut:
+        plane = vtkPlane()
+        plane.SetOrigin(*focus)
+        plane.SetNormal(0.0, -1.0, 0.0)
+        planes.append(plane)
     renderer = vtkRenderer()
     renderer.SetBackground(0.08, 0.09, 0.12)
-    renderer.AddVolume(fused_volume(mri, ct, ct_to_mri, leads, **options))
+    renderer.AddVolume(fused_volume(mri, ct, ct_to_mri, leads, clipping_planes=planes, **options))
     for lead in leads:
         for actor in render.lead_actors(lead):
             renderer.AddActor(actor)
