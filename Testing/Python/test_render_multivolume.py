@@ -349,3 +349,22 @@ def test_nan_and_huge_values_render_like_their_replacement():
     values[10:14, 10:14, 10:14] = np.nan
     values[18:20, 18:20, 18:20] = 1e30
     compare(Scene(mri=image(values)))
+
+
+def test_interactive_rate_uses_the_interactive_step():
+    # While the window asks for interactive rates the GPU marches with
+    # InteractiveSampleDistance: it matches the reference at that step and
+    # differs from the still image.
+    scene = Scene(mri=image(mri_ball()), ct=image(ct_shell()))
+    scene.mapper.SetInteractiveSampleDistance(3.0)
+    scene.place_camera()
+    still = scene.gpu()
+    scene.window.SetDesiredUpdateRate(30.0)
+    moving = scene.gpu()
+    reference = vtkDBSMultiVolumeReferenceRenderer()
+    reference.SetSampleDistance(3.0)
+    out = reference.Render(scene.mapper, scene.renderer, scene.volume, *scene.size)
+    cpu = 255.0 * vtk_to_numpy(out.GetPointData().GetScalars()).reshape(
+        scene.size[1], scene.size[0], 4)[:, :, :3]
+    assert math.sqrt(float(((moving - cpu) ** 2).mean())) < RMSE_LEVELS
+    assert math.sqrt(float(((moving - still) ** 2).mean())) > 0.5
