@@ -34,7 +34,7 @@
  *  - maximum intensity: the contributing sample with the highest value
  *    normalised to its table range, shown with its table colour and opacity;
  *  - iso-surface: the first contributing sample at or above its input's iso
- *    value (the property's first iso-surface value), shaded by Blinn-Phong
+ *    value (the property's first iso-surface value, 0 unless set), shaded by Blinn-Phong
  *    with a headlight from the central-difference gradient.
  * Clipping: the mapper's clipping planes (any number of vtkPlane, the side
  * the normal points to stays) and an axis-aligned clip box (six planes).
