@@ -127,8 +127,12 @@ def test_brain_mode_with_two_leads():
 def test_field_overlay():
     # Parametric fields around the active contacts and a field volume (a
     # Gaussian "potential" around the right target) with its own colours.
+    # Cut open coronally through the targets so the fields inside show.
     mri, ct, m = phantom()
-    volume = fusion.fused_volume(mri, ct, m, LEADS, sample_distance=1.0)
+    cut = vtkPlane()
+    cut.SetOrigin(0.0, -3.0, 0.0)
+    cut.SetNormal(0.0, -1.0, 0.0)
+    volume = fusion.fused_volume(mri, ct, m, LEADS, sample_distance=1.0, clipping_planes=[cut])
     n = 24
     z, y, x = (np.mgrid[0:n, 0:n, 0:n] - (n - 1) / 2.0) * 1.0
     field = vtkImageData()
