@@ -15,8 +15,10 @@
  * Linking: the two slice planes are shared by the slice views, the slices
  * shown in the fused 3D view and the leads' slab clipping, so SetFocus()
  * (or moving a plane) moves all of them; the two 3D viewports share one
- * camera. Until the multi-volume mapper exists the volume is drawn by VTK's
- * vtkGPUVolumeRayCastMapper.
+ * camera. The MRI volume viewport uses VTK's vtkGPUVolumeRayCastMapper; the
+ * 3D scene viewport shows SetSceneVolume()'s volume when one is given (the
+ * fused vtkDBSMultiVolumeMapper volume, cut open by the same coronal plane),
+ * else the MRI the same way.
  *
  * The window renders offscreen when OffScreen is on (the default);
  * WritePNG() renders and writes the window atomically (temporary file in
@@ -119,6 +121,14 @@ public:
   void SetVolumeProperty(vtkVolumeProperty* property);
 
   ///@{
+  /// The volume of the 3D scene viewport, in place of the MRI through
+  /// vtkGPUVolumeRayCastMapper: e.g. a vtkDBSMultiVolumeMapper volume fusing
+  /// MRI, CT and fields (its rays stop at the leads). nullptr: the MRI.
+  void SetSceneVolume(vtkVolume* volume);
+  vtkVolume* GetSceneVolume();
+  ///@}
+
+  ///@{
   /// Window size in pixels, and offscreen rendering.
   void SetSize(int width, int height);
   vtkSetMacro(OffScreen, bool);
@@ -172,6 +182,7 @@ private:
   bool OffScreen = true;
   bool Built = false;
   vtkSmartPointer<vtkVolumeProperty> VolumeProperty;
+  vtkSmartPointer<vtkVolume> SceneVolume;
   vtkNew<vtkRenderWindow> Window;
   vtkNew<vtkRenderer> Renderers[4];
   vtkNew<vtkPlane> AxialPlane;

@@ -29,6 +29,7 @@ OUTPUTS = {
     "quadview": "quadview.png: axial and sagittal slices with the leads, the MRI in 3D, the 3D scene with the leads",
     "lead_labels": "lead_labels.<format>: the voxels inside each lead (insulation, contacts) over brain/outside",
     "field": "field_potential, field_magnitude and vta .<format>: the finite-element field of the active contacts on the MRI grid",
+    "fused": "fused.png: brain (masked MRI), skull (CT), fields around the active contacts and the leads in one volume rendering (vtkDBSMultiVolumeMapper)",
 }
 IMAGE_FORMATS = ("nii.gz", "nii", "vti")
 INPUT_SUFFIXES = (".nii", ".nii.gz", ".nrrd", ".nhdr", ".vti")
