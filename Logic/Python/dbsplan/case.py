@@ -26,6 +26,25 @@ OUTPUTS = {
     "registration_check": "registration_check.png: MRI with the CT bone overlaid, three planes through the first target",
     "quadview": "quadview.png: axial and sagittal slices with the leads, the MRI in 3D, the 3D scene with the leads",
     "lead_labels": "lead_labels.<format>: the voxels inside each lead (insulation, contacts) over brain/outside",
+    "mesh": "mesh.mesh (Medit), mesh.vtu, mesh_quality.md/.json, mesh.png: CGAL tetrahedral mesh of the brain with the leads as exact geometry",
+}
+
+#: The optional "meshing" object: case key -> (vtkDBSTetraMesher property, kind, low, high).
+#: A criterion must be > 0 (low is exclusive for those marked "positive").
+MESHING_KEYS = {
+    "facet_angle": ("FacetAngle", "positive", 0.0, 90.0),
+    "facet_size": ("FacetSize", "positive", 0.0, 1.0e6),
+    "facet_distance": ("FacetDistance", "positive", 0.0, 1.0e6),
+    "cell_radius_edge_ratio": ("CellRadiusEdgeRatio", "positive", 0.0, 1.0e6),
+    "cell_size": ("CellSize", "positive", 0.0, 1.0e6),
+    "lead_cell_size": ("LeadCellSize", "number", 0.0, 1.0e6),
+    "optimiser_time_limit": ("OptimiserTimeLimit", "number", 0.0, 1.0e6),
+    "seed": ("Seed", "integer", 0, 2 ** 32 - 1),
+    "lloyd": ("Lloyd", "boolean", None, None),
+    "odt": ("Odt", "boolean", None, None),
+    "perturb": ("Perturb", "boolean", None, None),
+    "exude": ("Exude", "boolean", None, None),
+    "protect_lead_edges": ("ProtectLeadEdges", "boolean", None, None),
 }
 IMAGE_FORMATS = ("nii.gz", "nii", "vti")
 INPUT_SUFFIXES = (".nii", ".nii.gz", ".nrrd", ".nhdr", ".vti")
@@ -101,6 +120,8 @@ class Case:
     output_format: str = "nii.gz"
     snapshot_size: List[int] = field(default_factory=lambda: [512, 512])
     preprocessing: Dict[str, List[PreprocessingStep]] = field(default_factory=dict)
+    #: vtkDBSTetraMesher property name -> value, from the "meshing" object.
+    meshing: Dict[str, Any] = field(default_factory=dict)
     raw: Dict[str, Any] = field(default_factory=dict)
 
     @property
@@ -366,6 +387,20 @@ def _lead(value: Any, key: str, number: int) -> Lead:
                 entry=[float(v) for v in entry], rotation_deg=float(rotation), contacts=contacts)
 
 
+def _meshing(value: Any, case: Case) -> None:
+    section = _object(value, "meshing", list(MESHING_KEYS))
+    for key, item in section.items():
+        prop, kind, low, high = MESHING_KEYS[key]
+        where = f"meshing.{key}"
+        if kind == "boolean":
+            case.meshing[prop] = _boolean(item, where)
+            continue
+        number = _number(item, where, low, high, integer=(kind == "integer"))
+        if kind == "positive" and number <= 0:
+            raise CaseError(where, f"value {_show(item)} must be > 0")
+        case.meshing[prop] = number
+
+
 def _outputs(value: Any, case: Case) -> None:
     if not isinstance(value, list) or not value:
         raise CaseError("outputs", f"expected a non-empty array of output names, got {_show(value)}")
@@ -375,7 +410,7 @@ def _outputs(value: Any, case: Case) -> None:
             raise CaseError(f"outputs[{i}]", f"{_show(name)} is listed twice")
         if name in ("ct", "ct_in_mri", "registration_check") and not case.has_ct:
             raise CaseError(f"outputs[{i}]", f"{_show(name)} needs a CT (inputs.ct or inputs.phantom)")
-        if name in ("labels", "lead_labels") and not case.has_labels:
+        if name in ("labels", "lead_labels", "mesh") and not case.has_labels:
             raise CaseError(f"outputs[{i}]", f"{_show(name)} needs inputs.reference_labels or inputs.phantom")
         case.outputs.append(name)
 
@@ -383,7 +418,7 @@ def _outputs(value: Any, case: Case) -> None:
 def validate(data: Any, path: Path) -> Case:
     """Checks a parsed case document completely; returns the typed Case."""
     top = _object(data, "", ["version", "name", "description", "inputs", "preprocessing", "leads",
-                             "outputs", "output_format", "snapshot"], ["inputs", "outputs"])
+                             "outputs", "output_format", "snapshot", "meshing"], ["inputs", "outputs"])
     version = _number(top.get("version", SCHEMA_VERSION), "version", integer=True)
     if version != SCHEMA_VERSION:
         raise CaseError("version", f"schema version {version} is not supported (this is {SCHEMA_VERSION})")
@@ -408,6 +443,8 @@ def validate(data: Any, path: Path) -> Case:
         snap = _object(top["snapshot"], "snapshot", ["size"])
         if "size" in snap:
             case.snapshot_size = _vector(snap["size"], "snapshot.size", 2, 64, 4096, integer=True)
+    if "meshing" in top:
+        _meshing(top["meshing"], case)
     _outputs(top["outputs"], case)
     return case
 

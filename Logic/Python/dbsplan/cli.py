@@ -1,4 +1,4 @@
-"""The command line of DBSPlan (`./dbsplan run|validate|info`).
+"""The command line of DBSPlan (`./dbsplan run|validate|info|mesh`).
 
 The launcher script handles set-up, building and tests; everything that
 works on plans and images lives here so it can be used from Python too.
@@ -30,6 +30,34 @@ def _run(args) -> int:
     if not args.quiet:
         print(f"dbsplan: {len(summary.stages)} stages in {summary.seconds:.1f} s; "
               f"report: {report}")
+        for name, path in summary.outputs.items():
+            print(f"  {name}: {path}")
+    return 0
+
+
+def _mesh(args) -> int:
+    """Only the mesh output of a case: mesh.mesh, mesh.vtu, mesh_quality.md/.json
+    and mesh.png in OUTDIR (report.md is left alone)."""
+    try:
+        case = load_case(args.case)
+    except CaseError as error:
+        print(f"dbsplan: error: {error}", file=sys.stderr)
+        return 2
+    if not case.has_labels:
+        print(f"dbsplan: error: {args.case}: meshing needs inputs.reference_labels or inputs.phantom",
+              file=sys.stderr)
+        return 2
+    from .pipeline import Plan, PipelineError
+    case.outputs = ["mesh"]
+    outdir = Path(args.output) if args.output else Path("out") / case.name
+    plan = Plan(case, outdir, show_progress=not args.quiet)
+    try:
+        summary = plan.run()
+    except PipelineError as error:
+        print(f"dbsplan: error: {error}", file=sys.stderr)
+        return 1
+    if not args.quiet:
+        print(f"dbsplan: mesh in {summary.seconds:.1f} s")
         for name, path in summary.outputs.items():
             print(f"  {name}: {path}")
     return 0
@@ -86,6 +114,15 @@ def main(argv=None) -> int:
                               description="Validate CASE and list the stages a run would build.")
     validate.add_argument("case", metavar="CASE.json")
     validate.set_defaults(func=_validate)
+
+    mesh = sub.add_parser("mesh", help="mesh a case's brain and leads and write the quality report",
+                          description="Run the stages the mesh needs (labels, lead voxelization, "
+                                      "CGAL meshing) and write mesh.mesh, mesh.vtu, mesh_quality.md, "
+                                      "mesh_quality.json and mesh.png into OUTDIR.")
+    mesh.add_argument("case", metavar="CASE.json")
+    mesh.add_argument("-o", "--output", metavar="OUTDIR", help="output folder (default out/<case name>)")
+    mesh.add_argument("-q", "--quiet", action="store_true", help="no progress output")
+    mesh.set_defaults(func=_mesh)
 
     info = sub.add_parser("info", help="print the size and world geometry of images",
                           description="Print voxels, spacing, range and voxel-to-world matrix.")

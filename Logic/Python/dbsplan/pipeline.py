@@ -50,6 +50,8 @@ class RunSummary:
     outputs: Dict[str, Path] = field(default_factory=dict)
     inputs: Dict[str, dict] = field(default_factory=dict)
     notes: List[str] = field(default_factory=list)
+    #: Extra markdown sections for report.md (e.g. the mesh quality report).
+    sections: List[str] = field(default_factory=list)
     preprocessing: Dict[str, List[str]] = field(default_factory=dict)
     ct_to_mri: np.ndarray = None
     seconds: float = 0.0
@@ -65,6 +67,7 @@ OUTPUT_STAGES = {
     "registration_check": "registration_check",
     "quadview": "quadview",
     "lead_labels": "write_lead_labels",
+    "mesh": "write_mesh",
 }
 
 
@@ -148,6 +151,9 @@ class Plan:
                 Stage("lead_labels", "voxelize the leads", ["labels"], self._lead_labels),
                 Stage("write_lead_labels", "write lead labels", ["lead_labels"],
                       lambda: self._write("lead_labels", "lead_labels")),
+                Stage("mesh", "mesh brain and leads (CGAL)", ["lead_labels"], self._mesh),
+                Stage("write_mesh", "write the mesh and its quality report", ["mesh"],
+                      self._write_mesh),
             ]
         return stages
 
@@ -308,6 +314,30 @@ class Plan:
         out = vtkImageData()
         out.ShallowCopy(voxelizer.GetLabelOutput())
         return out
+
+    def _mesh(self):
+        """vtkDBSTetraMesher over the lead labels with the case's leads as
+        exact geometry (default criteria unless the case sets them)."""
+        from . import leads, meshing
+        vtk_leads = [leads.vtk_lead(lead) for lead in self.case.leads]
+        m = meshing.mesher(self.values["lead_labels"], vtk_leads, self.case.meshing)
+        try:
+            grid, boundary = meshing.run_mesher(m, self.progress)
+        except meshing.MeshingError as error:
+            raise PipelineError(str(error)) from None
+        return grid, boundary
+
+    def _write_mesh(self):
+        from . import meshing
+        grid, boundary = self.values["mesh"]
+        q = meshing.quality(grid, boundary, self.values["lead_labels"], self.case.leads)
+        try:
+            paths = meshing.write_outputs(grid, boundary, self.outdir, q, self._focus())
+        except meshing.MeshingError as error:
+            raise PipelineError(str(error)) from None
+        self.summary.outputs.update(paths)
+        self.summary.sections.append(meshing.quality_markdown(q, "Mesh quality (mesh_quality.md)"))
+        return paths
 
     # -- outputs -----------------------------------------------------------------
 

@@ -79,6 +79,9 @@ def render_report(summary: RunSummary) -> str:
     out += ["## Stages", "", "Only the stages that the requested outputs need were run.", ""]
     out += [_table(["stage", "seconds"], [[s.title, f"{s.seconds:.2f}"] for s in summary.stages]), ""]
 
+    for section in summary.sections:
+        out += [section, ""]
+
     out += ["## Outputs", ""]
     for name, path in summary.outputs.items():
         rel = os.path.relpath(path, summary.outdir)

@@ -1,0 +1,403 @@
+"""Tetrahedral meshes of a case: vtkDBSTetraMesher over the lead labels, the
+Medit/.vtu files, the quality report and the clipped picture.
+
+The quality figures (all numpy over the mesher's two outputs):
+
+- dihedral angles: for each tetrahedron the six angles between pairs of
+  faces, pi minus the angle between their outward normals;
+- radius-edge ratio: circumradius / shortest edge (sqrt(6)/4 = 0.612 for the
+  regular tetrahedron; CGAL bounds it by CellRadiusEdgeRatio before the
+  optimisers);
+- volume per label against the label image's voxel volume (voxel count times
+  voxel volume) and, for lead labels, against the exact catalogue volume;
+- contact surface area: the triangles between a contact and any non-lead
+  label, against the catalogue's lateral area 2 pi r (s1 - s0) * arc / 360
+  (exact also on the hemispherical tip, a zone of a sphere);
+- watertightness of each subdomain: its boundary triangles, oriented out of
+  it, must pair every directed edge with its reverse.
+"""
+import json
+import math
+import os
+from pathlib import Path
+from typing import Dict, List, Optional
+
+import numpy as np
+from vtkmodules.util.numpy_support import vtk_to_numpy
+
+from . import catalogue, imageio
+
+#: Radius-edge histogram bin edges (the regular tetrahedron is at 0.612).
+RADIUS_EDGE_BINS = [0.6, 0.7, 0.8, 1.0, 1.5, 2.0, 3.0, 5.0, math.inf]
+
+
+class MeshingError(RuntimeError):
+    pass
+
+
+def mesher(labels, leads=(), criteria: Optional[dict] = None):
+    """A configured vtkDBSTetraMesher on `labels` with vtkDBSLead `leads`.
+    `criteria` keys are the property names (FacetSize, CellSize, ...)."""
+    from .vtkDBSMeshing import vtkDBSTetraMesher
+    m = vtkDBSTetraMesher()
+    m.SetInputData(labels)
+    for lead in leads:
+        m.AddLead(lead)
+    for key, value in (criteria or {}).items():
+        getattr(m, f"Set{key}")(value)
+    return m
+
+
+def run_mesher(m, progress=None):
+    """Updates the mesher; a failure raises MeshingError with its message."""
+    catcher = imageio._ErrorCatcher(m)
+    if progress:
+        progress.watch(m)
+    m.Update()
+    if catcher.messages:
+        raise MeshingError(imageio._last_line(catcher.messages))
+    from vtkmodules.vtkCommonDataModel import vtkPolyData, vtkUnstructuredGrid
+    grid, boundary = vtkUnstructuredGrid(), vtkPolyData()
+    grid.ShallowCopy(m.GetOutput())
+    boundary.ShallowCopy(m.GetBoundaryOutput())
+    return grid, boundary
+
+
+# -- arrays ---------------------------------------------------------------------
+
+def arrays(grid, boundary):
+    points = vtk_to_numpy(grid.GetPoints().GetData()).astype(float)
+    tets = vtk_to_numpy(grid.GetCells().GetConnectivityArray()).reshape(-1, 4).astype(np.int64)
+    labels = vtk_to_numpy(grid.GetCellData().GetArray("label")).astype(np.int64)
+    if boundary is not None and boundary.GetNumberOfCells() > 0:
+        tris = vtk_to_numpy(boundary.GetPolys().GetConnectivityArray()).reshape(-1, 3).astype(np.int64)
+        pairs = vtk_to_numpy(boundary.GetCellData().GetArray("labels")).reshape(-1, 2).astype(np.int64)
+    else:
+        tris, pairs = np.zeros((0, 3), np.int64), np.zeros((0, 2), np.int64)
+    return points, tets, labels, tris, pairs
+
+
+def label_names(data) -> List[str]:
+    names = data.GetFieldData().GetAbstractArray("LabelNames")
+    if names is None:
+        return []
+    return [names.GetValue(i) for i in range(names.GetNumberOfValues())]
+
+
+def tetra_volumes(points, tets):
+    a, b, c, d = (points[tets[:, k]] for k in range(4))
+    return np.einsum("ij,ij->i", b - a, np.cross(c - a, d - a)) / 6.0
+
+
+def dihedral_angles(points, tets):
+    """(n, 6) dihedral angles in degrees."""
+    v = [points[tets[:, k]] for k in range(4)]
+    normals = []
+    for k in range(4):
+        i, j, l = [m for m in range(4) if m != k]
+        n = np.cross(v[j] - v[i], v[l] - v[i])
+        # Outward: away from the opposite vertex.
+        flip = np.einsum("ij,ij->i", n, v[k] - v[i]) > 0
+        n[flip] *= -1
+        normals.append(n / np.linalg.norm(n, axis=1, keepdims=True))
+    angles = []
+    for a in range(4):
+        for b in range(a + 1, 4):
+            cos = np.clip(np.einsum("ij,ij->i", normals[a], normals[b]), -1.0, 1.0)
+            angles.append(180.0 - np.degrees(np.arccos(cos)))
+    return np.stack(angles, axis=1)
+
+
+def radius_edge_ratios(points, tets):
+    p0 = points[tets[:, 0]]
+    a, b, c = (points[tets[:, k]] - p0 for k in (1, 2, 3))
+    aa, bb, cc = (np.einsum("ij,ij->i", x, x) for x in (a, b, c))
+    num = (aa[:, None] * np.cross(b, c) + bb[:, None] * np.cross(c, a)
+           + cc[:, None] * np.cross(a, b))
+    den = 2.0 * np.einsum("ij,ij->i", a, np.cross(b, c))
+    radius = np.linalg.norm(num, axis=1) / np.abs(den)
+    edges = [points[tets[:, i]] - points[tets[:, j]] for i, j in
+             ((0, 1), (0, 2), (0, 3), (1, 2), (1, 3), (2, 3))]
+    shortest = np.min(np.stack([np.linalg.norm(e, axis=1) for e in edges], axis=1), axis=1)
+    return radius / shortest
+
+
+def triangle_areas(points, tris):
+    a, b, c = (points[tris[:, k]] for k in range(3))
+    return 0.5 * np.linalg.norm(np.cross(b - a, c - a), axis=1)
+
+
+def unmatched_edges(tris_oriented) -> int:
+    """Directed edges without their reverse (0 for a closed oriented surface)."""
+    if len(tris_oriented) == 0:
+        return 0
+    e = np.concatenate([tris_oriented[:, [0, 1]], tris_oriented[:, [1, 2]], tris_oriented[:, [2, 0]]])
+    n = int(e.max()) + 1
+    forward = e[:, 0] * n + e[:, 1]
+    backward = e[:, 1] * n + e[:, 0]
+    f_keys, f_counts = np.unique(forward, return_counts=True)
+    b_keys, b_counts = np.unique(backward, return_counts=True)
+    keys = np.union1d(f_keys, b_keys)
+    fc = np.zeros(len(keys), np.int64)
+    bc = np.zeros(len(keys), np.int64)
+    fc[np.searchsorted(keys, f_keys)] = f_counts
+    bc[np.searchsorted(keys, b_keys)] = b_counts
+    return int(np.abs(fc - bc).sum() // 2)
+
+
+# -- the report ---------------------------------------------------------------------
+
+def lead_parts(names: List[str], leads) -> Dict[int, dict]:
+    """label -> {lead, part, contact index, exact area and volume} for lead labels
+    named as vtkDBSLeadVoxelizer names them, with the case leads' models."""
+    by_name = {lead.name: lead for lead in leads}
+    parts = {}
+    for value, name in enumerate(names):
+        if "/" not in name:
+            continue
+        lead_name, part = name.split("/", 1)
+        lead = by_name.get(lead_name)
+        if lead is None:
+            continue
+        model = catalogue.find_model(lead.model)
+        r = model.radius_mm
+        entry = {"lead": lead_name, "part": part, "model": model.name}
+        if part.startswith("contact "):
+            contact = part[len("contact "):]
+            k = [c[0] for c in model.contacts].index(contact) if contact in [c[0] for c in model.contacts] else None
+            if k is not None:
+                _, start, length = model.contacts[k]
+                arc = model.segments[k][1] if model.segments and model.segments[k] else 360.0
+                entry["contact"] = k
+                entry["catalogue_area"] = 2.0 * math.pi * r * length * arc / 360.0
+                # Volume of the capsule slice [start, start + length] times the arc fraction.
+                entry["catalogue_volume"] = _capsule_volume(r, start, start + length) * arc / 360.0
+        parts[value] = entry
+    return parts
+
+
+def _capsule_volume(r, s0, s1):
+    """Volume of the lead solid between axial positions s0 < s1 (tip hemisphere
+    of radius r from s = 0 to r, cylinder above)."""
+    def below(s):  # volume from the tip end up to s
+        if s <= r:
+            h = s
+            return math.pi * h * h * (r - h / 3.0)  # spherical cap of height h
+        return 2.0 / 3.0 * math.pi * r ** 3 + math.pi * r * r * (s - r)
+    return below(s1) - below(s0)
+
+
+def quality(grid, boundary, label_image=None, leads=()) -> dict:
+    points, tets, labels, tris, pairs = arrays(grid, boundary)
+    names = label_names(grid)
+    volumes = tetra_volumes(points, tets)
+    dihedral = dihedral_angles(points, tets)
+    ratios = radius_edge_ratios(points, tets)
+    counts, voxel_volume = {}, None
+    if label_image is not None:
+        values = imageio.scalars(label_image).astype(np.int64)
+        s = label_image.GetSpacing()
+        voxel_volume = s[0] * s[1] * s[2]
+        ids, n = np.unique(values, return_counts=True)
+        counts = dict(zip(ids.tolist(), n.tolist()))
+    parts = lead_parts(names, leads)
+    lead_labels = set(parts)
+    rows = []
+    for value in sorted(set(labels.tolist()) | {k for k in counts if k != 0}):
+        mask = labels == value
+        row = {"label": int(value), "name": names[value] if value < len(names) else "",
+               "cells": int(mask.sum()), "volume_mm3": float(volumes[mask].sum()),
+               "min_dihedral_deg": float(dihedral[mask].min()) if mask.any() else None,
+               "max_dihedral_deg": float(dihedral[mask].max()) if mask.any() else None}
+        if voxel_volume is not None:
+            row["voxel_volume_mm3"] = counts.get(value, 0) * voxel_volume
+            row["relative_error_vs_voxels"] = ((row["volume_mm3"] - row["voxel_volume_mm3"])
+                                               / row["voxel_volume_mm3"]) if row["voxel_volume_mm3"] else None
+        exact = parts.get(value, {}).get("catalogue_volume")
+        if exact:
+            row["catalogue_volume_mm3"] = exact
+            row["relative_error_vs_catalogue"] = (row["volume_mm3"] - exact) / exact
+        # Watertightness: the label's triangles oriented out of it.
+        first, second = pairs[:, 0] == value, pairs[:, 1] == value
+        oriented = np.concatenate([tris[first], tris[second][:, [0, 2, 1]]])
+        row["boundary_triangles"] = int(len(oriented))
+        row["unmatched_edges"] = unmatched_edges(oriented)
+        row["watertight"] = bool(len(oriented) > 0 and row["unmatched_edges"] == 0)
+        rows.append(row)
+    contacts = []
+    areas = triangle_areas(points, tris)
+    for value, part in sorted(parts.items()):
+        if "catalogue_area" not in part:
+            continue
+        other = np.where(pairs[:, 0] == value, pairs[:, 1], np.where(pairs[:, 1] == value, pairs[:, 0], -1))
+        outer = (other >= 0) & ~np.isin(other, list(lead_labels))
+        area = float(areas[outer].sum())
+        contacts.append({"label": value, "lead": part["lead"], "part": part["part"],
+                         "model": part["model"], "mesh_area_mm2": area,
+                         "catalogue_area_mm2": part["catalogue_area"],
+                         "relative_error": (area - part["catalogue_area"]) / part["catalogue_area"]})
+    hist, _ = np.histogram(ratios, bins=[0.0] + RADIUS_EDGE_BINS)
+    outer_tris = tris[pairs[:, 1] == 0]
+    return {
+        "points": int(len(points)), "cells": int(len(tets)), "triangles": int(len(tris)),
+        "min_dihedral_deg": float(dihedral.min()), "max_dihedral_deg": float(dihedral.max()),
+        "radius_edge_max": float(ratios.max()), "radius_edge_median": float(np.median(ratios)),
+        "radius_edge_histogram": {"bins": [0.0] + RADIUS_EDGE_BINS[:-1] + ["inf"],
+                                  "counts": hist.tolist()},
+        "negative_or_zero_volumes": int((volumes <= 0).sum()),
+        "labels": rows, "contacts": contacts,
+        "outer_boundary_unmatched_edges": unmatched_edges(outer_tris),
+    }
+
+
+def _pct(x):
+    return "" if x is None else f"{100.0 * x:+.2f} %"
+
+
+def quality_markdown(q: dict, title: str = "Mesh quality") -> str:
+    out = [f"## {title}", "",
+           f"{q['cells']} tetrahedra, {q['points']} points, {q['triangles']} boundary/interface triangles; "
+           f"dihedral angles {q['min_dihedral_deg']:.2f}° .. {q['max_dihedral_deg']:.2f}°; "
+           f"radius-edge ratio median {q['radius_edge_median']:.3f}, max {q['radius_edge_max']:.3f}; "
+           f"{q['negative_or_zero_volumes']} cells of volume <= 0.", ""]
+    out += ["| label | name | cells | volume (mm³) | voxel volume (mm³) | error vs voxels | "
+            "catalogue volume (mm³) | error vs catalogue | dihedral min–max (°) | boundary triangles | watertight |",
+            "|---|---|---|---|---|---|---|---|---|---|---|"]
+    for r in q["labels"]:
+        dih = (f"{r['min_dihedral_deg']:.1f}–{r['max_dihedral_deg']:.1f}"
+               if r["min_dihedral_deg"] is not None else "")
+        cat = r.get("catalogue_volume_mm3")
+        out.append(f"| {r['label']} | {r['name']} | {r['cells']} | {r['volume_mm3']:.3f} | "
+                   f"{r.get('voxel_volume_mm3', 0):.3f} | {_pct(r.get('relative_error_vs_voxels'))} | "
+                   f"{'' if cat is None else f'{cat:.3f}'} | {_pct(r.get('relative_error_vs_catalogue'))} | "
+                   f"{dih} | {r['boundary_triangles']} | "
+                   f"{'yes' if r['watertight'] else 'no (%d open edges)' % r['unmatched_edges']} |")
+    out.append("")
+    if q["contacts"]:
+        out += ["Contact surface areas (triangles between the contact and tissue):", "",
+                "| lead | contact | mesh area (mm²) | catalogue area (mm²) | error |", "|---|---|---|---|---|"]
+        for c in q["contacts"]:
+            out.append(f"| {c['lead']} | {c['part']} | {c['mesh_area_mm2']:.4f} | "
+                       f"{c['catalogue_area_mm2']:.4f} | {_pct(c['relative_error'])} |")
+        out.append("")
+    h = q["radius_edge_histogram"]
+    out += ["Radius-edge ratio histogram:", "", "| bin | cells |", "|---|---|"]
+    for i, n in enumerate(h["counts"]):
+        out.append(f"| {h['bins'][i]} – {h['bins'][i + 1] if i + 1 < len(h['bins']) else 'inf'} | {n} |")
+    out.append("")
+    return "\n".join(out)
+
+
+# -- files ------------------------------------------------------------------------------
+
+def _atomic(path: Path) -> Path:
+    return path.with_name(f".tmp-{os.getpid()}-{path.name}")
+
+
+def write_medit(grid, boundary, path: Path) -> Path:
+    from .vtkDBSMeshing import vtkDBSMeditWriter
+    writer = vtkDBSMeditWriter()
+    catcher = imageio._ErrorCatcher(writer)
+    writer.SetInputData(grid)
+    writer.SetBoundaryData(boundary)
+    writer.SetFileName(str(path))
+    writer.Write()
+    if catcher.messages or writer.GetErrorCode():
+        raise MeshingError(imageio._last_line(catcher.messages) if catcher.messages else f"cannot write '{path}'")
+    return Path(path)
+
+
+def write_vtu(grid, path: Path) -> Path:
+    from vtkmodules.vtkIOXML import vtkXMLUnstructuredGridWriter
+    path = Path(path)
+    temporary = _atomic(path)
+    writer = vtkXMLUnstructuredGridWriter()
+    writer.SetInputData(grid)
+    writer.SetFileName(str(temporary))
+    writer.SetDataModeToAppended()
+    writer.SetCompressorTypeToZLib()
+    if not writer.Write():
+        temporary.unlink(missing_ok=True)
+        raise MeshingError(f"cannot write '{path}'")
+    os.replace(temporary, path)
+    return path
+
+
+def write_text(text: str, path: Path) -> Path:
+    path = Path(path)
+    temporary = _atomic(path)
+    temporary.write_text(text, encoding="utf-8")
+    os.replace(temporary, path)
+    return path
+
+
+def picture(grid, path: Path, focus, size=(900, 700)) -> Path:
+    """The mesh cut by the coronal plane through `focus` (whole cells behind
+    it kept), cells coloured by label with their edges drawn."""
+    from vtkmodules.vtkCommonDataModel import vtkPlane
+    from vtkmodules.vtkFiltersExtraction import vtkExtractGeometry
+    from vtkmodules.vtkFiltersGeometry import vtkDataSetSurfaceFilter
+    from vtkmodules.vtkRenderingCore import vtkActor, vtkDataSetMapper, vtkRenderer
+    from vtkmodules.vtkCommonCore import vtkLookupTable
+    import vtkmodules.vtkRenderingOpenGL2  # noqa: F401
+    from . import render
+    plane = vtkPlane()
+    plane.SetOrigin(*focus)
+    plane.SetNormal(0.0, 1.0, 0.0)
+    clip = vtkExtractGeometry()
+    clip.SetInputData(grid)
+    clip.SetImplicitFunction(plane)
+    clip.ExtractInsideOn()
+    clip.ExtractBoundaryCellsOn()
+    surface = vtkDataSetSurfaceFilter()
+    surface.SetInputConnection(clip.GetOutputPort())
+    labels = vtk_to_numpy(grid.GetCellData().GetArray("label"))
+    top = int(labels.max()) if len(labels) else 1
+    lut = vtkLookupTable()
+    lut.SetNumberOfTableValues(top + 1)
+    lut.SetTableRange(0, top)
+    palette = [(0.2, 0.2, 0.2), (0.93, 0.80, 0.72), (0.55, 0.55, 0.6)]
+    for value in range(top + 1):
+        if value < len(palette):
+            r, g, b = palette[value]
+        else:  # contacts: alternating orange / blue
+            r, g, b = (1.0, 0.55, 0.1) if value % 2 else (0.2, 0.45, 1.0)
+        lut.SetTableValue(value, r, g, b, 1.0)
+    lut.Build()
+    mapper = vtkDataSetMapper()
+    mapper.SetInputConnection(surface.GetOutputPort())
+    mapper.SetScalarModeToUseCellFieldData()
+    mapper.SelectColorArray("label")
+    mapper.SetLookupTable(lut)
+    mapper.SetScalarRange(0, top)
+    mapper.ScalarVisibilityOn()
+    actor = vtkActor()
+    actor.SetMapper(mapper)
+    actor.GetProperty().EdgeVisibilityOn()
+    actor.GetProperty().SetEdgeColor(0.15, 0.15, 0.15)
+    actor.GetProperty().SetLineWidth(0.5)
+    renderer = vtkRenderer()
+    renderer.SetBackground(1.0, 1.0, 1.0)
+    renderer.AddActor(actor)
+    window = render.offscreen_window(size)
+    window.AddRenderer(renderer)
+    camera = renderer.GetActiveCamera()
+    camera.SetFocalPoint(*focus)
+    camera.SetPosition(*(np.asarray(focus) + np.array([0.35, 1.0, 0.45]) * 400.0))
+    camera.SetViewUp(0.0, 0.0, 1.0)
+    renderer.ResetCamera()
+    renderer.ResetCameraClippingRange()
+    image = render.capture(window)
+    render.check_not_blank(image, "mesh picture")
+    return render.write_png(image, path)
+
+
+def write_outputs(grid, boundary, outdir: Path, quality_report: dict, focus, stem="mesh") -> Dict[str, Path]:
+    """mesh.mesh, mesh.vtu, mesh_quality.md/.json, mesh.png in `outdir`."""
+    outdir = Path(outdir)
+    paths = {"mesh": write_medit(grid, boundary, outdir / f"{stem}.mesh"),
+             "mesh_vtu": write_vtu(grid, outdir / f"{stem}.vtu"),
+             "mesh_quality": write_text(quality_markdown(quality_report), outdir / f"{stem}_quality.md"),
+             "mesh_quality_json": write_text(json.dumps(quality_report, indent=1), outdir / f"{stem}_quality.json"),
+             "mesh_picture": picture(grid, outdir / f"{stem}.png", focus)}
+    return paths

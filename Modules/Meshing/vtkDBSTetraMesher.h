@@ -1,0 +1,226 @@
+// DBSPlan — BSD 3-Clause licence, see LICENSE.
+/**
+ * @class   vtkDBSTetraMesher
+ * @brief   Tetrahedral mesh of a label image (brain, leads, tissues) by CGAL
+ *          Mesh_3, with the leads as exact geometry instead of voxels.
+ *
+ * Method (Jamin, Alliez, Yvinec, Boissonnat, "CGALmesh: a generic framework
+ * for Delaunay mesh generation", ACM TOMS 41(4), 2015; Rineau & Yvinec 2007):
+ * Delaunay refinement of a restricted Delaunay triangulation. The domain is a
+ * labelling function f: R^3 -> {0..255}, 0 outside. Over the image it is what
+ * CGAL's Labeled_mesh_domain_3::create_labeled_image_mesh_domain builds: the
+ * label whose indicator function, trilinearly interpolated, is largest
+ * (smooth interfaces halfway between voxel centres). Inside each lead added
+ * with AddLead() (and where the image is not 0) f is the lead's exact label:
+ * the capsule of vtkDBSLeadVoxelizer (shaft: distance to the axis <= r for
+ * 0 <= t <= |P2 - P1|, tip: |p - P1| <= r) split into contacts by the
+ * catalogue's axial intervals and arcs in the vtkDBSLead frame. The edges of
+ * every contact (rings where contact meets insulation, segment sides) are
+ * protected as 1D features (protecting balls, Cheng, Dey & Ramos 2007), so
+ * the contact surfaces end exactly on the catalogue's boundaries. Voxels
+ * that the image labels as a lead first get the tissue around them (the
+ * most frequent non-lead label of their 6 neighbours, filled inwards), so a
+ * lead voxel outside the brain becomes 0 and one inside becomes brain.
+ *
+ * Criteria, named as CGAL names them (Mesh_criteria_3): FacetAngle (lower
+ * bound on surface triangle angles, degrees), FacetSize (upper bound on the
+ * radius of a surface Delaunay ball, mm), FacetDistance (upper bound on the
+ * distance between a facet's circumcentre and its Delaunay ball centre, mm),
+ * CellRadiusEdgeRatio (circumradius / shortest edge), CellSize (circumradius
+ * bound, mm). A per-label size s_L (SetLabelCellSize, and LeadCellSize for
+ * every lead label) caps the cell size inside label L at s_L and, on a
+ * surface between labels L1 and L2, the facet size at min(s_L1, s_L2) and
+ * the facet distance at a fiftieth of it: fine at the contacts, coarse far
+ * away. Optimisers after refinement, in CGAL's order: Lloyd, ODT (off by
+ * default), perturbation and exudation (on).
+ *
+ * Output port 0: vtkUnstructuredGrid of linear tetrahedra (VTK_TETRA,
+ * positive volume) in world mm (origin, spacing and direction honoured),
+ * cell data "label" (int: the label values), the input's field data (the
+ * voxelizer's "LabelNames") copied unchanged. Port 1: vtkPolyData of the
+ * boundary and interface triangles on the same points, cell data "labels"
+ * (2 ints: the higher and the lower label on the two sides, 0 outside); each
+ * triangle's normal points from its first label into the second.
+ *
+ * Input: a single-component image, labels 0..255 (integer values of any
+ * scalar type), at least 2 voxels along each axis and at least two distinct
+ * values. With leads, their labels follow vtkDBSLeadVoxelizer's numbering
+ * (2, then per lead insulation and contacts); when the input has a
+ * "LabelNames" table it must agree. Errors (no output): empty or 2D image,
+ * a single value, labels out of range or non-integral, a criterion <= 0, a
+ * non-orthonormal direction matrix, an invalid lead, an estimated memory
+ * above the limit, a label present in the input that no tetrahedron carries
+ * (named: the criteria cannot resolve it), or a CGAL failure.
+ *
+ * Sequential (CGAL::Sequential_tag): for a given Seed the mesh is the same
+ * on every run.
+ *
+ * @warning CGAL's refinement terminates for FacetAngle <= 30 and
+ * CellRadiusEdgeRatio >= 2; other values may not terminate. Slivers may
+ * survive exudation (see the quality report's dihedral angles). The
+ * interfaces of image labels are as smooth as labelled trilinear
+ * interpolation makes them: their volume errors are the voxelization's.
+ * Memory is estimated from the label volumes and the size bounds, a rough
+ * (about 2x) figure.
+ */
+
+#ifndef vtkDBSTetraMesher_h
+#define vtkDBSTetraMesher_h
+
+#include "vtkDBSMeshingModule.h" // For export macro
+#include "vtkUnstructuredGridAlgorithm.h"
+
+#include <map>    // For the per-label sizes
+#include <string> // For the last stage
+
+class vtkCollection;
+class vtkDBSLead;
+class vtkPolyData;
+
+class VTKDBSMESHING_EXPORT vtkDBSTetraMesher : public vtkUnstructuredGridAlgorithm
+{
+public:
+  static vtkDBSTetraMesher* New();
+  vtkTypeMacro(vtkDBSTetraMesher, vtkUnstructuredGridAlgorithm);
+  void PrintSelf(ostream& os, vtkIndent indent) override;
+
+  enum OutputPort
+  {
+    MeshPort = 0,
+    BoundaryPort = 1
+  };
+
+  ///@{
+  /// CGAL's Mesh_criteria_3 bounds (degrees, mm, ratio). Values <= 0 are
+  /// errors at execution (negative values clamp to 0).
+  vtkSetClampMacro(FacetAngle, double, 0.0, 90.0);
+  vtkGetMacro(FacetAngle, double);
+  vtkSetClampMacro(FacetSize, double, 0.0, 1.0e6);
+  vtkGetMacro(FacetSize, double);
+  vtkSetClampMacro(FacetDistance, double, 0.0, 1.0e6);
+  vtkGetMacro(FacetDistance, double);
+  vtkSetClampMacro(CellRadiusEdgeRatio, double, 0.0, 1.0e6);
+  vtkGetMacro(CellRadiusEdgeRatio, double);
+  vtkSetClampMacro(CellSize, double, 0.0, 1.0e6);
+  vtkGetMacro(CellSize, double);
+  ///@}
+
+  ///@{
+  /// Per-label size bound (mm) for label 1..255; 0 removes it. An explicit
+  /// label size wins over LeadCellSize.
+  void SetLabelCellSize(int label, double size);
+  double GetLabelCellSize(int label) const;
+  void RemoveAllLabelCellSizes();
+  ///@}
+
+  ///@{
+  /// Size bound (mm) for every lead label (insulation and contacts); 0: none.
+  vtkSetClampMacro(LeadCellSize, double, 0.0, 1.0e6);
+  vtkGetMacro(LeadCellSize, double);
+  ///@}
+
+  ///@{
+  /// Absolute precision (mm) of the surface points found by bisection
+  /// (CGAL's relative_error_bound times the image box diagonal).
+  vtkSetClampMacro(ErrorBound, double, 1.0e-9, 1.0e3);
+  vtkGetMacro(ErrorBound, double);
+  ///@}
+
+  ///@{
+  /// Protect the contacts' edges as 1D features (on by default).
+  vtkSetMacro(ProtectLeadEdges, bool);
+  vtkGetMacro(ProtectLeadEdges, bool);
+  vtkBooleanMacro(ProtectLeadEdges, bool);
+  ///@}
+
+  ///@{
+  /// Optimisers (CGAL names): Lloyd and ODT smoothing off, perturbation and
+  /// exudation on by default; OptimiserTimeLimit (s) for each, 0: none (a
+  /// time limit makes the mesh depend on the machine's speed).
+  vtkSetMacro(Lloyd, bool);
+  vtkGetMacro(Lloyd, bool);
+  vtkBooleanMacro(Lloyd, bool);
+  vtkSetMacro(Odt, bool);
+  vtkGetMacro(Odt, bool);
+  vtkBooleanMacro(Odt, bool);
+  vtkSetMacro(Perturb, bool);
+  vtkGetMacro(Perturb, bool);
+  vtkBooleanMacro(Perturb, bool);
+  vtkSetMacro(Exude, bool);
+  vtkGetMacro(Exude, bool);
+  vtkBooleanMacro(Exude, bool);
+  vtkSetClampMacro(OptimiserTimeLimit, double, 0.0, 1.0e6);
+  vtkGetMacro(OptimiserTimeLimit, double);
+  ///@}
+
+  ///@{
+  /// Seed of CGAL's random generator (same seed, same mesh).
+  vtkSetMacro(Seed, unsigned int);
+  vtkGetMacro(Seed, unsigned int);
+  ///@}
+
+  ///@{
+  /// Memory limit (MiB) for the estimate; 0 = the memory available now.
+  vtkSetClampMacro(MemoryLimit, double, 0.0, 1.0e9);
+  vtkGetMacro(MemoryLimit, double);
+  ///@}
+
+  ///@{
+  /// The leads meshed as exact geometry (kept by reference).
+  void AddLead(vtkDBSLead* lead);
+  void RemoveAllLeads();
+  int GetNumberOfLeads();
+  vtkDBSLead* GetLead(int index);
+  ///@}
+
+  ///@{
+  /// The last execution's estimate (cells, MiB) and the stage reached.
+  vtkGetMacro(EstimatedNumberOfCells, double);
+  vtkGetMacro(EstimatedMemory, double);
+  vtkGetMacro(RefinementTime, double);
+  vtkGetMacro(OptimisationTime, double);
+  const char* GetLastStage() const { return this->LastStage.c_str(); }
+  ///@}
+
+  /// The boundary and interface triangles (port 1).
+  vtkPolyData* GetBoundaryOutput();
+
+  vtkMTimeType GetMTime() override;
+
+protected:
+  vtkDBSTetraMesher();
+  ~vtkDBSTetraMesher() override;
+
+  int FillInputPortInformation(int port, vtkInformation* info) override;
+  int FillOutputPortInformation(int port, vtkInformation* info) override;
+  int RequestData(vtkInformation*, vtkInformationVector**, vtkInformationVector*) override;
+
+private:
+  vtkDBSTetraMesher(const vtkDBSTetraMesher&) = delete;
+  void operator=(const vtkDBSTetraMesher&) = delete;
+
+  double FacetAngle = 30.0;
+  double FacetSize = 3.0;
+  double FacetDistance = 2.0;
+  double CellRadiusEdgeRatio = 3.0;
+  double CellSize = 4.0;
+  double LeadCellSize = 0.3;
+  bool ProtectLeadEdges = true;
+  bool Lloyd = false;
+  bool Odt = false;
+  bool Perturb = true;
+  bool Exude = true;
+  double OptimiserTimeLimit = 0.0;
+  unsigned int Seed = 0;
+  double MemoryLimit = 0.0;
+  double ErrorBound = 1.0e-3;
+  double RefinementTime = 0.0;
+  double OptimisationTime = 0.0;
+  std::map<int, double> LabelCellSizes;
+  vtkCollection* Leads;
+  double EstimatedNumberOfCells = 0.0;
+  double EstimatedMemory = 0.0;
+  std::string LastStage;
+};
+
+#endif

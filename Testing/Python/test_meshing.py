@@ -1,0 +1,374 @@
+"""vtkDBSTetraMesher on analytic shapes (label volumes within 2 % at the
+default criteria), the exact lead geometry (contact areas within 2 % of the
+catalogue), Medit/.vtu IO round trips, meshio, bad inputs, and the case
+output / CLI."""
+import math
+
+import numpy as np
+import pytest
+from vtkmodules.util.numpy_support import numpy_to_vtk, vtk_to_numpy
+from vtkmodules.vtkCommonDataModel import vtkImageData
+
+from conftest import write_case
+from dbsplan import meshing
+from dbsplan.vtkDBSCore import vtkDBSLead
+from dbsplan.vtkDBSFilters import vtkDBSLeadVoxelizer
+from dbsplan.vtkDBSMeshing import vtkDBSMeditReader, vtkDBSTetraMesher
+from dbsplan import leads as dbs_leads
+
+
+def label_image(values, spacing=(1.0, 1.0, 1.0), origin=(0.0, 0.0, 0.0), direction=None,
+                dtype=np.uint8):
+    """values[k, j, i] -> vtkImageData (x fastest)."""
+    image = vtkImageData()
+    nz, ny, nx = values.shape
+    image.SetDimensions(nx, ny, nz)
+    image.SetSpacing(*spacing)
+    image.SetOrigin(*origin)
+    if direction is not None:
+        image.SetDirectionMatrix(*np.asarray(direction, float).ravel())
+    array = numpy_to_vtk(np.ascontiguousarray(values.astype(dtype)).ravel(), deep=True)
+    array.SetName("labels")
+    image.GetPointData().SetScalars(array)
+    return image
+
+
+def world_grid(n, spacing, origin, direction=np.eye(3)):
+    k, j, i = np.meshgrid(*(np.arange(d) for d in n[::-1]), indexing="ij")
+    ijk = np.stack([i, j, k], axis=-1) * np.asarray(spacing)
+    return np.asarray(origin) + ijk @ np.asarray(direction).T
+
+
+def sphere_labels(n=44, spacing=1.0, radius=18.0, inner=None):
+    c = (n - 1) * spacing / 2.0
+    p = world_grid((n, n, n), (spacing,) * 3, (-c, -c, -c))
+    r = np.linalg.norm(p, axis=-1)
+    values = (r <= radius).astype(np.uint8)
+    if inner:
+        values[r <= inner] = 2
+    return label_image(values, (spacing,) * 3, (-c, -c, -c))
+
+
+def volumes_by_label(grid):
+    points, tets, labels, _, _ = meshing.arrays(grid, None)
+    v = meshing.tetra_volumes(points, tets)
+    return {int(l): float(v[labels == l].sum()) for l in np.unique(labels)}
+
+
+def mesh(image, leads=(), **criteria):
+    m = meshing.mesher(image, leads, criteria)
+    return meshing.run_mesher(m)
+
+
+def test_sphere_volume_within_2_percent_at_default_criteria():
+    grid, boundary = mesh(sphere_labels())
+    volumes = volumes_by_label(grid)
+    exact = 4.0 / 3.0 * math.pi * 18.0 ** 3
+    assert set(volumes) == {1}
+    assert abs(volumes[1] - exact) / exact < 0.02
+    # Conventions the field solver relies on.
+    assert grid.GetCellType(0) == 10  # VTK_TETRA
+    assert grid.GetCellData().GetArray("label").GetDataTypeAsString() == "int"
+    pairs = vtk_to_numpy(boundary.GetCellData().GetArray("labels"))
+    assert pairs.shape[1] == 2 and set(map(tuple, pairs.tolist())) == {(1, 0)}
+    q = meshing.quality(grid, boundary)
+    assert q["negative_or_zero_volumes"] == 0
+    assert q["labels"][0]["watertight"] and q["outer_boundary_unmatched_edges"] == 0
+    # The outward normals of the boundary enclose the volume (divergence theorem).
+    points, _, _, tris, _ = meshing.arrays(grid, boundary)
+    a, b, c = (points[tris[:, k]] for k in range(3))
+    enclosed = np.einsum("ij,ij->i", a, np.cross(b, c)).sum() / 6.0
+    assert enclosed == pytest.approx(volumes[1], rel=1e-9)
+
+
+def test_nested_spheres_volumes():
+    # At the default criteria (facet size 3, distance 2 mm) the inscribed
+    # facets lose volume as (h / R)^2: -5.9 % at R = 10 mm, so the spheres
+    # here are 30 and 18 mm (Documentation/Meshing.md).
+    grid, boundary = mesh(sphere_labels(n=66, radius=30.0, inner=18.0))
+    volumes = volumes_by_label(grid)
+    inner = 4.0 / 3.0 * math.pi * 18.0 ** 3
+    shell = 4.0 / 3.0 * math.pi * 30.0 ** 3 - inner
+    assert abs(volumes[2] - inner) / inner < 0.02
+    assert abs(volumes[1] - shell) / shell < 0.02
+    q = meshing.quality(grid, boundary)
+    assert all(r["watertight"] for r in q["labels"])
+    pairs = set(map(tuple, vtk_to_numpy(boundary.GetCellData().GetArray("labels")).tolist()))
+    assert pairs == {(1, 0), (2, 1)}
+
+
+def test_anisotropic_rotated_grid_is_meshed_in_world_mm():
+    angle = math.radians(30.0)
+    d = np.array([[math.cos(angle), -math.sin(angle), 0.0], [math.sin(angle), math.cos(angle), 0.0],
+                  [0.0, 0.0, 1.0]])
+    spacing, n = (0.8, 1.0, 1.3), (64, 52, 40)
+    centre = np.array([10.0, -5.0, 20.0])
+    origin = centre - d @ (np.array(n) - 1) * np.array(spacing) / 2.0
+    p = world_grid(n, spacing, origin, d)
+    values = (np.linalg.norm(p - centre, axis=-1) <= 20.0).astype(np.uint8)
+    grid, _ = mesh(label_image(values, spacing, origin, d))
+    points = vtk_to_numpy(grid.GetPoints().GetData())
+    assert np.linalg.norm(points.mean(axis=0) - centre) < 0.5
+    assert np.linalg.norm(points - centre, axis=1).max() < 20.0 + 1.0
+    exact = 4.0 / 3.0 * math.pi * 20.0 ** 3
+    assert abs(volumes_by_label(grid)[1] - exact) / exact < 0.02
+
+
+def lead_in_sphere(model="Medtronic 3389", spacing=0.5, radius=20.0):
+    """A sphere of brain with a lead from inside it to beyond its surface, in a
+    generic direction (not along a lattice axis); the voxelizer's labels."""
+    n = int(round(2 * radius / spacing)) + 4
+    c = (n - 1) * spacing / 2.0
+    p = world_grid((n, n, n), (spacing,) * 3, (-c, -c, -c))
+    brain = label_image((np.linalg.norm(p, axis=-1) <= radius).astype(np.uint8), (spacing,) * 3,
+                        (-c, -c, -c))
+    dbs_leads.use_package_catalogue()
+    lead = vtkDBSLead()
+    lead.SetName("L")
+    assert lead.SetModelName(model)
+    axis = np.array([0.3, 0.5, 0.81])
+    axis /= np.linalg.norm(axis)
+    target = -3.0 * axis
+    lead.SetTarget(*target)
+    lead.SetEntry(*(target + 40.0 * axis))
+    lead.SetRotation(17.0)
+    voxelizer = vtkDBSLeadVoxelizer()
+    voxelizer.SetInputData(brain)
+    voxelizer.AddLead(lead)
+    voxelizer.Update()
+    labels = vtkImageData()
+    labels.DeepCopy(voxelizer.GetLabelOutput())
+    return labels, lead, radius, target, axis
+
+
+def _cylinder_in_ball(r, R, a):
+    """Volume of the part of a cylinder of radius r about a line through the
+    ball's centre, from axial position a (from the centre) to the sphere."""
+    return 2.0 * math.pi * ((R ** 3 - (R * R - r * r) ** 1.5) / 3.0 - a * r * r / 2.0)
+
+
+@pytest.mark.parametrize("model", ["Medtronic 3389", "Boston Scientific Vercise Cartesia Directional"])
+def test_lead_in_sphere_volumes_and_contact_areas(model):
+    from dbsplan import catalogue
+    labels, lead, R, target, axis = lead_in_sphere(model)
+    grid, boundary = mesh(labels, [lead])
+    volumes = volumes_by_label(grid)
+    cat = catalogue.find_model(model)
+    r = cat.radius_mm
+    names = meshing.label_names(grid)
+    assert names[2] == "L/insulation"
+    # Contacts: the catalogue's capsule slices.
+    total_contacts = 0.0
+    for k, (_, start, length) in enumerate(cat.contacts):
+        arc = cat.segments[k][1] if cat.segments and cat.segments[k] else 360.0
+        exact = meshing._capsule_volume(r, start, start + length) * arc / 360.0
+        total_contacts += exact
+        got = volumes.get(3 + k, 0.0)
+        assert abs(got - exact) / exact < 0.02, (k, got, exact)
+    # The whole lead inside the ball: the tip (around the target, 3 mm before
+    # the centre) up to the sphere.
+    lead_exact = 2.0 / 3.0 * math.pi * r ** 3 + _cylinder_in_ball(r, R, -3.0 + r)
+    lead_volume = sum(v for l, v in volumes.items() if l >= 2)
+    assert abs(lead_volume - lead_exact) / lead_exact < 0.02
+    insulation_exact = lead_exact - total_contacts
+    assert abs(volumes[2] - insulation_exact) / insulation_exact < 0.02
+    brain_exact = 4.0 / 3.0 * math.pi * R ** 3 - lead_exact
+    assert abs(volumes[1] - brain_exact) / brain_exact < 0.02
+
+    # Contact areas against the catalogue, every subdomain closed.
+    case_lead = type("CaseLead", (), {"name": "L", "model": model})()
+    q = meshing.quality(grid, boundary, labels, [case_lead])
+    assert len(q["contacts"]) == cat.number_of_contacts
+    for c in q["contacts"]:
+        assert abs(c["relative_error"]) < 0.02, c
+    assert all(r["watertight"] for r in q["labels"]), [r for r in q["labels"] if not r["watertight"]]
+    assert q["negative_or_zero_volumes"] == 0
+
+
+def test_same_seed_same_mesh_and_progress():
+    image = sphere_labels(n=30, radius=12.0)
+    events = []
+    m = meshing.mesher(image, (), {"Seed": 5})
+    m.AddObserver("ProgressEvent", lambda o, e: events.append(o.GetProgress()))
+    a, _ = meshing.run_mesher(m)
+    b, _ = mesh(image, Seed=5)
+    assert np.array_equal(vtk_to_numpy(a.GetPoints().GetData()), vtk_to_numpy(b.GetPoints().GetData()))
+    assert np.array_equal(vtk_to_numpy(a.GetCells().GetConnectivityArray()),
+                          vtk_to_numpy(b.GetCells().GetConnectivityArray()))
+    assert events[0] == 0.0 and events[-1] == 1.0 and len(events) >= 6
+    assert events == sorted(events)
+
+
+def test_per_label_cell_size_refines_that_label():
+    image = sphere_labels(inner=10.0)
+    coarse, _ = mesh(image)
+    m = meshing.mesher(image)
+    m.SetLabelCellSize(2, 1.0)
+    fine, _ = meshing.run_mesher(m)
+    count = lambda g, l: int((vtk_to_numpy(g.GetCellData().GetArray("label")) == l).sum())
+    assert count(fine, 2) > 4 * count(coarse, 2)
+    assert m.GetLabelCellSize(2) == 1.0 and m.GetLabelCellSize(1) == 0.0
+
+
+# -- IO -------------------------------------------------------------------------------
+
+def test_medit_round_trip_is_exact_and_meshio_reads_it(tmp_path):
+    import meshio
+    labels, lead, *_ = lead_in_sphere(spacing=1.0, radius=8.0)
+    grid, boundary = mesh(labels, [lead], LeadCellSize=0.6)
+    path = meshing.write_medit(grid, boundary, tmp_path / "m.mesh")
+    assert not list(tmp_path.glob(".tmp-*"))
+    reader = vtkDBSMeditReader()
+    reader.SetFileName(str(path))
+    reader.Update()
+    g2, b2 = reader.GetOutput(), reader.GetBoundaryOutput()
+    assert np.array_equal(vtk_to_numpy(grid.GetPoints().GetData()), vtk_to_numpy(g2.GetPoints().GetData()))
+    for a, b in ((grid, g2), (boundary, b2)):
+        cells = (lambda d: d.GetCells() if hasattr(d, "GetCells") and d.IsA("vtkUnstructuredGrid") else d.GetPolys())
+        assert np.array_equal(vtk_to_numpy(cells(a).GetConnectivityArray()),
+                              vtk_to_numpy(cells(b).GetConnectivityArray()))
+    assert np.array_equal(vtk_to_numpy(grid.GetCellData().GetArray("label")),
+                          vtk_to_numpy(g2.GetCellData().GetArray("label")))
+    assert np.array_equal(vtk_to_numpy(boundary.GetCellData().GetArray("labels")),
+                          vtk_to_numpy(b2.GetCellData().GetArray("labels")))
+    assert meshing.label_names(g2) == meshing.label_names(grid)
+    m = meshio.read(str(path))
+    assert len(m.points) == grid.GetNumberOfPoints()
+    assert len(m.cells_dict["tetra"]) == grid.GetNumberOfCells()
+    assert len(m.cells_dict["triangle"]) == boundary.GetNumberOfCells()
+    assert np.array_equal(m.cells_dict["tetra"], vtk_to_numpy(grid.GetCells().GetConnectivityArray()).reshape(-1, 4))
+    refs = m.cell_data_dict["medit:ref"]["tetra"]
+    assert np.array_equal(refs, vtk_to_numpy(grid.GetCellData().GetArray("label")))
+    # .vtu through VTK keeps everything.
+    from vtkmodules.vtkIOXML import vtkXMLUnstructuredGridReader
+    vtu = meshing.write_vtu(grid, tmp_path / "m.vtu")
+    r = vtkXMLUnstructuredGridReader()
+    r.SetFileName(str(vtu))
+    r.Update()
+    assert np.array_equal(vtk_to_numpy(r.GetOutput().GetPoints().GetData()),
+                          vtk_to_numpy(grid.GetPoints().GetData()))
+    assert meshing.label_names(r.GetOutput()) == meshing.label_names(grid)
+
+
+@pytest.mark.parametrize("text, message", [
+    ("Vertices\n1\n0 0 0 0\nEnd\n", "no MeshVersionFormatted"),
+    ("MeshVersionFormatted 2\nDimension 3\nVertices\n2\n0 0 0 0\n1 x 0 0\nEnd\n", "line 6: 'x' is not a number"),
+    ("MeshVersionFormatted 2\nDimension 3\nVertices\n1\n0 0 0 0\nTetrahedra\n1\n1 2 3 4 1\nEnd\n",
+     "uses vertex 2, out of range"),
+    ("MeshVersionFormatted 2\nDimension 3\nBanana\n1\n", "unknown keyword 'Banana'"),
+    ("MeshVersionFormatted 2\nDimension 3\nVertices\n3\n0 0 0 0\n", "ends early"),
+    ("MeshVersionFormatted 2\nDimension 2\n", "Dimension 2"),
+])
+def test_medit_reader_errors(tmp_path, text, message):
+    from dbsplan import imageio
+    path = tmp_path / "bad.mesh"
+    path.write_text(text)
+    reader = vtkDBSMeditReader()
+    catcher = imageio._ErrorCatcher(reader)
+    reader.SetFileName(str(path))
+    reader.Update()
+    assert catcher.messages and message in catcher.messages[-1], catcher.messages
+
+
+def test_medit_writer_leaves_no_partial_file(tmp_path):
+    grid, boundary = mesh(sphere_labels(n=20, radius=7.0))
+    with pytest.raises(meshing.MeshingError, match="cannot open"):
+        meshing.write_medit(grid, boundary, tmp_path / "missing" / "m.mesh")
+    from vtkmodules.vtkCommonDataModel import vtkUnstructuredGrid
+    bare = vtkUnstructuredGrid()
+    bare.ShallowCopy(grid)
+    bare.GetCellData().RemoveArray("label")
+    with pytest.raises(meshing.MeshingError, match="no 1-component cell array 'label'"):
+        meshing.write_medit(bare, boundary, tmp_path / "m.mesh")
+    assert list(tmp_path.iterdir()) == []
+
+
+# -- bad input ----------------------------------------------------------------------------
+
+def _fails(image, message, leads=(), **settings):
+    m = meshing.mesher(image, leads, settings)
+    with pytest.raises(meshing.MeshingError, match=message):
+        meshing.run_mesher(m)
+
+
+def test_bad_inputs():
+    sphere = sphere_labels(n=20, radius=7.0)
+    empty = vtkImageData()
+    _fails(empty, "empty")
+    _fails(label_image(np.zeros((10, 10, 10))), "single value 0")
+    _fails(label_image(np.ones((10, 10, 10))), "single value 1")
+    flat = np.zeros((1, 10, 10))
+    flat[0, 3:6, 3:6] = 1
+    _fails(label_image(flat), "1 voxels: meshing needs a 3D image")
+    big = np.zeros((10, 10, 10), np.int32)
+    big[4, 4, 4] = 300
+    _fails(label_image(big, dtype=np.int32), r"label 300 at voxel \(4, 4, 4\) is out of range")
+    negative = np.zeros((10, 10, 10), np.int16)
+    negative[2, 3, 1] = -1
+    _fails(label_image(negative, dtype=np.int16), r"label -1 at voxel \(1, 3, 2\)")
+    fractional = np.zeros((10, 10, 10), np.float32)
+    fractional[5, 5, 5] = 1.5
+    _fails(label_image(fractional, dtype=np.float32), "label 1.5")
+    nan = np.zeros((10, 10, 10), np.float64)
+    nan[1, 1, 1] = np.nan
+    _fails(label_image(nan, dtype=np.float64), "label nan")
+    for key in ("FacetAngle", "FacetSize", "FacetDistance", "CellRadiusEdgeRatio", "CellSize"):
+        _fails(sphere, f"{key} is 0: every meshing criterion must be > 0", **{key: 0.0})
+        _fails(sphere, f"{key} is 0", **{key: -3.0})
+    _fails(sphere, r"would need about .* MiB .* but 1e-06 MiB are available", MemoryLimit=1e-6)
+
+
+def test_label_that_cgal_cannot_resolve_is_named():
+    values = np.zeros((30, 30, 30), np.uint8)
+    values[4:26, 4:26, 4:26] = 1
+    values[15, 15, 15] = 7  # one voxel: below what the criteria resolve
+    _fails(label_image(values), r"label 7 has no tetrahedron in the mesh \(1 voxels\)")
+
+
+def test_lead_labels_must_match_the_table():
+    labels, lead, *_ = lead_in_sphere(spacing=1.0, radius=8.0)
+    other = vtkDBSLead()
+    other.SetName("X")
+    other.SetModelName("Medtronic 3389")
+    other.SetTarget(*lead.GetTarget())
+    other.SetEntry(*lead.GetEntry())
+    _fails(labels, "label 2 should be 'X/insulation' but is 'L/insulation'", [other])
+    broken = vtkDBSLead()
+    broken.SetName("B")
+    _fails(labels, "B", [broken])
+
+
+# -- the case output and the CLI ---------------------------------------------------------------
+
+def test_mesh_cli_writes_mesh_and_quality(tmp_path, small_case):
+    from dbsplan.cli import main
+    small_case["inputs"]["phantom"].update({"dimensions": [48, 48, 48], "spacing": [4.5, 4.5, 4.5]})
+    small_case["meshing"] = {"cell_size": 8.0, "facet_size": 6.0, "lead_cell_size": 0.5}
+    case = write_case(tmp_path, small_case)
+    out = tmp_path / "out"
+    assert main(["mesh", str(case), "-o", str(out), "-q"]) == 0
+    for name in ("mesh.mesh", "mesh.vtu", "mesh_quality.md", "mesh_quality.json", "mesh.png"):
+        assert (out / name).is_file(), name
+    assert not (out / "report.md").exists()
+    text = (out / "mesh_quality.md").read_text()
+    assert "right/contact 2" in text and "watertight" in text
+    import json
+    q = json.loads((out / "mesh_quality.json").read_text())
+    assert q["cells"] > 0 and len(q["contacts"]) == 4
+
+
+def test_case_meshing_section_is_validated(tmp_path, small_case):
+    from dbsplan.case import CaseError, load_case
+    small_case["outputs"] = ["mesh"]
+    small_case["meshing"] = {"cell_size": 0}
+    with pytest.raises(CaseError, match="meshing.cell_size: value 0 must be > 0"):
+        load_case(write_case(tmp_path, small_case))
+    small_case["meshing"] = {"cell_sise": 1}
+    with pytest.raises(CaseError, match="cell_sise"):
+        load_case(write_case(tmp_path, small_case))
+    small_case["meshing"] = {"perturb": 1}
+    with pytest.raises(CaseError, match="meshing.perturb: expected true or false"):
+        load_case(write_case(tmp_path, small_case))
+    small_case["meshing"] = {"cell_size": 2.5, "seed": 4, "exude": False}
+    case = load_case(write_case(tmp_path, small_case))
+    assert case.meshing == {"CellSize": 2.5, "Seed": 4, "Exude": False}
