@@ -55,7 +55,7 @@ def test_small_case_values(tmp_path, small_case):
     (lambda d: d["leads"][0]["contacts"].append({"index": 2, "state": "off"}), "leads[0].contacts[1].index", "twice"),
     (lambda d: d["leads"].append(copy.deepcopy(d["leads"][0])), "leads[1].name", "another lead"),
     (lambda d: d.update(outputs=[]), "outputs", "non-empty"),
-    (lambda d: d.update(outputs=["mri", "mesh"]), "outputs[1]", "not one of"),
+    (lambda d: d.update(outputs=["mri", "meshes"]), "outputs[1]", "not one of"),
     (lambda d: d.update(outputs=["mri", "mri"]), "outputs[1]", "twice"),
     (lambda d: d.update(output_format="tiff"), "output_format", "nii.gz"),
     (lambda d: d.pop("inputs"), "inputs", "missing required key"),
