@@ -35,8 +35,12 @@ file(GLOB dbs_python_tests CONFIGURE_DEPENDS
   "${CMAKE_CURRENT_SOURCE_DIR}/Python/test_*.py")
 foreach (file IN LISTS dbs_python_tests)
   get_filename_component(name "${file}" NAME_WE)
+  # Render tests run one at a time: under llvmpipe each uses every core,
+  # and two GL contexts rendering large volumes at once only compete.
+  set(serial FALSE)
   if (name MATCHES "^test_render_")
     set(label render)
+    set(serial TRUE)
   else ()
     set(label python)
   endif ()
@@ -45,6 +49,7 @@ foreach (file IN LISTS dbs_python_tests)
             "${CMAKE_CURRENT_SOURCE_DIR}/Python/${file}")
   set_tests_properties("py.${name}" PROPERTIES
     LABELS ${label}
+    RUN_SERIAL ${serial}
     ENVIRONMENT "${dbs_python_env}"
     TIMEOUT 600)
 endforeach ()
