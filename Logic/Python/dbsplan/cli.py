@@ -11,24 +11,36 @@ from pathlib import Path
 from .case import CaseError, load_case
 
 
-def _run(args) -> int:
+def _load(path):
+    """The validated case, or None after printing its one-line error."""
     try:
-        case = load_case(args.case)
+        return load_case(path)
     except CaseError as error:
         print(f"dbsplan: error: {error}", file=sys.stderr)
-        return 2
-    return _run_case(case, args)
+        return None
+
+
+def _execute(case, args):
+    """Runs the case's plan into OUTDIR: the summary, or None after printing
+    the failed stage's error."""
+    from .pipeline import Plan, PipelineError
+    outdir = Path(args.output) if args.output else Path("out") / case.name
+    try:
+        return Plan(case, outdir, show_progress=not args.quiet).run()
+    except PipelineError as error:
+        print(f"dbsplan: error: {error}", file=sys.stderr)
+        return None
+
+
+def _run(args) -> int:
+    case = _load(args.case)
+    return 2 if case is None else _run_case(case, args)
 
 
 def _run_case(case, args) -> int:
-    from .pipeline import Plan, PipelineError
     from .report import write_report
-    outdir = Path(args.output) if args.output else Path("out") / case.name
-    plan = Plan(case, outdir, show_progress=not args.quiet)
-    try:
-        summary = plan.run()
-    except PipelineError as error:
-        print(f"dbsplan: error: {error}", file=sys.stderr)
+    summary = _execute(case, args)
+    if summary is None:
         return 1
     report = write_report(summary)
     if not args.quiet:
@@ -41,10 +53,8 @@ def _run_case(case, args) -> int:
 
 def _solve(args) -> int:
     """`dbsplan solve CASE`: the case's field outputs only (potential, |E|, VTA)."""
-    try:
-        case = load_case(args.case)
-    except CaseError as error:
-        print(f"dbsplan: error: {error}", file=sys.stderr)
+    case = _load(args.case)
+    if case is None:
         return 2
     if not any(c.state != "off" for lead in case.leads for c in lead.contacts):
         print("dbsplan: error: nothing to solve: the case has no lead with an active contact",
@@ -57,20 +67,14 @@ def _solve(args) -> int:
 
 def _render(args) -> int:
     """The fused 3D picture of a case (fused.png) and nothing else."""
-    try:
-        case = load_case(args.case)
-    except CaseError as error:
-        print(f"dbsplan: error: {error}", file=sys.stderr)
+    case = _load(args.case)
+    if case is None:
         return 2
-    from .pipeline import Plan, PipelineError
     if args.size:
         case.snapshot_size = list(args.size)
     case.outputs = ["fused"]
-    outdir = Path(args.output) if args.output else Path("out") / case.name
-    try:
-        summary = Plan(case, outdir, show_progress=not args.quiet).run()
-    except PipelineError as error:
-        print(f"dbsplan: error: {error}", file=sys.stderr)
+    summary = _execute(case, args)
+    if summary is None:
         return 1
     for note in summary.notes:
         print(f"dbsplan: note: {note}", file=sys.stderr)
@@ -81,23 +85,16 @@ def _render(args) -> int:
 def _mesh(args) -> int:
     """Only the mesh output of a case: mesh.mesh, mesh.vtu, mesh_quality.md/.json
     and mesh.png in OUTDIR (report.md is left alone)."""
-    try:
-        case = load_case(args.case)
-    except CaseError as error:
-        print(f"dbsplan: error: {error}", file=sys.stderr)
+    case = _load(args.case)
+    if case is None:
         return 2
     if not case.has_labels:
         print(f"dbsplan: error: {args.case}: meshing needs inputs.reference_labels or inputs.phantom",
               file=sys.stderr)
         return 2
-    from .pipeline import Plan, PipelineError
     case.outputs = ["mesh"]
-    outdir = Path(args.output) if args.output else Path("out") / case.name
-    plan = Plan(case, outdir, show_progress=not args.quiet)
-    try:
-        summary = plan.run()
-    except PipelineError as error:
-        print(f"dbsplan: error: {error}", file=sys.stderr)
+    summary = _execute(case, args)
+    if summary is None:
         return 1
     if not args.quiet:
         print(f"dbsplan: mesh in {summary.seconds:.1f} s")
@@ -107,10 +104,8 @@ def _mesh(args) -> int:
 
 
 def _validate(args) -> int:
-    try:
-        case = load_case(args.case)
-    except CaseError as error:
-        print(f"dbsplan: error: {error}", file=sys.stderr)
+    case = _load(args.case)
+    if case is None:
         return 2
     from .pipeline import Plan
     stages = Plan(case, Path("."), show_progress=False).needed()
