@@ -3,7 +3,8 @@ set(classes
   vtkDBSLead)
 
 vtk_module_add_module(DBS::Core
-  CLASSES ${classes})
+  CLASSES ${classes}
+  HEADERS dbsLeadCapsule.h)
 
 # The catalogue folder compiled in as the default search path: the source
 # tree's Resources/Electrodes (DBSPLAN_RESOURCE_DIR or

@@ -18,6 +18,8 @@
 #include "vtkStreamingDemandDrivenPipeline.h"
 #include "vtkStringArray.h"
 
+#include "dbsLeadCapsule.h"
+
 #include <glm/glm.hpp>
 
 #include <algorithm>
@@ -43,18 +45,7 @@ struct LeadSolid
   /// written with t = U |P2 - P1|, plus the tip ball around P1.
   bool Inside(const glm::dvec3& p) const
   {
-    const glm::dvec3 d = p - this->P1;
-    const double t = glm::dot(d, this->Axis);
-    if (t < 0.0)
-    {
-      return glm::dot(d, d) <= this->Radius * this->Radius;
-    }
-    if (t > this->ShaftLength)
-    {
-      return false;
-    }
-    const glm::dvec3 radial = d - t * this->Axis;
-    return glm::dot(radial, radial) <= this->Radius * this->Radius;
+    return dbs::InsideLeadCapsule(p, this->P1, this->Axis, this->ShaftLength, this->Radius);
   }
 
   /// -1: a ball of radius h around p is wholly outside, +1: wholly inside,

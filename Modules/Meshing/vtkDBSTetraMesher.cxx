@@ -25,6 +25,8 @@
 #include "vtkUnstructuredGrid.h"
 #include <vtksys/SystemInformation.hxx>
 
+#include "dbsLeadCapsule.h"
+
 #include <glm/glm.hpp>
 
 #include <array>
@@ -48,18 +50,7 @@ struct LeadSolid
 
   bool Inside(const glm::dvec3& p) const
   {
-    const glm::dvec3 d = p - this->P1;
-    const double t = glm::dot(d, this->Axis);
-    if (t < 0.0)
-    {
-      return glm::dot(d, d) <= this->Radius * this->Radius;
-    }
-    if (t > this->ShaftLength)
-    {
-      return false;
-    }
-    const glm::dvec3 radial = d - t * this->Axis;
-    return glm::dot(radial, radial) <= this->Radius * this->Radius;
+    return dbs::InsideLeadCapsule(p, this->P1, this->Axis, this->ShaftLength, this->Radius);
   }
 
   int LabelAt(const glm::dvec3& p) const
