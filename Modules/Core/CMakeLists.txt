@@ -4,7 +4,7 @@ set(classes
 
 vtk_module_add_module(DBS::Core
   CLASSES ${classes}
-  HEADERS dbsLeadCapsule.h)
+  NOWRAP_HEADERS dbsLeadCapsule.h) # inline C++ only: the wrapper chews on glm for minutes
 
 # The catalogue folder compiled in as the default search path: the source
 # tree's Resources/Electrodes (DBSPLAN_RESOURCE_DIR or
