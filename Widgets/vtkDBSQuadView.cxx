@@ -14,6 +14,10 @@
 #include "vtkImageData.h"
 #include "vtkImageProperty.h"
 #include "vtkImageResliceMapper.h"
+#include "vtkCallbackCommand.h"
+#include "vtkImplicitPlaneRepresentation.h"
+#include "vtkImplicitPlaneWidget2.h"
+#include "vtkProperty.h"
 #include "vtkImageSlice.h"
 #include "vtkLookupTable.h"
 #include "vtkMatrix3x3.h"
@@ -325,21 +329,10 @@ void vtkDBSQuadView::Build()
   this->Renderers[Axial]->AddViewProp(this->MakeSlice(this->AxialPlane));
   this->Renderers[Sagittal]->AddViewProp(this->MakeSlice(this->SagittalPlane));
   this->Renderers[Volume3D]->AddViewProp(this->MakeVolume());
-  if (this->SceneVolume)
-  {
-    // Cut open like the MRI volume, so the leads inside the brain show.
-    vtkAbstractVolumeMapper* mapper = this->SceneVolume->GetMapper();
-    if (mapper &&
-      (!mapper->GetClippingPlanes() || !mapper->GetClippingPlanes()->IsItemPresent(this->CutPlane)))
-    {
-      mapper->AddClippingPlane(this->CutPlane);
-    }
-    this->Renderers[Scene3D]->AddViewProp(this->SceneVolume);
-  }
-  else
-  {
-    this->Renderers[Scene3D]->AddViewProp(this->MakeVolume());
-  }
+  // Cut open like the MRI volume, so the leads inside the brain show.
+  this->SceneProp = this->SceneVolume ? this->SceneVolume : this->MakeVolume();
+  this->UpdateSceneClipping();
+  this->Renderers[Scene3D]->AddViewProp(this->SceneProp);
   // In 3D the slice's background (air, below 5 % of the grey window) is
   // transparent, so the slice does not hide the head below it.
   vtkSmartPointer<vtkImageSlice> slice3D = this->MakeSlice(this->AxialPlane);
@@ -401,6 +394,11 @@ void vtkDBSQuadView::SetInteractor(vtkRenderWindowInteractor* interactor)
   {
     widget->Off();
   }
+  if (this->ClipWidget)
+  {
+    this->ClipWidget->Off();
+    this->ClipWidget = nullptr;
+  }
   if (this->Buttons)
   {
     this->Buttons->Off();
@@ -413,6 +411,19 @@ void vtkDBSQuadView::SetInteractor(vtkRenderWindowInteractor* interactor)
     return;
   }
   interactor->SetRenderWindow(this->Window);
+  this->ClipWidget = vtkSmartPointer<vtkImplicitPlaneWidget2>::New();
+  vtkNew<vtkImplicitPlaneRepresentation> clipRep;
+  clipRep->SetScaleEnabled(false);
+  clipRep->SetOutlineTranslation(false);
+  clipRep->GetPlaneProperty()->SetOpacity(0.15);
+  this->ClipWidget->SetRepresentation(clipRep);
+  this->ClipWidget->SetInteractor(interactor);
+  this->ClipWidget->SetDefaultRenderer(this->Renderers[Scene3D]);
+  this->ClipWidget->SetCurrentRenderer(this->Renderers[Scene3D]);
+  vtkNew<vtkCallbackCommand> moved;
+  moved->SetCallback(&vtkDBSQuadView::ClipWidgetMoved);
+  moved->SetClientData(this);
+  this->ClipWidget->AddObserver(vtkCommand::InteractionEvent, moved);
   this->Buttons = vtkSmartPointer<vtkDBSLeadToggleButtons>::New();
   this->Buttons->SetInteractor(interactor);
   this->Buttons->SetRenderer(this->Renderers[Scene3D]);
@@ -446,6 +457,87 @@ void vtkDBSQuadView::EnableInteraction()
     widget->On();
   }
   this->Buttons->On();
+  if (this->ClipPlaneWidgetEnabled)
+  {
+    if (!this->Built)
+    {
+      this->Build();
+    }
+    auto* rep = vtkImplicitPlaneRepresentation::SafeDownCast(this->ClipWidget->GetRepresentation());
+    double bounds[6];
+    this->SceneProp->GetBounds(bounds);
+    rep->SetPlaceFactor(1.0);
+    rep->PlaceWidget(bounds);
+    rep->SetOrigin(this->ClipPlane->GetOrigin());
+    rep->SetNormal(this->ClipPlane->GetNormal());
+    this->ClipWidget->On();
+  }
+}
+
+void vtkDBSQuadView::SetClipPlaneWidget(bool on)
+{
+  if (on == this->ClipPlaneWidgetEnabled)
+  {
+    return;
+  }
+  this->ClipPlaneWidgetEnabled = on;
+  if (on)
+  {
+    // The widget starts where the fixed cut is, so turning it on alone
+    // does not change the picture.
+    this->ClipPlane->SetOrigin(this->CutPlane->GetOrigin());
+    this->ClipPlane->SetNormal(this->CutPlane->GetNormal());
+  }
+  else if (this->ClipWidget)
+  {
+    this->ClipWidget->Off();
+  }
+  this->UpdateSceneClipping();
+  this->Modified();
+}
+
+vtkPlane* vtkDBSQuadView::GetClipPlane()
+{
+  return this->ClipPlane;
+}
+
+vtkImplicitPlaneWidget2* vtkDBSQuadView::GetClipWidget()
+{
+  return this->ClipWidget;
+}
+
+void vtkDBSQuadView::UpdateSceneClipping()
+{
+  vtkAbstractVolumeMapper* mapper = this->SceneProp ? this->SceneProp->GetMapper() : nullptr;
+  if (!mapper)
+  {
+    return;
+  }
+  vtkPlane* keep = this->ClipPlaneWidgetEnabled ? this->ClipPlane.Get() : this->CutPlane.Get();
+  vtkPlane* drop = this->ClipPlaneWidgetEnabled ? this->CutPlane.Get() : this->ClipPlane.Get();
+  vtkPlaneCollection* planes = mapper->GetClippingPlanes();
+  if (planes && planes->IsItemPresent(drop))
+  {
+    mapper->RemoveClippingPlane(drop);
+  }
+  planes = mapper->GetClippingPlanes();
+  if (!planes || !planes->IsItemPresent(keep))
+  {
+    mapper->AddClippingPlane(keep);
+  }
+}
+
+void vtkDBSQuadView::ClipWidgetMoved(vtkObject* caller, unsigned long, void* self, void*)
+{
+  auto* view = static_cast<vtkDBSQuadView*>(self);
+  auto* widget = vtkImplicitPlaneWidget2::SafeDownCast(caller);
+  auto* rep = widget ? vtkImplicitPlaneRepresentation::SafeDownCast(widget->GetRepresentation())
+                     : nullptr;
+  if (rep)
+  {
+    // The mapper reads its planes at every render; the widget renders next.
+    rep->GetPlane(view->ClipPlane);
+  }
 }
 
 vtkDBSLeadWidget* vtkDBSQuadView::GetLeadWidget(int lead, int viewport)

@@ -31,6 +31,15 @@
  * in every view. Widgets are enabled by EnableInteraction() (after a first
  * Render(), so the viewports have their sizes).
  *
+ * Interactive clipping (ClipPlaneWidgetOn before EnableInteraction): a
+ * vtkImplicitPlaneWidget2 (vtkImplicitPlaneRepresentation, placed around the
+ * scene volume's bounds, starting at the coronal cut) in the 3D scene
+ * viewport. While it is on, the scene volume's mapper clips with
+ * GetClipPlane() instead of the fixed coronal cut (for a
+ * vtkDBSMultiVolumeMapper that is its arbitrary-plane clipping); every
+ * interaction copies the widget's plane into it and the window renders
+ * again. ClipPlaneWidgetOff puts the coronal cut back.
+ *
  * @warning The volume property defaults to a ramp over the image's scalar
  * range; give a preset-based one (SetVolumeProperty) for a readable picture.
  */
@@ -50,6 +59,7 @@
 #include <vector> // For std::vector
 
 class vtkCamera;
+class vtkImplicitPlaneWidget2;
 class vtkDBSLeadToggleButtons;
 class vtkDBSLeadWidget;
 class vtkRenderWindowInteractor;
@@ -153,6 +163,18 @@ public:
   vtkDBSLeadToggleButtons* GetToggleButtons();
   ///@}
 
+  ///@{
+  /// Interactive clipping of the 3D scene volume (see the class description).
+  void SetClipPlaneWidget(bool on);
+  bool GetClipPlaneWidget() const { return this->ClipPlaneWidgetEnabled; }
+  void ClipPlaneWidgetOn() { this->SetClipPlaneWidget(true); }
+  void ClipPlaneWidgetOff() { this->SetClipPlaneWidget(false); }
+  /// The plane the widget moves (the side its normal points to stays).
+  vtkPlane* GetClipPlane();
+  /// The widget (nullptr before SetInteractor).
+  vtkImplicitPlaneWidget2* GetClipWidget();
+  ///@}
+
   /// Builds the scene if needed and renders.
   void Render();
 
@@ -171,6 +193,8 @@ private:
   void PlaceCameras();
   vtkSmartPointer<vtkImageSlice> MakeSlice(vtkPlane* plane);
   vtkSmartPointer<vtkVolume> MakeVolume();
+  void UpdateSceneClipping();
+  static void ClipWidgetMoved(vtkObject* caller, unsigned long event, void* self, void* data);
 
   vtkSmartPointer<vtkImageData> Image;
   vtkSmartPointer<vtkImageData> Plain; // axis-aligned copy for the mappers
@@ -183,6 +207,10 @@ private:
   bool Built = false;
   vtkSmartPointer<vtkVolumeProperty> VolumeProperty;
   vtkSmartPointer<vtkVolume> SceneVolume;
+  vtkSmartPointer<vtkVolume> SceneProp; // the volume drawn in the 3D scene viewport
+  vtkNew<vtkPlane> ClipPlane;           // moved by the clip widget
+  bool ClipPlaneWidgetEnabled = false;
+  vtkSmartPointer<vtkImplicitPlaneWidget2> ClipWidget;
   vtkNew<vtkRenderWindow> Window;
   vtkNew<vtkRenderer> Renderers[4];
   vtkNew<vtkPlane> AxialPlane;

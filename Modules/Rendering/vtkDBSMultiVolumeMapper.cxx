@@ -1,5 +1,6 @@
 #include "vtkDBSMultiVolumeMapper.h"
 
+#include "vtkDBSMultiVolumeReferenceRenderer.h"
 #include "vtkDBSMultiVolumeScene.h"
 #include "vtkDBSMultiVolumeShaders.h" // generated from Resources/Shaders at build time
 
@@ -24,6 +25,7 @@
 #include "vtkPlaneCollection.h"
 #include "vtkPointData.h"
 #include "vtkRenderer.h"
+#include "vtkSMPTools.h"
 #include "vtkShaderProgram.h"
 #include "vtkSmartPointer.h"
 #include "vtkTextureObject.h"
@@ -43,10 +45,12 @@ vtkStandardNewMacro(vtkDBSMultiVolumeMapper);
 
 namespace
 {
-constexpr int NumberOfPorts = 3;
+constexpr int NumberOfPorts = 4;
 constexpr int TableSize = 1024;
-const char* const PortNames[NumberOfPorts] = { "mri", "ct", "field" };
-const char* const PortLabels[NumberOfPorts] = { "MRI", "CT", "field" };
+// A label table has one texel per integer label; this bounds its width.
+constexpr int MaximumLabels = 4096;
+const char* const PortNames[NumberOfPorts] = { "mri", "ct", "field", "label" };
+const char* const PortLabels[NumberOfPorts] = { "MRI", "CT", "field", "label" };
 
 glm::mat4 ToGLM(vtkMatrix4x4* m)
 {
@@ -133,11 +137,18 @@ struct vtkDBSMultiVolumeMapper::Internals
   vtkSmartPointer<vtkVolumeProperty> Properties[NumberOfPorts];
   vtkSmartPointer<vtkMatrix4x4> Transforms[NumberOfPorts];
   std::vector<float> Values[NumberOfPorts];
-  vtkMTimeType ValuesTime[NumberOfPorts] = { 0, 0, 0 };
-  vtkImageData* ValuesImage[NumberOfPorts] = { nullptr, nullptr, nullptr };
+  vtkMTimeType ValuesTime[NumberOfPorts] = { 0, 0, 0, 0 };
+  vtkImageData* ValuesImage[NumberOfPorts] = { nullptr, nullptr, nullptr, nullptr };
   vtkSmartPointer<vtkTextureObject> Volumes[NumberOfPorts];
-  vtkMTimeType VolumeUploadTime[NumberOfPorts] = { 0, 0, 0 };
-  vtkSmartPointer<vtkTextureObject> Tables[NumberOfPorts + 1];
+  vtkMTimeType VolumeUploadTime[NumberOfPorts] = { 0, 0, 0, 0 };
+  vtkSmartPointer<vtkTextureObject> Tables[NumberOfPorts + 1]; // the last: parametric fields
+  vtkSmartPointer<vtkTextureObject> GradientTables[2];          // MRI, CT
+  vtkSmartPointer<vtkTextureObject> SkipGrid;
+  // Empty-space skipping: value range of each block of SkipBlockSize voxels.
+  std::vector<glm::vec2> BlockRanges[NumberOfPorts];
+  glm::ivec3 Blocks[NumberOfPorts];
+  int BlockSize[NumberOfPorts] = { 0, 0, 0, 0 };
+  vtkMTimeType BlockTime[NumberOfPorts] = { 0, 0, 0, 0 };
   vtkSmartPointer<vtkTextureObject> Depth;
   std::unique_ptr<vtkOpenGLQuadHelper> Quad;
   std::vector<vtkDBSMultiVolumeCorridor> Corridors;
@@ -194,6 +205,14 @@ void vtkDBSMultiVolumeMapper::SetFieldInputConnection(vtkAlgorithmOutput* output
 {
   this->SetInputConnection(FieldPort, output);
 }
+void vtkDBSMultiVolumeMapper::SetLabelInputData(vtkImageData* image)
+{
+  this->SetInputDataObject(LabelPort, image);
+}
+void vtkDBSMultiVolumeMapper::SetLabelInputConnection(vtkAlgorithmOutput* output)
+{
+  this->SetInputConnection(LabelPort, output);
+}
 
 vtkImageData* vtkDBSMultiVolumeMapper::GetInputImage(int port)
 {
@@ -208,7 +227,7 @@ void vtkDBSMultiVolumeMapper::SetInputProperty(int port, vtkVolumeProperty* prop
 {
   if (port < 0 || port >= NumberOfPorts)
   {
-    vtkErrorMacro("SetInputProperty: port " << port << " is not 0 (MRI), 1 (CT) or 2 (field)");
+    vtkErrorMacro("SetInputProperty: port " << port << " is not 0 (MRI), 1 (CT), 2 (field) or 3 (label)");
     return;
   }
   this->Internal->Properties[port] = property;
@@ -224,7 +243,7 @@ void vtkDBSMultiVolumeMapper::SetInputTransform(int port, vtkMatrix4x4* matrix)
 {
   if (port < 0 || port >= NumberOfPorts)
   {
-    vtkErrorMacro("SetInputTransform: port " << port << " is not 0 (MRI), 1 (CT) or 2 (field)");
+    vtkErrorMacro("SetInputTransform: port " << port << " is not 0 (MRI), 1 (CT), 2 (field) or 3 (label)");
     return;
   }
   this->Internal->Transforms[port] = matrix;
@@ -384,6 +403,139 @@ bool Table(vtkVolumeProperty* property, std::vector<glm::vec4>& table, glm::vec2
   range = glm::vec2(r[0], r[1]);
   return true;
 }
+
+/// One entry per integer label from first to last: the colour and scalar
+/// opacity functions evaluated at the label itself.
+bool LabelTable(vtkVolumeProperty* property, double first, double last,
+  std::vector<glm::vec4>& table, glm::vec2& range)
+{
+  vtkColorTransferFunction* colour = property->GetRGBTransferFunction(0);
+  vtkPiecewiseFunction* opacity = property->GetScalarOpacity(0);
+  if (!colour || !opacity || opacity->GetSize() == 0)
+  {
+    return false;
+  }
+  table.clear();
+  for (double label = first; label <= last; label += 1.0)
+  {
+    double rgb[3];
+    colour->GetColor(label, rgb);
+    table.emplace_back(rgb[0], rgb[1], rgb[2], std::clamp(opacity->GetValue(label), 0.0, 1.0));
+  }
+  range = glm::vec2(first, last);
+  return true;
+}
+
+/// Value range of every block of b voxels (each block shares its last voxel
+/// with the next, so the range bounds the trilinear values in its cells).
+void ComputeBlockRanges(
+  const float* v, glm::ivec3 dims, int b, std::vector<glm::vec2>& out, glm::ivec3& blocks)
+{
+  blocks = (dims - 2) / b + 1; // ceil((dims - 1) / b) blocks of cells per axis
+  out.assign(static_cast<size_t>(blocks.x) * blocks.y * blocks.z, glm::vec2(0.0f));
+  vtkSMPTools::For(0, blocks.z, [&](vtkIdType first, vtkIdType last) {
+    for (vtkIdType bz = first; bz < last; ++bz)
+    {
+      for (int by = 0; by < blocks.y; ++by)
+      {
+        for (int bx = 0; bx < blocks.x; ++bx)
+        {
+          float lo = FLT_MAX, hi = -FLT_MAX;
+          const int z1 = std::min(static_cast<int>(bz + 1) * b, dims.z - 1);
+          const int y1 = std::min((by + 1) * b, dims.y - 1);
+          const int x1 = std::min((bx + 1) * b, dims.x - 1);
+          for (int z = static_cast<int>(bz) * b; z <= z1; ++z)
+          {
+            for (int y = by * b; y <= y1; ++y)
+            {
+              const float* row = v + (static_cast<size_t>(z) * dims.y + y) * dims.x;
+              for (int x = bx * b; x <= x1; ++x)
+              {
+                lo = std::min(lo, row[x]);
+                hi = std::max(hi, row[x]);
+              }
+            }
+          }
+          out[(static_cast<size_t>(bz) * blocks.y + by) * blocks.x + bx] = glm::vec2(lo, hi);
+        }
+      }
+    }
+  });
+}
+
+/// Whether any table entry a value in [lo, hi] can reach (linear between
+/// entries, clamped at the ends) has non-zero opacity.
+bool AnyOpacity(const std::vector<glm::vec4>& table, glm::vec2 range, float lo, float hi)
+{
+  const float n = static_cast<float>(table.size() - 1);
+  const float u0 = std::clamp((lo - range.x) / (range.y - range.x), 0.0f, 1.0f);
+  const float u1 = std::clamp((hi - range.x) / (range.y - range.x), 0.0f, 1.0f);
+  const int i0 = static_cast<int>(std::floor(u0 * n));
+  const int i1 = std::min(static_cast<int>(std::ceil(u1 * n)), static_cast<int>(n));
+  for (int i = i0; i <= i1; ++i)
+  {
+    if (table[i].a > 0.0f)
+    {
+      return true;
+    }
+  }
+  return false;
+}
+
+/// Marks the cells of the occupancy grid that the world box [lo, hi] touches.
+void MarkBox(vtkDBSMultiVolumeScene& scene, glm::vec3 lo, glm::vec3 hi)
+{
+  // A small pad: the GPU's sample points carry float rounding.
+  const float pad = 1e-3f * scene.SkipCell + 1e-4f;
+  const glm::ivec3 c0 = glm::clamp(glm::ivec3(glm::floor((lo - pad - scene.SkipOrigin) / scene.SkipCell)),
+    glm::ivec3(0), scene.SkipDims - 1);
+  const glm::ivec3 c1 = glm::clamp(glm::ivec3(glm::floor((hi + pad - scene.SkipOrigin) / scene.SkipCell)),
+    glm::ivec3(0), scene.SkipDims - 1);
+  for (int z = c0.z; z <= c1.z; ++z)
+  {
+    for (int y = c0.y; y <= c1.y; ++y)
+    {
+      for (int x = c0.x; x <= c1.x; ++x)
+      {
+        scene.SkipOccupancy[(static_cast<size_t>(z) * scene.SkipDims.y + y) * scene.SkipDims.x + x] =
+          1.0f;
+      }
+    }
+  }
+}
+
+/// The world box of the index box [lo, hi] through indexToWorld.
+void WorldBox(const glm::mat4& indexToWorld, glm::vec3 lo, glm::vec3 hi, glm::vec3& wlo, glm::vec3& whi)
+{
+  wlo = glm::vec3(FLT_MAX);
+  whi = glm::vec3(-FLT_MAX);
+  for (int corner = 0; corner < 8; ++corner)
+  {
+    const glm::vec3 c((corner & 1) ? hi.x : lo.x, (corner & 2) ? hi.y : lo.y, (corner & 4) ? hi.z : lo.z);
+    const glm::vec3 w = glm::vec3(indexToWorld * glm::vec4(c, 1.0f));
+    wlo = glm::min(wlo, w);
+    whi = glm::max(whi, w);
+  }
+}
+
+/// The gradient opacity function as a table over its own range.
+void GradientTable(vtkPiecewiseFunction* function, std::vector<glm::vec4>& table, glm::vec2& range)
+{
+  double r[2];
+  function->GetRange(r);
+  if (!(r[1] > r[0]))
+  {
+    r[1] = r[0] + 1.0;
+  }
+  std::vector<double> a(TableSize);
+  function->GetTable(r[0], r[1], TableSize, a.data());
+  table.resize(TableSize);
+  for (int i = 0; i < TableSize; ++i)
+  {
+    table[i] = glm::vec4(static_cast<float>(std::max(a[i], 0.0)));
+  }
+  range = glm::vec2(r[0], r[1]);
+}
 } // namespace
 
 bool vtkDBSMultiVolumeMapper::BuildScene(
@@ -405,10 +557,16 @@ bool vtkDBSMultiVolumeMapper::BuildScene(
     case vtkVolumeMapper::ISOSURFACE_BLEND:
       scene.BlendMode = vtkDBSMultiVolumeScene::IsoSurface;
       break;
+    case FIRST_HIT_POINT_BLEND:
+      scene.BlendMode = vtkDBSMultiVolumeScene::FirstHitPoint;
+      break;
+    case FIRST_HIT_NORMAL_BLEND:
+      scene.BlendMode = vtkDBSMultiVolumeScene::FirstHitNormal;
+      break;
     default:
       vtkErrorMacro("blend mode " << this->BlendMode
-                                  << " is not supported: use composite (0), maximum intensity (1) "
-                                     "or iso-surface (5)");
+                                  << " is not supported: use composite (0), maximum intensity (1), "
+                                     "iso-surface (5), first-hit point (16) or first-hit normal (17)");
       return false;
   }
   scene.StepMM = static_cast<float>(sampleDistance);
@@ -427,6 +585,10 @@ bool vtkDBSMultiVolumeMapper::BuildScene(
     if (this->GetNumberOfInputConnections(port) == 0)
     {
       continue;
+    }
+    if (port == LabelPort && scene.BlendMode != vtkDBSMultiVolumeScene::Composite)
+    {
+      continue; // labels are composited only
     }
     this->GetInputAlgorithm(port, 0)->Update();
     vtkImageData* image = this->GetInputImage(port);
@@ -462,7 +624,28 @@ bool vtkDBSMultiVolumeMapper::BuildScene(
     {
       property = volume->GetProperty();
     }
-    if (!property || !Table(property, channel.Table, channel.TableRange))
+    bool haveTable = false;
+    if (property && port == LabelPort)
+    {
+      // Labels are integers: one entry per label over the image's range.
+      double r[2];
+      scalars->GetRange(r, 0);
+      const double first = std::floor(r[0] + 0.5), last = std::floor(r[1] + 0.5);
+      if (!std::isfinite(first) || !std::isfinite(last) || last - first + 1 > MaximumLabels)
+      {
+        vtkErrorMacro("the label input's values span " << r[0] << " .. " << r[1]
+                                                       << "; at most " << MaximumLabels
+                                                       << " consecutive integer labels are supported");
+        return false;
+      }
+      haveTable = LabelTable(property, first, last, channel.Table, channel.TableRange);
+      channel.Nearest = true;
+    }
+    else if (property)
+    {
+      haveTable = Table(property, channel.Table, channel.TableRange);
+    }
+    if (!haveTable)
     {
       vtkErrorMacro("the " << PortLabels[port] << " input (port " << port
                            << ") has no transfer functions: call SetInputProperty(" << port
@@ -470,10 +653,25 @@ bool vtkDBSMultiVolumeMapper::BuildScene(
       return false;
     }
     channel.UnitDistance = static_cast<float>(property->GetScalarOpacityUnitDistance(0));
-    if (scene.BlendMode == vtkDBSMultiVolumeScene::IsoSurface && port != FieldPort)
+    if (port == MRIPort || port == CTPort)
     {
+      // Used by the iso-surface and first-hit modes and by PickFirstHit.
       // vtkVolumeProperty always has at least one iso value (0 by default).
       channel.IsoValue = static_cast<float>(property->GetIsoSurfaceValues()->GetValue(0));
+    }
+    if (scene.BlendMode == vtkDBSMultiVolumeScene::Composite && (port == MRIPort || port == CTPort))
+    {
+      // HasGradientOpacity before GetGradientOpacity: the getter creates a
+      // default (constant 1) function when none was set.
+      channel.GradientOpacity =
+        property->HasGradientOpacity(0) && !property->GetDisableGradientOpacity(0);
+      if (channel.GradientOpacity)
+      {
+        GradientTable(property->GetGradientOpacity(0), channel.GradientTable, channel.GradientRange);
+      }
+      channel.Shade = property->GetShade(0) != 0;
+      channel.Lighting = glm::vec4(property->GetAmbient(0), property->GetDiffuse(0),
+        property->GetSpecular(0), property->GetSpecularPower(0));
     }
 
     // Values as float, converted again only when the image changes.
@@ -532,8 +730,19 @@ bool vtkDBSMultiVolumeMapper::BuildScene(
   if (scene.BlendMode != vtkDBSMultiVolumeScene::Composite &&
     !scene.Channels[MRIPort].Present && !scene.Channels[CTPort].Present)
   {
-    vtkErrorMacro("maximum intensity and iso-surface blends need an MRI or CT input");
+    vtkErrorMacro("maximum intensity, iso-surface and first-hit blends need an MRI or CT input");
     return false;
+  }
+  // The first-hit point encoding's box: the vtkVolume's world bounds.
+  const double* box = volume->GetBounds();
+  scene.BoundsMin = glm::vec3(box[0], box[2], box[4]);
+  scene.BoundsMax = glm::vec3(box[1], box[3], box[5]);
+  for (int axis = 0; axis < 3; ++axis)
+  {
+    if (!(scene.BoundsMax[axis] > scene.BoundsMin[axis]))
+    {
+      scene.BoundsMax[axis] = scene.BoundsMin[axis] + 1.0f;
+    }
   }
   // A safety bound on the loop: twice the world box diagonal in steps.
   const double* world = this->GetBounds();
@@ -605,6 +814,12 @@ bool vtkDBSMultiVolumeMapper::BuildScene(
     }
   }
 
+  scene.Skipping = this->EmptySpaceSkipping && scene.BlendMode == vtkDBSMultiVolumeScene::Composite;
+  if (scene.Skipping)
+  {
+    this->BuildOccupancy(scene);
+  }
+
   vtkCamera* camera = renderer->GetActiveCamera();
   vtkMatrix4x4* worldToNDC =
     camera->GetCompositeProjectionTransformMatrix(renderer->GetTiledAspectRatio(), -1, 1);
@@ -614,12 +829,114 @@ bool vtkDBSMultiVolumeMapper::BuildScene(
   return true;
 }
 
+void vtkDBSMultiVolumeMapper::BuildOccupancy(vtkDBSMultiVolumeScene& scene)
+{
+  Internals& in = *this->Internal;
+  const int b = this->SkipBlockSize;
+  // Cells of b voxels of the finest input, at most 128 per axis.
+  float finest = FLT_MAX;
+  for (const vtkDBSMultiVolumeChannel& channel : scene.Channels)
+  {
+    if (channel.Present)
+    {
+      const glm::mat3 indexToWorld = glm::inverse(glm::mat3(channel.WorldToIndex));
+      for (int axis = 0; axis < 3; ++axis)
+      {
+        finest = std::min(finest, glm::length(indexToWorld[axis]));
+      }
+    }
+  }
+  const glm::vec3 extent = scene.BoundsMax - scene.BoundsMin;
+  scene.SkipCell = std::max(b * finest, std::max(extent.x, std::max(extent.y, extent.z)) / 127.0f);
+  scene.SkipOrigin = scene.BoundsMin;
+  scene.SkipDims = glm::ivec3(glm::floor(extent / scene.SkipCell)) + 1;
+  scene.SkipOccupancy.assign(
+    static_cast<size_t>(scene.SkipDims.x) * scene.SkipDims.y * scene.SkipDims.z, 0.0f);
+  for (int port = 0; port < NumberOfPorts; ++port)
+  {
+    const vtkDBSMultiVolumeChannel& channel = scene.Channels[port];
+    if (!channel.Present)
+    {
+      continue;
+    }
+    if (in.BlockSize[port] != b || in.BlockTime[port] != in.ValuesTime[port] ||
+      in.BlockRanges[port].empty())
+    {
+      ComputeBlockRanges(channel.Values, channel.Dimensions, b, in.BlockRanges[port], in.Blocks[port]);
+      in.BlockSize[port] = b;
+      in.BlockTime[port] = in.ValuesTime[port];
+    }
+    const glm::mat4 indexToWorld = glm::inverse(channel.WorldToIndex);
+    const glm::ivec3 blocks = in.Blocks[port];
+    for (int bz = 0; bz < blocks.z; ++bz)
+    {
+      for (int by = 0; by < blocks.y; ++by)
+      {
+        for (int bx = 0; bx < blocks.x; ++bx)
+        {
+          glm::vec2 r = in.BlockRanges[port][(static_cast<size_t>(bz) * blocks.y + by) * blocks.x + bx];
+          bool opaque = false;
+          switch (port)
+          {
+            case MRIPort: // contributes only above the brain threshold
+              opaque = r.y > scene.BrainThreshold &&
+                AnyOpacity(channel.Table, channel.TableRange, std::max(r.x, scene.BrainThreshold), r.y);
+              break;
+            case CTPort: // only bone (corridors only remove)
+              opaque = r.y >= scene.BoneThreshold &&
+                AnyOpacity(channel.Table, channel.TableRange, std::max(r.x, scene.BoneThreshold), r.y);
+              break;
+            case LabelPort:
+            {
+              const int n = static_cast<int>(channel.Table.size());
+              // Clamped as floats first: a NaN voxel reads as -FLT_MAX.
+              const int e0 = static_cast<int>(
+                std::clamp(std::floor(r.x + 0.5f) - channel.TableRange.x, 0.0f, float(n)));
+              const int e1 = static_cast<int>(
+                std::clamp(std::floor(r.y + 0.5f) - channel.TableRange.x, -1.0f, float(n - 1)));
+              for (int e = e0; e <= e1 && !opaque; ++e)
+              {
+                opaque = channel.Table[e].a > 0.0f;
+              }
+              break;
+            }
+            default:
+              opaque = AnyOpacity(channel.Table, channel.TableRange, r.x, r.y);
+          }
+          if (!opaque)
+          {
+            continue;
+          }
+          const glm::vec3 lo = glm::vec3(bx, by, bz) * static_cast<float>(b);
+          const glm::vec3 hi = glm::min(lo + static_cast<float>(b), glm::vec3(channel.Dimensions - 1));
+          glm::vec3 wlo, whi;
+          WorldBox(indexToWorld, lo, hi, wlo, whi);
+          MarkBox(scene, wlo, whi);
+        }
+      }
+    }
+  }
+  // Parametric fields: the box of the sphere rho = table end in unit coordinates.
+  const float rho = scene.BlobTableRange.y;
+  for (const glm::mat4& blob : scene.Blobs)
+  {
+    glm::vec3 wlo, whi;
+    WorldBox(glm::inverse(blob), glm::vec3(-rho), glm::vec3(rho), wlo, whi);
+    MarkBox(scene, wlo, whi);
+  }
+}
+
 std::string vtkDBSMultiVolumeMapper::GenerateFragmentShader(const vtkDBSMultiVolumeScene& scene)
 {
-  std::string declarations, functions, rule, colour, rayRange, init, step, finish, clip;
+  std::string declarations, functions, rule, colour, rayRange, init, step, finish, clip, skip;
   const bool mri = scene.Channels[vtkDBSMultiVolumeScene::MRI].Present;
   const bool ct = scene.Channels[vtkDBSMultiVolumeScene::CT].Present;
   const bool field = scene.Channels[vtkDBSMultiVolumeScene::Field].Present;
+  const bool label = scene.Channels[vtkDBSMultiVolumeScene::Label].Present;
+  const bool needsNormal = scene.BlendMode == vtkDBSMultiVolumeScene::IsoSurface ||
+    scene.BlendMode == vtkDBSMultiVolumeScene::FirstHitNormal;
+  std::string lighting; // composite: gradient opacity and shading of the inputs that use them
+  bool anyShade = false;
   for (int port = 0; port < NumberOfPorts; ++port)
   {
     const vtkDBSMultiVolumeChannel& channel = scene.Channels[port];
@@ -629,10 +946,33 @@ std::string vtkDBSMultiVolumeMapper::GenerateFragmentShader(const vtkDBSMultiVol
     }
     declarations += Part("ChannelDeclarations", channel.Name);
     rayRange += Part("ChannelRayRange", channel.Name);
-    if (port != vtkDBSMultiVolumeScene::Field)
+    if (port == vtkDBSMultiVolumeScene::MRI || port == vtkDBSMultiVolumeScene::CT)
     {
       colour += Part("ChannelColour", channel.Name, port + 1);
+      const bool light = channel.GradientOpacity || channel.Shade;
+      if (needsNormal || light)
+      {
+        functions += Part("ChannelGradient", channel.Name);
+      }
+      if (light)
+      {
+        declarations += Part("LightingDeclarations", channel.Name);
+        std::string part = Part("ChannelLighting", channel.Name, port + 1);
+        part = ReplaceAll(part, "{{GO}}",
+          channel.GradientOpacity ? Part("GradientOpacityStep", channel.Name) : "");
+        part = ReplaceAll(part, "{{SHADE}}", channel.Shade ? Part("ShadeStep", channel.Name) : "");
+        lighting += part;
+        anyShade = anyShade || channel.Shade;
+      }
     }
+  }
+  if (anyShade)
+  {
+    functions += Part("ShadeFunctions");
+  }
+  if (label)
+  {
+    functions += Part("LabelFunctions");
   }
   if (mri || ct)
   {
@@ -671,14 +1011,24 @@ std::string vtkDBSMultiVolumeMapper::GenerateFragmentShader(const vtkDBSMultiVol
       {
         fieldParts += Part("FieldVolumeStep");
       }
+      if (label)
+      {
+        fieldParts += Part("LabelStep");
+      }
       if (!scene.Blobs.empty())
       {
         const int n = static_cast<int>(scene.Blobs.size());
         declarations += Part("BlobDeclarations", "", 0, n);
         fieldParts += Part("BlobStep", "", 0, n);
       }
+      if (scene.Skipping)
+      {
+        declarations += Part("SkipDeclarations");
+        skip = Part("SkipStep");
+      }
       init = Part("CompositeInit");
       step = ReplaceAll(Part("CompositeStep"), "{{FIELD}}\n", fieldParts);
+      step = ReplaceAll(step, "{{LIGHT}}\n", lighting);
       finish = Part("CompositeFinish");
       break;
     }
@@ -688,6 +1038,30 @@ std::string vtkDBSMultiVolumeMapper::GenerateFragmentShader(const vtkDBSMultiVol
       step = Part("MaximumStep");
       finish = Part("MaximumFinish");
       break;
+    case vtkDBSMultiVolumeScene::FirstHitPoint:
+    case vtkDBSMultiVolumeScene::FirstHitNormal:
+    {
+      declarations += Part("FirstHitDeclarations");
+      const bool normal = scene.BlendMode == vtkDBSMultiVolumeScene::FirstHitNormal;
+      if (normal)
+      {
+        std::string gradient;
+        if (mri)
+        {
+          gradient += Part("IsoGradient", "mri", 1);
+        }
+        if (ct)
+        {
+          gradient += Part("IsoGradient", "ct", 2);
+        }
+        functions += ReplaceAll(Part("IsoFunctions"), "//DBS::IsoGradient\n", gradient);
+      }
+      init = Part("IsoInit");
+      step = ReplaceAll(Part("FirstHitStep"), "{{OUTPUT}}",
+        Part(normal ? "FirstHitNormalOutput" : "FirstHitPointOutput"));
+      finish = Part("IsoFinish");
+      break;
+    }
     default:
     {
       declarations += Part("IsoDeclarations");
@@ -714,6 +1088,7 @@ std::string vtkDBSMultiVolumeMapper::GenerateFragmentShader(const vtkDBSMultiVol
   source = ReplaceAll(source, "//DBS::ChannelColour\n", colour);
   source = ReplaceAll(source, "//DBS::RayRange\n", rayRange);
   source = ReplaceAll(source, "//DBS::BlendInit\n", init);
+  source = ReplaceAll(source, "//DBS::Skip\n", skip);
   source = ReplaceAll(source, "//DBS::Clip\n", clip);
   source = ReplaceAll(source, "//DBS::BlendStep\n", step);
   source = ReplaceAll(source, "//DBS::BlendFinish\n", finish);
@@ -723,7 +1098,7 @@ std::string vtkDBSMultiVolumeMapper::GenerateFragmentShader(const vtkDBSMultiVol
 namespace
 {
 vtkTextureObject* TableTexture(vtkSmartPointer<vtkTextureObject>& texture,
-  vtkOpenGLRenderWindow* window, const std::vector<glm::vec4>& table)
+  vtkOpenGLRenderWindow* window, const std::vector<glm::vec4>& table, bool nearest = false)
 {
   if (!texture)
   {
@@ -732,8 +1107,8 @@ vtkTextureObject* TableTexture(vtkSmartPointer<vtkTextureObject>& texture,
   texture->SetContext(window);
   texture->SetWrapS(vtkTextureObject::ClampToEdge);
   texture->SetWrapT(vtkTextureObject::ClampToEdge);
-  texture->SetMinificationFilter(vtkTextureObject::Linear);
-  texture->SetMagnificationFilter(vtkTextureObject::Linear);
+  texture->SetMinificationFilter(nearest ? vtkTextureObject::Nearest : vtkTextureObject::Linear);
+  texture->SetMagnificationFilter(nearest ? vtkTextureObject::Nearest : vtkTextureObject::Linear);
   texture->Create2DFromRaw(static_cast<unsigned int>(table.size()), 1, 4, VTK_FLOAT,
     const_cast<float*>(glm::value_ptr(table[0])));
   return texture;
@@ -778,8 +1153,10 @@ void vtkDBSMultiVolumeMapper::Render(vtkRenderer* renderer, vtkVolume* volume)
       texture->SetWrapS(vtkTextureObject::ClampToEdge);
       texture->SetWrapT(vtkTextureObject::ClampToEdge);
       texture->SetWrapR(vtkTextureObject::ClampToEdge);
-      texture->SetMinificationFilter(vtkTextureObject::Linear);
-      texture->SetMagnificationFilter(vtkTextureObject::Linear);
+      // Labels are read with texelFetch (nearest voxel); the rest trilinearly.
+      const int filter = channel.Nearest ? vtkTextureObject::Nearest : vtkTextureObject::Linear;
+      texture->SetMinificationFilter(filter);
+      texture->SetMagnificationFilter(filter);
       if (!texture->Create3DFromRaw(channel.Dimensions.x, channel.Dimensions.y,
             channel.Dimensions.z, 1, VTK_FLOAT, const_cast<float*>(channel.Values)))
       {
@@ -793,11 +1170,38 @@ void vtkDBSMultiVolumeMapper::Render(vtkRenderer* renderer, vtkVolume* volume)
       }
       in.VolumeUploadTime[port] = in.ValuesTime[port];
     }
-    TableTexture(in.Tables[port], window, channel.Table);
+    TableTexture(in.Tables[port], window, channel.Table, channel.Nearest);
+    if (channel.GradientOpacity)
+    {
+      TableTexture(in.GradientTables[port], window, channel.GradientTable);
+    }
   }
   if (!scene.Blobs.empty())
   {
     TableTexture(in.Tables[NumberOfPorts], window, scene.BlobTable);
+  }
+  if (scene.Skipping)
+  {
+    if (!in.SkipGrid || in.SkipGrid->GetContext() != window)
+    {
+      in.SkipGrid = vtkSmartPointer<vtkTextureObject>::New();
+      in.SkipGrid->SetContext(window);
+    }
+    in.SkipGrid->SetWrapS(vtkTextureObject::ClampToEdge);
+    in.SkipGrid->SetWrapT(vtkTextureObject::ClampToEdge);
+    in.SkipGrid->SetWrapR(vtkTextureObject::ClampToEdge);
+    in.SkipGrid->SetMinificationFilter(vtkTextureObject::Nearest);
+    in.SkipGrid->SetMagnificationFilter(vtkTextureObject::Nearest);
+    if (!in.SkipGrid->Create3DFromRaw(scene.SkipDims.x, scene.SkipDims.y, scene.SkipDims.z, 1,
+          VTK_FLOAT, scene.SkipOccupancy.data()))
+    {
+      vtkErrorMacro("this OpenGL context cannot hold the " << scene.SkipDims.x << " x "
+                                                           << scene.SkipDims.y << " x "
+                                                           << scene.SkipDims.z
+                                                           << " empty-space skipping grid");
+      in.SkipGrid = nullptr;
+      return;
+    }
   }
 
   // The depth of the opaque geometry drawn so far.
@@ -895,6 +1299,18 @@ void vtkDBSMultiVolumeMapper::Render(vtkRenderer* renderer, vtkVolume* volume)
     const glm::vec3 range(channel.TableRange, static_cast<float>(channel.Table.size()));
     setVec3(name + "TableRange", range);
     setFloat((name + "UnitDistance").c_str(), channel.UnitDistance);
+    if (channel.GradientOpacity && program->IsUniformUsed((name + "GradientTable").c_str()))
+    {
+      in.GradientTables[port]->Activate();
+      active.push_back(in.GradientTables[port]);
+      setInt((name + "GradientTable").c_str(), in.GradientTables[port]->GetTextureUnit());
+      setVec3(name + "GradientRange",
+        glm::vec3(channel.GradientRange, static_cast<float>(channel.GradientTable.size())));
+    }
+    if (channel.Shade && program->IsUniformUsed((name + "Lighting").c_str()))
+    {
+      program->SetUniform4f((name + "Lighting").c_str(), glm::value_ptr(channel.Lighting));
+    }
     if (port < 2)
     {
       ranges[port] = range;
@@ -904,6 +1320,17 @@ void vtkDBSMultiVolumeMapper::Render(vtkRenderer* renderer, vtkVolume* volume)
   }
   setVec2("unitDistance", units);
   setVec2("isoValues", iso);
+  if (scene.Skipping)
+  {
+    in.SkipGrid->Activate();
+    active.push_back(in.SkipGrid);
+    setInt("skipGrid", in.SkipGrid->GetTextureUnit());
+    setVec3("skipOrigin", scene.SkipOrigin);
+    setFloat("skipCell", scene.SkipCell);
+    setVec3("skipDims", glm::vec3(scene.SkipDims));
+  }
+  setVec3("boundsMin", scene.BoundsMin);
+  setVec3("boundsMax", scene.BoundsMax);
   if (program->IsUniformUsed("tableRanges"))
   {
     program->SetUniform3fv("tableRanges", 2, reinterpret_cast<const float(*)[3]>(ranges));
@@ -985,6 +1412,17 @@ void vtkDBSMultiVolumeMapper::ReleaseGraphicsResources(vtkWindow* window)
       texture->ReleaseGraphicsResources(window);
     texture = nullptr;
   }
+  for (auto& texture : in.GradientTables)
+  {
+    if (texture)
+      texture->ReleaseGraphicsResources(window);
+    texture = nullptr;
+  }
+  if (in.SkipGrid)
+  {
+    in.SkipGrid->ReleaseGraphicsResources(window);
+    in.SkipGrid = nullptr;
+  }
   if (in.Depth)
   {
     in.Depth->ReleaseGraphicsResources(window);
@@ -996,6 +1434,13 @@ void vtkDBSMultiVolumeMapper::ReleaseGraphicsResources(vtkWindow* window)
     in.Quad.reset();
   }
   this->LastFragmentShader.clear();
+}
+
+bool vtkDBSMultiVolumeMapper::PickFirstHit(vtkRenderer* renderer, vtkVolume* volume, double x,
+  double y, double point[3], double normal[3])
+{
+  vtkNew<vtkDBSMultiVolumeReferenceRenderer> reference;
+  return reference->PickFirstHit(this, renderer, volume, x, y, point, normal);
 }
 
 void vtkDBSMultiVolumeMapper::PrintSelf(ostream& os, vtkIndent indent)

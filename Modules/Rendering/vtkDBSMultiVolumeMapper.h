@@ -10,7 +10,13 @@
  *  - port 0, MRI (brain-masked: 0 outside the brain); without its own
  *    property it uses the vtkVolume's property;
  *  - port 1, CT (any scalar type, int16 with negative HU included);
- *  - port 2, field volume (a float image such as the solved potential or |E|).
+ *  - port 2, field volume (a float image such as the solved potential or |E|);
+ *  - port 3, label volume (integer labels: tissue classes, the voxelizer's
+ *    lead labels), read by nearest-neighbour lookup and coloured per label by
+ *    its property's colour and scalar opacity functions evaluated at each
+ *    integer label (consecutive labels from the image's minimum to maximum,
+ *    at most 4096), composited over the tissue like the field volume (in
+ *    composite mode only).
  * Scalars are read as float (single component, any type); NaN reads as the
  * lowest float so it never passes a threshold.
  *
@@ -30,12 +36,31 @@
  *    volume data", IEEE CG&A 1988, Eq. 1 for the compositing; Engel et al.,
  *    Real-Time Volume Graphics, 2006, Eq. 1.10 for the correction); the field
  *    volume and the parametric fields lie over the tissue at the same sample;
- *    rays stop once A >= 0.995 (early ray termination);
+ *    rays stop once A >= 0.995 (early ray termination). Per MRI/CT
+ *    property, gradient opacity (when a function was set and
+ *    DisableGradientOpacity is off: a0 *= g(|grad v|), |grad v| in value per
+ *    world mm) and shading (ShadeOn: c' = c (ka + kd |n.l|) + ks |n.l|^p with
+ *    the property's ambient, diffuse, specular and specular power, a headlight
+ *    along the ray, so the half vector is the light direction); the gradient
+ *    is the central difference over one voxel in index space taken to world
+ *    mm by the chain rule (grad_world = W^T grad_index, W the world-to-index
+ *    matrix: spacing, direction matrix and transforms count); error O(h^2)
+ *    in the voxel size h for smooth data;
  *  - maximum intensity: the contributing sample with the highest value
  *    normalised to its table range, shown with its table colour and opacity;
  *  - iso-surface: the first contributing sample at or above its input's iso
  *    value (the property's first iso-surface value, 0 unless set), shaded by Blinn-Phong
- *    with a headlight from the central-difference gradient.
+ *    with a headlight from the central-difference gradient;
+ *  - first-hit point / normal (FIRST_HIT_POINT_BLEND, FIRST_HIT_NORMAL_BLEND):
+ *    the ray stops as for the iso-surface and the pixel encodes the hit's
+ *    world point normalised to the vtkVolume's bounds, RGB = (p - min) /
+ *    (max - min), or its outward normal, RGB = n * 0.5 + 0.5 (alpha 1 where
+ *    a ray hits, 0 elsewhere); PickFirstHit returns point and normal under a
+ *    pixel in full precision.
+ * Empty-space skipping (EmptySpaceSkippingOn, composite mode): a world
+ * occupancy grid built from per-block min/max of every input and its
+ * tables; rays leap over empty cells to the next sample of the same
+ * lattice, so the image is exactly the one without skipping.
  * Clipping: the mapper's clipping planes (any number of vtkPlane, the side
  * the normal points to stays) and an axis-aligned clip box (six planes).
  * Parametric fields (AddFieldSphere, AddFieldEllipsoid) are coloured through
@@ -50,8 +75,9 @@
  *
  * @warning Sampling error is O(s) in the composite integral (Riemann sum with
  * midpoints) plus the table's piecewise-linear error. Gradient opacity and
- * shading in composite mode are not implemented; no empty-space skipping;
- * every input needs at least 2 voxels along each axis. Needs OpenGL 3.2
+ * shading apply to the MRI and CT only (not the field or label volume); the
+ * label volume is ignored by the maximum-intensity, iso-surface and first-hit
+ * modes; every input needs at least 2 voxels along each axis. Needs OpenGL 3.2
  * (float 3D textures); Render reports an error and leaves the frame alone
  * when the context cannot run the shader (GetLastRenderSucceeded() is false).
  */
@@ -81,8 +107,18 @@ public:
   {
     MRIPort = 0,
     CTPort = 1,
-    FieldPort = 2
+    FieldPort = 2,
+    LabelPort = 3
   };
+
+  /// Blend modes of this mapper beyond vtkVolumeMapper's (see the class description).
+  enum FirstHitBlendModes
+  {
+    FIRST_HIT_POINT_BLEND = 16,
+    FIRST_HIT_NORMAL_BLEND = 17
+  };
+  void SetBlendModeToFirstHitPoint() { this->SetBlendMode(FIRST_HIT_POINT_BLEND); }
+  void SetBlendModeToFirstHitNormal() { this->SetBlendMode(FIRST_HIT_NORMAL_BLEND); }
 
   ///@{
   /// The inputs (see the class description for their roles).
@@ -92,6 +128,8 @@ public:
   void SetCTInputConnection(vtkAlgorithmOutput* output);
   void SetFieldInputData(vtkImageData* image);
   void SetFieldInputConnection(vtkAlgorithmOutput* output);
+  void SetLabelInputData(vtkImageData* image);
+  void SetLabelInputConnection(vtkAlgorithmOutput* output);
   vtkImageData* GetInputImage(int port);
   ///@}
 
@@ -166,6 +204,34 @@ public:
   vtkGetMacro(SpecularPower, double);
   ///@}
 
+  /**
+   * The first hit (as the first-hit blend modes and the iso-surface define
+   * it) of the ray through display pixel (x, y) of `renderer`: its world
+   * point (refined between the last two samples by bisection, 12 steps) and
+   * outward unit normal. Computed on the CPU (vtkDBSMultiVolumeReferenceRenderer),
+   * so it needs no read-back and has float precision; opaque geometry does not
+   * stop the ray. False when the ray hits nothing (point and normal untouched).
+   */
+  bool PickFirstHit(vtkRenderer* renderer, vtkVolume* volume, double x, double y,
+    double point[3], double normal[3]);
+
+  ///@{
+  /**
+   * Empty-space skipping in composite mode: a world-aligned occupancy grid
+   * (cells of SkipBlockSize voxels of the finest input, at most 128 per axis)
+   * marks where any input, parametric field or label may contribute; the
+   * input's block min/max (blocks of SkipBlockSize voxels, recomputed when
+   * the data change) are tested against its table, thresholds and, for the
+   * label, its per-label opacity at every render. Rays leap over empty cells
+   * to the next sample on the same lattice, so the image is unchanged.
+   */
+  vtkSetMacro(EmptySpaceSkipping, bool);
+  vtkGetMacro(EmptySpaceSkipping, bool);
+  vtkBooleanMacro(EmptySpaceSkipping, bool);
+  vtkSetClampMacro(SkipBlockSize, int, 2, 64);
+  vtkGetMacro(SkipBlockSize, int);
+  ///@}
+
   /// The fragment shader of the last render (empty before the first).
   const char* GetLastFragmentShaderSource() const { return this->LastFragmentShader.c_str(); }
   /// How many times the shader program was generated and compiled.
@@ -191,6 +257,8 @@ protected:
   vtkDBSMultiVolumeMapper();
   ~vtkDBSMultiVolumeMapper() override;
   int FillInputPortInformation(int port, vtkInformation* info) override;
+  /// The empty-space skipping grid of `scene` (its channels, blobs and thresholds set).
+  void BuildOccupancy(vtkDBSMultiVolumeScene& scene);
 
   double BrainThreshold = 0.0;
   double BoneThreshold = 300.0;
@@ -201,6 +269,8 @@ protected:
   bool ClipBoxEnabled = false;
   double Shading[3] = { 0.25, 0.7, 0.25 };
   double SpecularPower = 20.0;
+  bool EmptySpaceSkipping = false;
+  int SkipBlockSize = 8;
   int ShaderBuildCount = 0;
   bool LastRenderSucceeded = false;
   std::string LastFragmentShader;

@@ -21,6 +21,20 @@ vtkStandardNewMacro(vtkDBSMultiVolumeReferenceRenderer);
 
 namespace
 {
+void ToGLM(vtkMatrix4x4* m, glm::mat4& g)
+{
+  for (int row = 0; row < 4; ++row)
+  {
+    for (int column = 0; column < 4; ++column)
+    {
+      g[column][row] = static_cast<float>(m->GetElement(row, column));
+    }
+  }
+}
+} // namespace
+
+namespace
+{
 using Scene = vtkDBSMultiVolumeScene;
 using Channel = vtkDBSMultiVolumeChannel;
 
@@ -145,17 +159,45 @@ glm::vec4 channelColour(const Scene& s, int channel, float value)
   return lookupTable(c.Table, c.TableRange, value);
 }
 
-glm::vec3 channelNormal(const Scene& s, int channel, glm::vec3 p)
+// {{C}}Gradient: central differences over one voxel in index space, to
+// value per world mm by the chain rule.
+glm::vec3 channelGradient(const Channel& c, glm::vec3 p)
 {
-  const Channel& c = s.Channels[channel - 1];
   const glm::vec3 index = glm::vec3(c.WorldToIndex * glm::vec4(p, 1.0f));
   const glm::vec3 g = 0.5f *
     glm::vec3(texel(c, index + glm::vec3(1, 0, 0)) - texel(c, index - glm::vec3(1, 0, 0)),
       texel(c, index + glm::vec3(0, 1, 0)) - texel(c, index - glm::vec3(0, 1, 0)),
       texel(c, index + glm::vec3(0, 0, 1)) - texel(c, index - glm::vec3(0, 0, 1)));
-  const glm::vec3 world = glm::transpose(glm::mat3(c.WorldToIndex)) * g;
+  return glm::transpose(glm::mat3(c.WorldToIndex)) * g;
+}
+
+glm::vec3 channelNormal(const Scene& s, int channel, glm::vec3 p)
+{
+  const glm::vec3 world = channelGradient(s.Channels[channel - 1], p);
   const float n = glm::length(world);
   return n > 0.0f ? -world / n : glm::vec3(0.0f);
+}
+
+glm::vec3 shade(glm::vec3 c, glm::vec3 g, glm::vec3 dir, glm::vec4 lighting)
+{
+  const float gm = glm::length(g);
+  const float ndotl = gm > 0.0f ? std::abs(glm::dot(g, dir)) / gm : 0.0f;
+  const float specular = ndotl > 0.0f ? std::pow(ndotl, lighting.w) : 0.0f;
+  return glm::clamp(c * (lighting.x + lighting.y * ndotl) + lighting.z * specular, 0.0f, 1.0f);
+}
+
+bool sampleLabel(const Channel& c, glm::vec3 p, float& label)
+{
+  const glm::vec3 index = glm::vec3(c.WorldToIndex * glm::vec4(p, 1.0f));
+  label = 0.0f;
+  const glm::vec3 top = glm::vec3(c.Dimensions) - 1.0f;
+  if (glm::any(glm::lessThan(index, glm::vec3(0.0f))) || glm::any(glm::greaterThan(index, top)))
+  {
+    return false;
+  }
+  const glm::ivec3 v = glm::min(glm::ivec3(glm::floor(index + 0.5f)), c.Dimensions - 1);
+  label = c.Values[(static_cast<size_t>(v.z) * c.Dimensions.y + v.y) * c.Dimensions.x + v.x];
+  return true;
 }
 
 // Field volume and parametric fields over the tissue sample s.
@@ -179,10 +221,33 @@ glm::vec4 fieldsOver(const Scene& sc, glm::vec3 p, glm::vec4 s)
       s = glm::vec4(glm::vec3(f) * fa, fa) + (1.0f - fa) * s;
     }
   }
+  const Channel& label = sc.Channels[Scene::Label];
+  float labelValue;
+  if (label.Present && sampleLabel(label, p, labelValue))
+  {
+    const float entry = std::floor(labelValue + 0.5f) - label.TableRange.x;
+    if (entry >= 0.0f && entry < static_cast<float>(label.Table.size()))
+    {
+      const glm::vec4 f = label.Table[static_cast<size_t>(entry)];
+      const float fa = correctOpacity(f.a, label.UnitDistance, sc.StepMM);
+      s = glm::vec4(glm::vec3(f) * fa, fa) + (1.0f - fa) * s;
+    }
+  }
   return s;
 }
 
-glm::vec4 castRay(const Scene& s, glm::vec2 texCoord, float depth)
+/// Where a first-hit ray stopped.
+struct Hit
+{
+  bool Found = false;
+  int Channel = 0;
+  float Before = 0.0f; // the previous sample's t (or the range start)
+  float At = 0.0f;     // the hit sample's t
+  glm::vec3 Origin{ 0.0f };
+  glm::vec3 Direction{ 0.0f };
+};
+
+glm::vec4 castRay(const Scene& s, glm::vec2 texCoord, float depth, Hit* hit = nullptr)
 {
   const glm::vec2 ndc = 2.0f * texCoord - 1.0f;
   const glm::vec4 nearH = s.NDCToWorld * glm::vec4(ndc, -1.0f, 1.0f);
@@ -233,7 +298,20 @@ glm::vec4 castRay(const Scene& s, glm::vec2 texCoord, float depth)
       glm::vec4 sample(0.0f);
       if (channel != 0)
       {
-        const glm::vec4 c = channelColour(s, channel, value);
+        glm::vec4 c = channelColour(s, channel, value);
+        const Channel& input = s.Channels[channel - 1];
+        if (input.GradientOpacity || input.Shade)
+        {
+          const glm::vec3 g = channelGradient(input, p);
+          if (input.GradientOpacity)
+          {
+            c.a *= lookupTable(input.GradientTable, input.GradientRange, glm::length(g)).a;
+          }
+          if (input.Shade)
+          {
+            c = glm::vec4(shade(glm::vec3(c), g, dir, input.Lighting), c.a);
+          }
+        }
         const float a = correctOpacity(c.a, s.Channels[channel - 1].UnitDistance, s.StepMM);
         sample = glm::vec4(glm::vec3(c) * a, a);
       }
@@ -257,6 +335,25 @@ glm::vec4 castRay(const Scene& s, glm::vec2 texCoord, float depth)
           bestValue = value;
         }
       }
+    }
+    else if (channel != 0 && value >= s.Channels[channel - 1].IsoValue &&
+      s.BlendMode != Scene::IsoSurface)
+    {
+      if (hit)
+      {
+        hit->Found = true;
+        hit->Channel = channel;
+        hit->At = t;
+        hit->Before = std::max(range.x, t - s.StepMM);
+        hit->Origin = nearP;
+        hit->Direction = dir;
+      }
+      if (s.BlendMode == Scene::FirstHitPoint)
+      {
+        return glm::vec4(
+          glm::clamp((p - s.BoundsMin) / (s.BoundsMax - s.BoundsMin), 0.0f, 1.0f), 1.0f);
+      }
+      return glm::vec4(channelNormal(s, channel, p) * 0.5f + 0.5f, 1.0f);
     }
     else if (channel != 0 && value >= s.Channels[channel - 1].IsoValue)
     {
@@ -331,13 +428,7 @@ vtkImageData* vtkDBSMultiVolumeReferenceRenderer::Render(vtkDBSMultiVolumeMapper
     static_cast<double>(width) / height, -1, 1);
   vtkNew<vtkMatrix4x4> ndcToWorld;
   vtkMatrix4x4::Invert(worldToNDC, ndcToWorld);
-  for (int row = 0; row < 4; ++row)
-  {
-    for (int column = 0; column < 4; ++column)
-    {
-      scene.NDCToWorld[column][row] = static_cast<float>(ndcToWorld->GetElement(row, column));
-    }
-  }
+  ToGLM(ndcToWorld, scene.NDCToWorld);
 
   this->Output = vtkSmartPointer<vtkImageData>::New();
   this->Output->SetDimensions(width, height, 1);
@@ -363,6 +454,72 @@ vtkImageData* vtkDBSMultiVolumeReferenceRenderer::Render(vtkDBSMultiVolumeMapper
   });
   this->Output->GetPointData()->SetScalars(rgba);
   return this->Output;
+}
+
+bool vtkDBSMultiVolumeReferenceRenderer::PickFirstHit(vtkDBSMultiVolumeMapper* mapper,
+  vtkRenderer* renderer, vtkVolume* volume, double x, double y, double point[3], double normal[3])
+{
+  if (!mapper || !renderer || !volume)
+  {
+    vtkErrorMacro("PickFirstHit needs a mapper, a renderer and a volume");
+    return false;
+  }
+  Scene scene;
+  const double step = this->SampleDistance > 0.0 ? this->SampleDistance : mapper->GetSampleDistance();
+  if (!mapper->BuildScene(renderer, volume, step, scene))
+  {
+    return false;
+  }
+  if (!scene.Channels[Scene::MRI].Present && !scene.Channels[Scene::CT].Present)
+  {
+    vtkErrorMacro("PickFirstHit needs an MRI or CT input");
+    return false;
+  }
+  // Whatever the mapper draws, the pick looks for the first hit.
+  scene.BlendMode = Scene::FirstHitPoint;
+  int size[2], origin[2];
+  renderer->GetTiledSizeAndOrigin(size, size + 1, origin, origin + 1);
+  if (size[0] < 1 || size[1] < 1)
+  {
+    vtkErrorMacro("PickFirstHit: the renderer has no pixels (render the window first)");
+    return false;
+  }
+  // Pixel (x, y) of the window; its centre in the viewport's [0, 1] texture coordinates.
+  const glm::vec2 texCoord(
+    (x - origin[0] + 0.5) / size[0], (y - origin[1] + 0.5) / size[1]);
+  Hit hit;
+  castRay(scene, texCoord, 1.0f, &hit);
+  if (!hit.Found)
+  {
+    return false;
+  }
+  // Bisection between the last sample below and the hit: the input's value
+  // crosses its iso value there (12 halvings: step / 4096).
+  const Channel& input = scene.Channels[hit.Channel - 1];
+  float below = hit.Before, above = hit.At;
+  for (int i = 0; i < 12; ++i)
+  {
+    const float middle = 0.5f * (below + above);
+    float value;
+    const int channel = fusedChannel(scene, hit.Origin + middle * hit.Direction, value);
+    if (channel == hit.Channel && value >= input.IsoValue &&
+      insideClip(scene, hit.Origin + middle * hit.Direction))
+    {
+      above = middle;
+    }
+    else
+    {
+      below = middle;
+    }
+  }
+  const glm::vec3 p = hit.Origin + above * hit.Direction;
+  const glm::vec3 n = channelNormal(scene, hit.Channel, p);
+  for (int k = 0; k < 3; ++k)
+  {
+    point[k] = p[k];
+    normal[k] = n[k];
+  }
+  return true;
 }
 
 void vtkDBSMultiVolumeReferenceRenderer::PrintSelf(ostream& os, vtkIndent indent)

@@ -56,6 +56,19 @@ public:
   vtkImageData* Render(vtkDBSMultiVolumeMapper* mapper, vtkRenderer* renderer,
     vtkVolume* volume, int width, int height);
 
+  /**
+   * The first hit of the ray through window pixel (x, y) of `renderer` (its
+   * viewport and camera as the mapper sees them): the first sample whose
+   * contributing MRI or CT value reaches that input's iso value (the
+   * property's first iso-surface value), refined by 12 bisection steps
+   * between that sample and the one before, so the point lies within
+   * step / 4096 of the crossing along the ray. `normal` is the outward unit
+   * normal (minus the normalised central-difference gradient). Opaque
+   * geometry does not end the ray. False when nothing is hit.
+   */
+  bool PickFirstHit(vtkDBSMultiVolumeMapper* mapper, vtkRenderer* renderer, vtkVolume* volume,
+    double x, double y, double point[3], double normal[3]);
+
 protected:
   vtkDBSMultiVolumeReferenceRenderer();
   ~vtkDBSMultiVolumeReferenceRenderer() override;

@@ -15,7 +15,7 @@
 struct vtkDBSMultiVolumeChannel
 {
   bool Present = false;
-  std::string Name;            // "mri", "ct", "field": the prefix of its GLSL uniforms
+  std::string Name;            // "mri", "ct", "field", "label": the prefix of its GLSL uniforms
   glm::ivec3 Dimensions{ 0 };
   glm::mat4 WorldToIndex{ 1.0f }; // world mm -> continuous voxel index (column vector convention)
   const float* Values = nullptr;  // x fastest, Dimensions.x * .y * .z values
@@ -23,6 +23,16 @@ struct vtkDBSMultiVolumeChannel
   glm::vec2 TableRange{ 0.0f, 1.0f };
   float UnitDistance = 1.0f; // scalar opacity unit distance s0 (mm)
   float IsoValue = 0.0f;
+  // Composite mode only: gradient opacity (a table of |grad| in value/mm)
+  // and shading (ambient, diffuse, specular, specular power), from the property.
+  bool GradientOpacity = false;
+  std::vector<glm::vec4> GradientTable; // the factor in every component
+  glm::vec2 GradientRange{ 0.0f, 1.0f };
+  bool Shade = false;
+  glm::vec4 Lighting{ 1.0f, 0.0f, 0.0f, 1.0f };
+  // Label volume: nearest-neighbour lookup, one table entry per integer label
+  // TableRange.x .. TableRange.x + Table.size() - 1.
+  bool Nearest = false;
 };
 
 /// A lead corridor of brain mode: the segment A-B with radius R (mm).
@@ -39,15 +49,18 @@ struct vtkDBSMultiVolumeScene
   {
     Composite = 0,
     Maximum = 1,
-    IsoSurface = 2
+    IsoSurface = 2,
+    FirstHitPoint = 3,
+    FirstHitNormal = 4
   };
   enum ChannelIndex
   {
     MRI = 0,
     CT = 1,
-    Field = 2
+    Field = 2,
+    Label = 3
   };
-  std::array<vtkDBSMultiVolumeChannel, 3> Channels;
+  std::array<vtkDBSMultiVolumeChannel, 4> Channels;
   int BlendMode = Composite;
   float StepMM = 1.0f;
   int MaximumSteps = 4096;
@@ -61,6 +74,15 @@ struct vtkDBSMultiVolumeScene
   float BlobUnitDistance = 1.0f;
   glm::vec3 Shading{ 0.2f, 0.7f, 0.2f }; // ambient, diffuse, specular
   float SpecularPower = 20.0f;
+  // Empty-space skipping (composite, GPU only): a world-aligned grid of
+  // cubic cells, 1 where some input may contribute, 0 where none can.
+  bool Skipping = false;
+  glm::vec3 SkipOrigin{ 0.0f };
+  float SkipCell = 1.0f; // mm
+  glm::ivec3 SkipDims{ 0 };
+  std::vector<float> SkipOccupancy; // x fastest
+  glm::vec3 BoundsMin{ 0.0f }; // world box of the inputs: the first-hit point encoding
+  glm::vec3 BoundsMax{ 1.0f };
   glm::mat4 NDCToWorld{ 1.0f };
 };
 

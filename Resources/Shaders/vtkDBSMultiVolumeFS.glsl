@@ -109,6 +109,7 @@ void main()
       break;
     }
     vec3 p = nearP + t * dir;
+//DBS::Skip
 //DBS::Clip
     float value;
     int channel = fusedChannel(p, value);

@@ -1,6 +1,6 @@
 // Parts of the generated ray caster (see vtkDBSMultiVolumeFS.glsl). Each
 // part starts with a line "//@part NAME"; {{C}} is the input's name (mri, ct,
-// field), {{I}} its channel number, {{N}} a count.
+// field, label), {{I}} its channel number, {{N}} a count.
 
 //@part ChannelDeclarations
 uniform sampler3D {{C}}Volume;
@@ -94,6 +94,7 @@ uniform float blobUnitDistance;
     if (channel != 0)
     {
       vec4 c = channelColour(channel, value);
+{{LIGHT}}
       float a = correctOpacity(c.a, channel == 1 ? unitDistance.x : unitDistance.y);
       s = vec4(c.rgb * a, a);
     }
@@ -163,14 +164,27 @@ uniform vec3 tableRanges[2];
 uniform vec2 isoValues;
 uniform vec4 shading; // ambient, diffuse, specular, specular power
 
+//@part ChannelGradient
+// Gradient of {{C}} at p in value per world mm: central differences over one
+// voxel in index space, taken to world by the chain rule (transpose of the
+// world-to-index matrix), so anisotropic spacing and the direction matrix count.
+vec3 {{C}}Gradient(vec3 p)
+{
+  vec3 index = ({{C}}WorldToIndex * vec4(p, 1.0)).xyz;
+  vec3 e = 1.0 / {{C}}Dims;
+  vec3 tc = (index + 0.5) / {{C}}Dims;
+  vec3 g = 0.5 * vec3(texture({{C}}Volume, tc + vec3(e.x, 0, 0)).r - texture({{C}}Volume, tc - vec3(e.x, 0, 0)).r,
+    texture({{C}}Volume, tc + vec3(0, e.y, 0)).r - texture({{C}}Volume, tc - vec3(0, e.y, 0)).r,
+    texture({{C}}Volume, tc + vec3(0, 0, e.z)).r - texture({{C}}Volume, tc - vec3(0, 0, e.z)).r);
+  return transpose(mat3({{C}}WorldToIndex)) * g;
+}
+
 //@part IsoFunctions
-// Gradient by central differences (one voxel) in index space, to world.
+// The outward surface normal: minus the normalised gradient.
 vec3 channelNormal(int channel, vec3 p)
 {
-  vec3 g = vec3(0.0);
-  mat4 w2i = mat4(1.0);
+  vec3 world = vec3(0.0);
 //DBS::IsoGradient
-  vec3 world = transpose(mat3(w2i)) * g;
   float n = length(world);
   return n > 0.0 ? -world / n : vec3(0.0);
 }
@@ -178,14 +192,90 @@ vec3 channelNormal(int channel, vec3 p)
 //@part IsoGradient
   if (channel == {{I}})
   {
-    vec3 index = ({{C}}WorldToIndex * vec4(p, 1.0)).xyz;
-    vec3 e = 1.0 / {{C}}Dims;
-    vec3 tc = (index + 0.5) / {{C}}Dims;
-    g = 0.5 * vec3(texture({{C}}Volume, tc + vec3(e.x, 0, 0)).r - texture({{C}}Volume, tc - vec3(e.x, 0, 0)).r,
-      texture({{C}}Volume, tc + vec3(0, e.y, 0)).r - texture({{C}}Volume, tc - vec3(0, e.y, 0)).r,
-      texture({{C}}Volume, tc + vec3(0, 0, e.z)).r - texture({{C}}Volume, tc - vec3(0, 0, e.z)).r);
-    w2i = {{C}}WorldToIndex;
+    world = {{C}}Gradient(p);
   }
+
+//@part LightingDeclarations
+uniform sampler2D {{C}}GradientTable;
+uniform vec3 {{C}}GradientRange;
+uniform vec4 {{C}}Lighting; // ambient, diffuse, specular, specular power
+
+//@part ShadeFunctions
+// Blinn-Phong with a headlight along the ray (light = view = -dir, so the
+// half vector is the light), two-sided: VTK's ambient + diffuse |n.l| colour
+// plus white specular |n.h|^power. A zero gradient leaves the ambient term.
+vec3 shade(vec3 c, vec3 g, vec3 dir, vec4 lighting)
+{
+  float gm = length(g);
+  float ndotl = gm > 0.0 ? abs(dot(g, dir)) / gm : 0.0;
+  float specular = ndotl > 0.0 ? pow(ndotl, lighting.w) : 0.0;
+  return clamp(c * (lighting.x + lighting.y * ndotl) + lighting.z * specular, 0.0, 1.0);
+}
+
+//@part ChannelLighting
+      if (channel == {{I}})
+      {
+        vec3 g = {{C}}Gradient(p);
+{{GO}}{{SHADE}}      }
+
+//@part GradientOpacityStep
+        // Gradient opacity: the property's function of |grad| (value/mm).
+        c.a *= lookupTable({{C}}GradientTable, {{C}}GradientRange, length(g)).a;
+
+//@part ShadeStep
+        c.rgb = shade(c.rgb, g, dir, {{C}}Lighting);
+
+//@part LabelFunctions
+// Nearest-neighbour label at p (labels are not interpolated); false outside
+// the box of voxel centres.
+bool sampleLabel(vec3 p, out float label)
+{
+  vec3 index = (labelWorldToIndex * vec4(p, 1.0)).xyz;
+  label = 0.0;
+  if (any(lessThan(index, vec3(0.0))) || any(greaterThan(index, labelDims - 1.0)))
+  {
+    return false;
+  }
+  ivec3 voxel = min(ivec3(floor(index + 0.5)), ivec3(labelDims) - 1);
+  label = texelFetch(labelVolume, voxel, 0).r;
+  return true;
+}
+
+//@part LabelStep
+    // The label volume lies over the tissue at the same sample: one table
+    // entry per integer label (labelTableRange.x is the first).
+    float labelValue;
+    if (sampleLabel(p, labelValue))
+    {
+      float entry = floor(labelValue + 0.5) - labelTableRange.x;
+      if (entry >= 0.0 && entry < labelTableRange.z)
+      {
+        vec4 f = texelFetch(labelTable, ivec2(int(entry), 0), 0);
+        float fa = correctOpacity(f.a, labelUnitDistance);
+        s = vec4(f.rgb * fa, fa) + (1.0 - fa) * s;
+      }
+    }
+
+//@part FirstHitDeclarations
+uniform vec2 isoValues;
+uniform vec3 boundsMin;
+uniform vec3 boundsMax;
+
+//@part FirstHitStep
+    // First hit, as the iso-surface: the first sample at or above its
+    // input's iso value; the output encodes where it is or its normal.
+    if (channel != 0 && value >= (channel == 1 ? isoValues.x : isoValues.y))
+    {
+{{OUTPUT}}      break;
+    }
+
+//@part FirstHitPointOutput
+      // The world point, normalised to the inputs' box: RGB = (p - min) / (max - min).
+      colour = vec4(clamp((p - boundsMin) / (boundsMax - boundsMin), 0.0, 1.0), 1.0);
+
+//@part FirstHitNormalOutput
+      // The outward normal as RGB = n * 0.5 + 0.5.
+      colour = vec4(channelNormal(channel, p) * 0.5 + 0.5, 1.0);
 
 //@part IsoInit
   vec4 colour = vec4(0.0);
@@ -206,3 +296,28 @@ vec3 channelNormal(int channel, vec3 p)
 
 //@part IsoFinish
   gl_FragData[0] = colour;
+
+//@part SkipDeclarations
+uniform sampler3D skipGrid;
+uniform vec3 skipOrigin;
+uniform float skipCell;
+uniform vec3 skipDims;
+
+//@part SkipStep
+    // Empty-space skipping: in a cell of the occupancy grid where no input
+    // can contribute, go on with the first sample past the cell. Samples
+    // stay at t_k, so the image is the one without skipping.
+    vec3 cell = floor((p - skipOrigin) / skipCell);
+    if (all(greaterThanEqual(cell, vec3(0.0))) && all(lessThan(cell, skipDims)) &&
+      texelFetch(skipGrid, ivec3(cell), 0).r == 0.0)
+    {
+      vec3 lo = skipOrigin + cell * skipCell;
+      vec3 safeDir = vec3(abs(dir.x) < 1e-12 ? 1e-12 : dir.x, abs(dir.y) < 1e-12 ? 1e-12 : dir.y,
+        abs(dir.z) < 1e-12 ? 1e-12 : dir.z);
+      vec3 t1 = (lo - nearP) / safeDir;
+      vec3 t2 = (lo + skipCell - nearP) / safeDir;
+      vec3 tFar = max(t1, t2);
+      float leave = min(min(tFar.x, tFar.y), tFar.z);
+      k = max(k, int(ceil((leave - range.x) / stepMM - 0.5)) - 1);
+      continue;
+    }

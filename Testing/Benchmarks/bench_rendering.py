@@ -5,7 +5,9 @@ under Xvfb / Mesa llvmpipe.
   1. Fused: ours with MRI (uint8) + CT (int16), 256^3 each, vs VTK's
      vtkGPUVolumeRayCastMapper with vtkMultiVolume (2 inputs), 512 x 512.
   2. Single: ours with the MRI only vs vtkGPUVolumeRayCastMapper, 512 x 512.
-  3. Image error against frame time for several sample distances: ours
+  3. Empty-space skipping: ours fused and MRI-only with and without it (the
+     images must be identical; the largest difference is reported).
+  4. Image error against frame time for several sample distances: ours
      (GPU) against the CPU reference at step 0.1 voxel, 128 x 128 pixels on
      a 128^3 copy of the data (the reference at 0.1 voxel on 256^3 at 512^2
      would take an hour on two cores).
@@ -144,8 +146,10 @@ def frame_time(window, renderer):
     return statistics.median(times)
 
 
-def ours(mri, ct, step, size=SIZE):
+def ours(mri, ct, step, size=SIZE, skipping=None):
     mapper = vtkDBSMultiVolumeMapper()
+    if skipping is not None:
+        mapper.SetEmptySpaceSkipping(skipping)
     mapper.SetMRIInputData(mri)
     mapper.SetInputProperty(0, mri_prop())
     if ct is not None:
@@ -220,6 +224,17 @@ def main():
     rows.append(("fused MRI + CT", fused_ours, fused_vtk))
     rows.append(("MRI only", single_ours, single_vtk))
 
+    # Empty-space skipping off and on, same run, and the images compared.
+    skip_rows = []
+    for name, ct_input in (("fused MRI + CT", ct), ("MRI only", None)):
+        times, images = [], []
+        for skipping in (False, True):
+            w, r, *_ = ours(mri, ct_input, step, skipping=skipping)
+            times.append(frame_time(w, r))
+            images.append(rgb(w, SIZE))
+            w.Finalize()
+        skip_rows.append((name, times[0], times[1], float(np.abs(images[0] - images[1]).max())))
+
     # Error against frame time: 128^3 copy, 128 x 128 pixels, reference at 0.1 voxel.
     small_mri, small_ct = image(mri_np[::2, ::2, ::2].copy(), 2.0), image(ct_np[::2, ::2, ::2].copy(), 2.0)
     window, renderer, mapper, volume = ours(small_mri, small_ct, 0.2, size=128)
@@ -253,6 +268,15 @@ def main():
     lines += ["", "VTK: vtkGPUVolumeRayCastMapper with vtkMultiVolume (2 inputs) for the fused "
               "scene, the same mapper with one vtkVolume for the MRI only. Ours: "
               "vtkDBSMultiVolumeMapper (fused rule: MRI inside the brain, CT bone elsewhere).", "",
+              "## Empty-space skipping", "",
+              "Ours without and with `EmptySpaceSkippingOn()` (occupancy grid of 8-voxel blocks, "
+              "built on the CPU at every frame and uploaded), same data and camera path; the "
+              "largest per-channel difference of the two images in 8-bit levels.", "",
+              "| scene | without (s/frame) | with (s/frame) | speed-up | image difference (levels) |",
+              "|---|---|---|---|---|"]
+    for name, a, b, d in skip_rows:
+        lines.append(f"| {name} | {a:.3f} | {b:.3f} | {a / b:.2f} | {d:.0f} |")
+    lines += ["",
               "## Image error against frame time", "",
               "RMSE (8-bit levels) of our GPU image against the CPU reference "
               "(vtkDBSMultiVolumeReferenceRenderer) at step 0.1 voxel, on a 128^3 copy at "
@@ -273,6 +297,8 @@ def main():
     fig.tight_layout()
     fig.savefig(OUT / "rendering.png", dpi=110)
     print("\n".join(lines))
+    print(f"bench rendering fused_skipping_speedup {skip_rows[0][1] / skip_rows[0][2]:.3f}")
+    print(f"bench rendering single_skipping_speedup {skip_rows[1][1] / skip_rows[1][2]:.3f}")
     print(f"bench rendering fused_time_ratio_vs_vtk_multivolume {fused_ours / fused_vtk:.3f}")
     print(f"bench rendering single_time_ratio_vs_vtk {single_ours / single_vtk:.3f}")
 

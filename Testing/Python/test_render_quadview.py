@@ -58,3 +58,74 @@ def test_write_png_reports_a_bad_path(mri):
     view.AddObserver("ErrorEvent", lambda obj, event: errors.append(event))
     assert not view.WritePNG("/nonexistent/folder/quad.png")
     assert errors
+
+
+def scene_pixels(view):
+    """RGB of the 3D scene viewport (lower right quarter) as floats."""
+    import numpy as np
+    from vtkmodules.util.numpy_support import vtk_to_numpy
+    grab = render.grabber(view.GetRenderWindow())
+    grab.Modified()
+    grab.Update()
+    out = grab.GetOutput()
+    w, h, _ = out.GetDimensions()
+    rgb = vtk_to_numpy(out.GetPointData().GetScalars()).reshape(h, w, -1)[:, :, :3]
+    return rgb[: h // 2, w // 2:].astype(float)
+
+
+def test_clip_plane_widget_moves_the_fused_cut():
+    # The implicit plane widget in the 3D scene: turned on it replaces the
+    # fixed coronal cut of the fused vtkDBSMultiVolumeMapper volume by its own
+    # plane (same place, same picture); dragging it (injected mouse events)
+    # moves that plane, the mapper clips with it and the picture changes;
+    # turned off, the coronal cut is back.
+    import numpy as np
+    from vtkmodules.vtkRenderingCore import vtkRenderWindowInteractor
+    import vtkmodules.vtkInteractionStyle  # noqa: F401
+    from dbsplan import fusion
+    from test_render_fused import phantom
+    from test_widgets import display, drag
+    masked, ct, ct_to_mri = phantom()
+    volume = fusion.fused_volume(masked, ct, ct_to_mri, LEADS, sample_distance=1.5)
+    mapper = volume.GetMapper()
+    view = leadviews.quad_view(masked, LEADS, [12.0, -1.0, 0.0], (400, 400), scene_volume=volume)
+    view.Render()
+    fixed = scene_pixels(view)
+    view.ClipPlaneWidgetOn()
+    interactor = vtkRenderWindowInteractor()
+    view.SetInteractor(interactor)
+    interactor.Initialize()
+    view.Render()
+    plane = view.GetClipPlane()
+    planes = mapper.GetClippingPlanes()
+    assert planes.IsItemPresent(plane) and planes.GetNumberOfItems() == 1, "the widget's plane replaces the cut"
+    assert np.abs(scene_pixels(view) - fixed).max() == 0, "same place, same picture"
+    view.EnableInteraction()
+    widget = view.GetClipWidget()
+    assert widget.GetEnabled()
+    # The picture with the lead widgets on and the plane widget hidden.
+    widget.Off()
+    view.Render()
+    fixed = scene_pixels(view)
+    widget.On()
+    view.Render()
+    rep = widget.GetRepresentation()
+    before = np.array(plane.GetOrigin())
+    renderer = view.GetRenderer(3)
+    # Press on the plane 25 mm above its origin (away from the origin handle
+    # and the lead widgets at the target) and drag up: the plane is pushed
+    # along its normal.
+    start = np.array(display(renderer, before + np.array([0.0, 0.0, 25.0])))
+    drag(interactor, start, start + np.array([0.0, 25.0]), steps=5)
+    after = np.array(plane.GetOrigin())
+    assert abs(after[1] - before[1]) > 5.0, f"the plane did not move: {before} -> {after}"
+    assert plane.GetNormal() == pytest.approx((0.0, -1.0, 0.0))
+    assert np.array(plane.GetOrigin()) == pytest.approx(np.array(rep.GetOrigin()))
+    widget.Off()
+    view.Render()
+    moved = scene_pixels(view)
+    assert np.sqrt(((moved - fixed) ** 2).mean()) > 2.0, "moving the plane changes the fused picture"
+    view.ClipPlaneWidgetOff()
+    assert planes.IsItemPresent(plane) == 0 and planes.GetNumberOfItems() == 1
+    view.Render()
+    assert np.abs(scene_pixels(view) - fixed).max() == 0, "the coronal cut is back"
