@@ -1454,6 +1454,8 @@ void vtkDBSMultiVolumeMapper::PrintSelf(ostream& os, vtkIndent indent)
   os << indent << "LeadCorridors: " << this->Internal->Corridors.size() << "\n";
   os << indent << "Fields: " << this->Internal->Blobs.size() << "\n";
   os << indent << "ClipBoxEnabled: " << (this->ClipBoxEnabled ? "on" : "off") << "\n";
+  os << indent << "EmptySpaceSkipping: " << (this->EmptySpaceSkipping ? "on" : "off")
+     << " (blocks of " << this->SkipBlockSize << " voxels)\n";
   os << indent << "ShaderBuildCount: " << this->ShaderBuildCount << "\n";
   os << indent << "LastRenderSucceeded: " << (this->LastRenderSucceeded ? "yes" : "no") << "\n";
 }

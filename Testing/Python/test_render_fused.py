@@ -165,3 +165,86 @@ def test_rotated_ct_without_its_matrix_differs():
     with pytest.raises(AssertionError, match="differs from"):
         check(window_of(fusion.fused_volume(mri, ct, None, sample_distance=1.0)),
               "MultiVolumeRotatedCT")
+
+
+@functools.lru_cache(maxsize=1)
+def phantom_labels():
+    """The phantom's tissue labels (uint8, the vtkDBSHeadPhantomSource Label enum)."""
+    source = vtkDBSHeadPhantomSource()
+    source.SetDimensions(64, 64, 64)
+    source.SetSpacing(3.0, 3.0, 3.0)
+    source.SetSeed(2)
+    source.Update(source.LabelPort)
+    labels = vtkImageData()
+    labels.DeepCopy(source.GetOutput(source.LabelPort))
+    return labels
+
+
+def coronal_cut(y=-3.0):
+    cut = vtkPlane()
+    cut.SetOrigin(0.0, y, 0.0)
+    cut.SetNormal(0.0, -1.0, 0.0)
+    return cut
+
+
+def test_label_volume():
+    # The tissue labels over the fused scene, cut open through the targets:
+    # both STNs (red left, green right) and the ventricles (blue, faint); the
+    # other labels are transparent.
+    from vtkmodules.vtkCommonDataModel import vtkPiecewiseFunction
+    from vtkmodules.vtkRenderingCore import vtkColorTransferFunction, vtkVolumeProperty
+    mri, ct, m = phantom()
+    volume = fusion.fused_volume(mri, ct, m, LEADS, fields=False, sample_distance=1.0,
+                                 clipping_planes=[coronal_cut()])
+    colour = vtkColorTransferFunction()
+    opacity = vtkPiecewiseFunction()
+    entries = {vtkDBSHeadPhantomSource.Ventricles: ((0.2, 0.4, 1.0), 0.25),
+               vtkDBSHeadPhantomSource.LeftSTN: ((1.0, 0.15, 0.1), 0.9),
+               vtkDBSHeadPhantomSource.RightSTN: ((0.1, 1.0, 0.2), 0.9)}
+    for label in range(vtkDBSHeadPhantomSource.NumberOfLabels):
+        rgb, a = entries.get(label, ((0.0, 0.0, 0.0), 0.0))
+        colour.AddRGBPoint(label, *rgb)
+        opacity.AddPoint(label, a)
+    prop = vtkVolumeProperty()
+    prop.SetColor(colour)
+    prop.SetScalarOpacity(opacity)
+    mapper = volume.GetMapper()
+    mapper.SetLabelInputData(phantom_labels())
+    mapper.SetInputProperty(mapper.LabelPort, prop)
+    check(window_of(volume, LEADS), "MultiVolumeLabels")
+
+
+def test_shading_and_gradient_opacity():
+    # Shaded brain and skull (headlight), the skull with gradient opacity
+    # (its flat interior fades, its surfaces stay), cut open coronally.
+    from vtkmodules.vtkCommonDataModel import vtkPiecewiseFunction
+    mri, ct, m = phantom()
+    volume = fusion.fused_volume(mri, ct, m, fields=False, sample_distance=1.0,
+                                 clipping_planes=[coronal_cut()])
+    mapper = volume.GetMapper()
+    # The phantom's MRI is noisy: its gradients point everywhere, so it gets
+    # a soft light (no specular); the skull a harder one.
+    for port, (ambient, diffuse, specular) in ((0, (0.6, 0.5, 0.0)), (1, (0.3, 0.7, 0.4))):
+        prop = mapper.GetInputProperty(port)
+        prop.ShadeOn()
+        prop.SetAmbient(ambient)
+        prop.SetDiffuse(diffuse)
+        prop.SetSpecular(specular)
+        prop.SetSpecularPower(15.0)
+    go = vtkPiecewiseFunction()
+    go.AddPoint(0.0, 0.2)
+    go.AddPoint(150.0, 1.0)
+    mapper.GetInputProperty(1).SetGradientOpacity(go)
+    check(window_of(volume), "MultiVolumeShaded")
+
+
+def test_first_hit_normal():
+    # The outward normal of the first hit as RGB = n * 0.5 + 0.5: skull (CT
+    # iso 600) and, through the coronal cut, the brain (MRI iso 1).
+    mri, ct, m = phantom()
+    volume = fusion.fused_volume(mri, ct, m, sample_distance=0.5, clipping_planes=[coronal_cut()])
+    mapper = volume.GetMapper()
+    mapper.GetInputProperty(0).GetIsoSurfaceValues().SetValue(0, 1.0)
+    mapper.GetInputProperty(1).GetIsoSurfaceValues().SetValue(0, 600.0)
+    mapper.SetBlendModeToFirstHitNormal()
+    check(window_of(volume), "MultiVolumeFirstHitNormal")

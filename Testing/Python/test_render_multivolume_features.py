@@ -368,6 +368,8 @@ def skipping_scenes():
 @pytest.mark.parametrize("which", [0, 1])
 def test_empty_space_skipping_gives_the_same_image(which):
     scene = skipping_scenes()[which]
+    assert scene.mapper.GetEmptySpaceSkipping(), "on by default"
+    scene.mapper.EmptySpaceSkippingOff()
     scene.place_camera()
     without = scene.gpu()
     assert "skipGrid" not in scene.mapper.GetLastFragmentShaderSource()
