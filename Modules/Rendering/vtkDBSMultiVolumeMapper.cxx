@@ -144,6 +144,12 @@ struct vtkDBSMultiVolumeMapper::Internals
   vtkSmartPointer<vtkTextureObject> Tables[NumberOfPorts + 1]; // the last: parametric fields
   vtkSmartPointer<vtkTextureObject> GradientTables[2];          // MRI, CT
   vtkSmartPointer<vtkTextureObject> SkipGrid;
+  // The occupancy grid is rebuilt only when what it depends on changes
+  // (data, tables, thresholds, geometry, parametric fields, block size).
+  std::vector<double> SkipKey;
+  vtkDBSMultiVolumeScene SkipCache; // its Skip* members only
+  int SkipVersion = 0;
+  int SkipGridVersion = -1;
   // Empty-space skipping: value range of each block of SkipBlockSize voxels.
   std::vector<glm::vec2> BlockRanges[NumberOfPorts];
   glm::ivec3 Blocks[NumberOfPorts];
@@ -833,6 +839,37 @@ void vtkDBSMultiVolumeMapper::BuildOccupancy(vtkDBSMultiVolumeScene& scene)
 {
   Internals& in = *this->Internal;
   const int b = this->SkipBlockSize;
+  std::vector<double> key{ static_cast<double>(b), scene.BrainThreshold, scene.BoneThreshold,
+    scene.BoundsMin.x, scene.BoundsMin.y, scene.BoundsMin.z, scene.BoundsMax.x, scene.BoundsMax.y,
+    scene.BoundsMax.z, scene.BlobTableRange.y };
+  for (int port = 0; port < NumberOfPorts; ++port)
+  {
+    const vtkDBSMultiVolumeChannel& channel = scene.Channels[port];
+    key.push_back(channel.Present ? static_cast<double>(in.ValuesTime[port]) : -1.0);
+    if (!channel.Present)
+    {
+      continue;
+    }
+    key.insert(key.end(), glm::value_ptr(channel.WorldToIndex), glm::value_ptr(channel.WorldToIndex) + 16);
+    key.push_back(channel.TableRange.x);
+    key.push_back(channel.TableRange.y);
+    for (const glm::vec4& entry : channel.Table)
+    {
+      key.push_back(entry.a);
+    }
+  }
+  for (const glm::mat4& blob : scene.Blobs)
+  {
+    key.insert(key.end(), glm::value_ptr(blob), glm::value_ptr(blob) + 16);
+  }
+  if (key == in.SkipKey)
+  {
+    scene.SkipOrigin = in.SkipCache.SkipOrigin;
+    scene.SkipCell = in.SkipCache.SkipCell;
+    scene.SkipDims = in.SkipCache.SkipDims;
+    scene.SkipOccupancy = in.SkipCache.SkipOccupancy;
+    return;
+  }
   // Cells of b voxels of the finest input, at most 128 per axis.
   float finest = FLT_MAX;
   for (const vtkDBSMultiVolumeChannel& channel : scene.Channels)
@@ -924,6 +961,12 @@ void vtkDBSMultiVolumeMapper::BuildOccupancy(vtkDBSMultiVolumeScene& scene)
     WorldBox(glm::inverse(blob), glm::vec3(-rho), glm::vec3(rho), wlo, whi);
     MarkBox(scene, wlo, whi);
   }
+  in.SkipKey = std::move(key);
+  in.SkipCache.SkipOrigin = scene.SkipOrigin;
+  in.SkipCache.SkipCell = scene.SkipCell;
+  in.SkipCache.SkipDims = scene.SkipDims;
+  in.SkipCache.SkipOccupancy = scene.SkipOccupancy;
+  ++in.SkipVersion;
 }
 
 std::string vtkDBSMultiVolumeMapper::GenerateFragmentShader(const vtkDBSMultiVolumeScene& scene)
@@ -1186,7 +1229,11 @@ void vtkDBSMultiVolumeMapper::Render(vtkRenderer* renderer, vtkVolume* volume)
     {
       in.SkipGrid = vtkSmartPointer<vtkTextureObject>::New();
       in.SkipGrid->SetContext(window);
+      in.SkipGridVersion = -1;
     }
+  }
+  if (scene.Skipping && in.SkipGridVersion != in.SkipVersion)
+  {
     in.SkipGrid->SetWrapS(vtkTextureObject::ClampToEdge);
     in.SkipGrid->SetWrapT(vtkTextureObject::ClampToEdge);
     in.SkipGrid->SetWrapR(vtkTextureObject::ClampToEdge);
@@ -1202,6 +1249,7 @@ void vtkDBSMultiVolumeMapper::Render(vtkRenderer* renderer, vtkVolume* volume)
       in.SkipGrid = nullptr;
       return;
     }
+    in.SkipGridVersion = in.SkipVersion;
   }
 
   // The depth of the opaque geometry drawn so far.

@@ -224,16 +224,28 @@ def main():
     rows.append(("fused MRI + CT", fused_ours, fused_vtk))
     rows.append(("MRI only", single_ours, single_vtk))
 
-    # Empty-space skipping off and on, same run, and the images compared.
+    # Empty-space skipping off and on, same run, frames interleaved (off, on,
+    # off, on, ...) so a change of machine load hits both alike; the images
+    # compared.
     skip_rows = []
     for name, ct_input in (("fused MRI + CT", ct), ("MRI only", None)):
-        times, images = [], []
-        for skipping in (False, True):
-            w, r, *_ = ours(mri, ct_input, step, skipping=skipping)
-            times.append(frame_time(w, r))
-            images.append(rgb(w, SIZE))
+        pairs = [ours(mri, ct_input, step, skipping=skipping) for skipping in (False, True)]
+        for w, r, *_ in pairs:
+            w.Render()
+            w.Render()
+        times = [[], []]
+        for _ in range(2 * FRAMES - 1):
+            for i, (w, r, *_) in enumerate(pairs):
+                r.GetActiveCamera().Azimuth(2.0)
+                start = time.perf_counter()
+                w.Render()
+                w.WaitForCompletion()
+                times[i].append(time.perf_counter() - start)
+        images = [rgb(w, SIZE) for w, *_ in pairs]
+        for w, *_ in pairs:
             w.Finalize()
-        skip_rows.append((name, times[0], times[1], float(np.abs(images[0] - images[1]).max())))
+        skip_rows.append((name, statistics.median(times[0]), statistics.median(times[1]),
+                          float(np.abs(images[0] - images[1]).max())))
 
     # Error against frame time: 128^3 copy, 128 x 128 pixels, reference at 0.1 voxel.
     small_mri, small_ct = image(mri_np[::2, ::2, ::2].copy(), 2.0), image(ct_np[::2, ::2, ::2].copy(), 2.0)
@@ -269,9 +281,11 @@ def main():
               "scene, the same mapper with one vtkVolume for the MRI only. Ours: "
               "vtkDBSMultiVolumeMapper (fused rule: MRI inside the brain, CT bone elsewhere).", "",
               "## Empty-space skipping", "",
-              "Ours without and with `EmptySpaceSkippingOn()` (occupancy grid of 8-voxel blocks, "
-              "built on the CPU at every frame and uploaded), same data and camera path; the "
-              "largest per-channel difference of the two images in 8-bit levels.", "",
+              "Ours without and with empty-space skipping (`EmptySpaceSkipping`, on by default "
+              "and so in the table above; occupancy grid of 8-voxel blocks, rebuilt on the CPU "
+              "only when data, tables or geometry change), same data and camera path, "
+              f"frames of the two interleaved, median of {2 * FRAMES - 1} each; the largest "
+              "per-channel difference of the two final images in 8-bit levels.", "",
               "| scene | without (s/frame) | with (s/frame) | speed-up | image difference (levels) |",
               "|---|---|---|---|---|"]
     for name, a, b, d in skip_rows:
