@@ -86,8 +86,28 @@ def ct_property(**kw):
     return tissue_property(300.0, 1500.0, (0.8, 0.8, 0.6), (1.0, 1.0, 1.0), 0.4, **kw)
 
 
+_WINDOWS = {}
+
+
+def shared_window(size):
+    """One offscreen window per size for every Scene of a test run: each new
+    Scene takes it over (the previous renderers are removed, which releases
+    their graphics resources). Opening an X display for every scene made
+    Xvfb refuse connections now and then on the shared, loaded machine
+    (VTK then aborts in vtkXOpenGLRenderWindow::CreateAWindow)."""
+    window = _WINDOWS.get(tuple(size))
+    if window is None:
+        window = _WINDOWS[tuple(size)] = render.offscreen_window(size)
+    renderers = window.GetRenderers()
+    for renderer in [renderers.GetItemAsObject(i) for i in range(renderers.GetNumberOfItems())]:
+        window.RemoveRenderer(renderer)
+    window.SetDesiredUpdateRate(0.0001)  # vtkRenderWindow's default: still frames
+    return window
+
+
 class Scene:
-    """A mapper, a volume and an offscreen window with a fixed camera."""
+    """A mapper, a volume and an offscreen window with a fixed camera (the
+    window is shared: only the newest Scene of a size can render)."""
 
     def __init__(self, mri=None, ct=None, size=SIZE, view=(1.0, -2.0, 0.8)):
         self.mapper = vtkDBSMultiVolumeMapper()
@@ -104,7 +124,7 @@ class Scene:
         self.renderer = vtkRenderer()
         self.renderer.SetBackground(0.0, 0.0, 0.0)
         self.renderer.AddVolume(self.volume)
-        self.window = render.offscreen_window(size)
+        self.window = shared_window(size)
         self.window.AddRenderer(self.renderer)
         self.size = size
         self.view = view

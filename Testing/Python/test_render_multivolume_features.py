@@ -340,10 +340,13 @@ def test_first_hit_shader_code():
 
 # -- empty-space skipping -------------------------------------------------------------------------
 
-def skipping_scenes():
-    """Scenes with empty space around: fused with a rotated CT, clipping, a
-    field volume, a label volume and parametric fields; shading on."""
+def skipping_scene(which):
+    """0: the MRI only; 1: a scene with empty space around: fused with a
+    rotated CT, clipping, a field volume, a label volume and parametric
+    fields; shading on."""
     from vtkmodules.vtkCommonDataModel import vtkPlane
+    if which == 0:
+        return Scene(mri=image(mri_ball(40)))
     from test_render_multivolume import ct_property
     fused = Scene(mri=image(mri_ball(40)), ct=image(ct_shell(40), spacing=(0.9, 0.9, 0.9)))
     transform = vtkTransform()
@@ -362,12 +365,12 @@ def skipping_scenes():
     fused.mapper.AddFieldSphere([14.0, 25.0, 18.0], 3.0)
     fused.mapper.SetFieldProperty(tissue_property(0.0, 1.0, (1.0, 0.2, 0.0), (1.0, 0.9, 0.2), 0.0))
     fused.mapper.GetFieldProperty().GetScalarOpacity().AddPoint(0.5, 0.6)
-    return [Scene(mri=image(mri_ball(40))), fused]
+    return fused
 
 
 @pytest.mark.parametrize("which", [0, 1])
 def test_empty_space_skipping_gives_the_same_image(which):
-    scene = skipping_scenes()[which]
+    scene = skipping_scene(which)
     assert scene.mapper.GetEmptySpaceSkipping(), "on by default"
     scene.mapper.EmptySpaceSkippingOff()
     scene.place_camera()
@@ -389,7 +392,7 @@ def test_skipping_grid_is_built_from_the_transfer_functions():
     # An opacity that is zero over the whole MRI range leaves nothing to draw:
     # with skipping the image is black like without it, and changing the
     # transfer function back is seen (the grid follows the tables).
-    scene = skipping_scenes()[0]
+    scene = skipping_scene(0)
     scene.mapper.EmptySpaceSkippingOn()
     scene.place_camera()
     visible = scene.gpu()
