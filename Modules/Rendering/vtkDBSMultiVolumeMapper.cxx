@@ -1054,15 +1054,16 @@ std::string vtkDBSMultiVolumeMapper::GenerateFragmentShader(const vtkDBSMultiVol
       {
         fieldParts += Part("FieldVolumeStep");
       }
-      if (label)
-      {
-        fieldParts += Part("LabelStep");
-      }
       if (!scene.Blobs.empty())
       {
         const int n = static_cast<int>(scene.Blobs.size());
         declarations += Part("BlobDeclarations", "", 0, n);
         fieldParts += Part("BlobStep", "", 0, n);
+      }
+      // The label volume last, as in the CPU reference's fieldsOver.
+      if (label)
+      {
+        fieldParts += Part("LabelStep");
       }
       if (scene.Skipping)
       {

@@ -403,3 +403,24 @@ def test_skipping_grid_is_built_from_the_transfer_functions():
     scene.mapper.SetBlendModeToMaximumIntensity()
     scene.gpu()
     assert "skipGrid" not in scene.mapper.GetLastFragmentShaderSource(), "composite only"
+
+
+def test_label_field_volume_and_parametric_field_overlapping_match_reference():
+    # All three overlays at the same samples (field volume, then parametric
+    # fields, then labels, each "over" the sample so far, as in the
+    # reference). The order within one sample changes the picture only a
+    # little: with labels and parametric fields swapped the RMSE was 0.15
+    # levels instead of 0.09, so this checks overlapping overlays, not the order.
+    scene = with_labels(Scene(), label_blocks(), origin=(4, 4, 4),
+                        entries={0: (0, 0, 0, 0.0), 1: (0.0, 0.2, 1.0, 0.5), 2: (0.0, 0.2, 1.0, 0.5),
+                                 3: (0.0, 0.2, 1.0, 0.5)})
+    x, y, z = grid(16)
+    scene.mapper.SetFieldInputData(image((np.exp(-(x * x + y * y + z * z) / 20.0)).astype(np.float32),
+                                         origin=(8, 8, 8)))
+    scene.mapper.SetInputProperty(2, tissue_property(0.2, 1.0, (0.1, 0.3, 1.0), (0.2, 1.0, 0.3), 0.6))
+    scene.mapper.AddFieldSphere([16.0, 16.0, 16.0], 6.0)
+    blob = tissue_property(0.0, 1.0, (1.0, 0.2, 0.0), (1.0, 0.9, 0.2), 0.0)
+    blob.GetScalarOpacity().AddPoint(0.5, 0.7)
+    scene.mapper.SetFieldProperty(blob)
+    rmse, _, _ = compare(scene)
+    assert rmse < 1.0, rmse
