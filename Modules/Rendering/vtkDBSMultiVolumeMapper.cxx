@@ -633,9 +633,10 @@ bool vtkDBSMultiVolumeMapper::BuildScene(
     bool haveTable = false;
     if (property && port == LabelPort)
     {
-      // Labels are integers: one entry per label over the image's range.
+      // Labels are integers: one entry per label over the image's finite
+      // range (NaN voxels read as the lowest float: no label, transparent).
       double r[2];
-      scalars->GetRange(r, 0);
+      scalars->GetFiniteRange(r, 0);
       const double first = std::floor(r[0] + 0.5), last = std::floor(r[1] + 0.5);
       if (!std::isfinite(first) || !std::isfinite(last) || last - first + 1 > MaximumLabels)
       {

@@ -424,3 +424,18 @@ def test_label_field_volume_and_parametric_field_overlapping_match_reference():
     scene.mapper.SetFieldProperty(blob)
     rmse, _, _ = compare(scene)
     assert rmse < 1.0, rmse
+
+
+def test_float_labels_with_nan_and_half_values_match_reference():
+    # Float labels: NaN voxels are no label (transparent), 2.4 is label 2,
+    # 2.6 label 3 (rounded to the nearest integer).
+    labels = label_blocks().astype(np.float32)
+    labels[6:10, 6:10, 6:10] = np.nan
+    labels[labels == 2] = 2.4
+    labels[14:18, 14:18, 14:18] = 2.6
+    scene = with_labels(Scene(view=(0.3, 1.0, 0.2)), labels)
+    compare(scene)
+    gpu = scene.gpu()
+    nan_free = with_labels(Scene(view=(0.3, 1.0, 0.2)), np.nan_to_num(labels, nan=0.0))
+    nan_free.place_camera()
+    assert np.abs(nan_free.gpu() - gpu).max() <= 1.0, "NaN voxels draw like label 0"
