@@ -1102,8 +1102,17 @@ std::string vtkDBSMultiVolumeMapper::GenerateFragmentShader(const vtkDBSMultiVol
         functions += ReplaceAll(Part("IsoFunctions"), "//DBS::IsoGradient\n", gradient);
       }
       init = Part("IsoInit");
-      step = ReplaceAll(Part("FirstHitStep"), "{{OUTPUT}}",
-        Part(normal ? "FirstHitNormalOutput" : "FirstHitPointOutput"));
+      const char* output = normal ? "FirstHitNormalOutput" : "FirstHitPointOutput";
+      if (normal && !scene.ClipPlanes.empty())
+      {
+        // A cut face's normal is its plane's: remember the last clipped sample.
+        const int n = static_cast<int>(scene.ClipPlanes.size());
+        functions += Part("ClipFaceFunctions", "", 0, n);
+        init += Part("ClipFaceInit");
+        clip = Part("ClipRemember");
+        output = "FirstHitClipFaceOutput";
+      }
+      step = ReplaceAll(Part("FirstHitStep"), "{{OUTPUT}}", Part(output));
       finish = Part("IsoFinish");
       break;
     }

@@ -55,8 +55,9 @@
  *    the ray stops as for the iso-surface and the pixel encodes the hit's
  *    world point normalised to the vtkVolume's bounds, RGB = (p - min) /
  *    (max - min), or its outward normal, RGB = n * 0.5 + 0.5 (alpha 1 where
- *    a ray hits, 0 elsewhere); PickFirstHit returns point and normal under a
- *    pixel in full precision.
+ *    a ray hits, 0 elsewhere; on a cut face, where the sample before was
+ *    clipped away, the normal is the cutting plane's outward normal);
+ *    PickFirstHit returns point and normal under a pixel in full precision.
  * Empty-space skipping (EmptySpaceSkippingOn, composite mode): a world
  * occupancy grid built from per-block min/max of every input and its
  * tables; rays leap over empty cells to the next sample of the same

@@ -118,6 +118,19 @@ bool insideClip(const Scene& s, glm::vec3 p)
   return true;
 }
 
+// clipFaceNormal: minus the normal of the first plane q is outside of and p inside.
+glm::vec3 clipFaceNormal(const Scene& s, glm::vec3 q, glm::vec3 p)
+{
+  for (const glm::vec4& plane : s.ClipPlanes)
+  {
+    if (glm::dot(glm::vec3(plane), q) + plane.w < 0.0f && glm::dot(glm::vec3(plane), p) + plane.w >= 0.0f)
+    {
+      return -glm::vec3(plane);
+    }
+  }
+  return glm::vec3(0.0f);
+}
+
 bool inCorridor(const Scene& s, glm::vec3 p)
 {
   for (const auto& c : s.Corridors)
@@ -243,6 +256,8 @@ struct Hit
   int Channel = 0;
   float Before = 0.0f; // the previous sample's t (or the range start)
   float At = 0.0f;     // the hit sample's t
+  bool ClipFace = false; // the sample before was clipped away: a cut face
+  glm::vec3 FaceNormal{ 0.0f };
   glm::vec3 Origin{ 0.0f };
   glm::vec3 Direction{ 0.0f };
 };
@@ -279,6 +294,7 @@ glm::vec4 castRay(const Scene& s, glm::vec2 texCoord, float depth, Hit* hit = nu
   float best = -1.0f;
   int bestChannel = 0;
   float bestValue = 0.0f;
+  int clippedK = -2; // the last clipped sample (cut faces in the first-hit normal)
   for (int k = 0; k < s.MaximumSteps; ++k)
   {
     const float t = range.x + (static_cast<float>(k) + 0.5f) * s.StepMM;
@@ -289,6 +305,7 @@ glm::vec4 castRay(const Scene& s, glm::vec2 texCoord, float depth, Hit* hit = nu
     const glm::vec3 p = nearP + t * dir;
     if (!insideClip(s, p))
     {
+      clippedK = k;
       continue;
     }
     float value;
@@ -339,8 +356,12 @@ glm::vec4 castRay(const Scene& s, glm::vec2 texCoord, float depth, Hit* hit = nu
     else if (channel != 0 && value >= s.Channels[channel - 1].IsoValue &&
       s.BlendMode != Scene::IsoSurface)
     {
+      const bool face = k == clippedK + 1 && !s.ClipPlanes.empty();
+      const glm::vec3 faceNormal = face ? clipFaceNormal(s, p - s.StepMM * dir, p) : glm::vec3(0.0f);
       if (hit)
       {
+        hit->ClipFace = face;
+        hit->FaceNormal = faceNormal;
         hit->Found = true;
         hit->Channel = channel;
         hit->At = t;
@@ -353,7 +374,7 @@ glm::vec4 castRay(const Scene& s, glm::vec2 texCoord, float depth, Hit* hit = nu
         return glm::vec4(
           glm::clamp((p - s.BoundsMin) / (s.BoundsMax - s.BoundsMin), 0.0f, 1.0f), 1.0f);
       }
-      return glm::vec4(channelNormal(s, channel, p) * 0.5f + 0.5f, 1.0f);
+      return glm::vec4((face ? faceNormal : channelNormal(s, channel, p)) * 0.5f + 0.5f, 1.0f);
     }
     else if (channel != 0 && value >= s.Channels[channel - 1].IsoValue)
     {
@@ -513,7 +534,8 @@ bool vtkDBSMultiVolumeReferenceRenderer::PickFirstHit(vtkDBSMultiVolumeMapper* m
     }
   }
   const glm::vec3 p = hit.Origin + above * hit.Direction;
-  const glm::vec3 n = channelNormal(scene, hit.Channel, p);
+  // On a cut face the surface is the clipping plane.
+  const glm::vec3 n = hit.ClipFace ? hit.FaceNormal : channelNormal(scene, hit.Channel, p);
   for (int k = 0; k < 3; ++k)
   {
     point[k] = p[k];

@@ -277,6 +277,37 @@ uniform vec3 boundsMax;
       // The outward normal as RGB = n * 0.5 + 0.5.
       colour = vec4(channelNormal(channel, p) * 0.5 + 0.5, 1.0);
 
+//@part FirstHitClipFaceOutput
+      // The outward normal as RGB = n * 0.5 + 0.5; on a cut face (the sample
+      // before was clipped away) it is the cutting plane's outward normal.
+      vec3 n = k == clippedK + 1 ? clipFaceNormal(p - stepMM * dir, p) : channelNormal(channel, p);
+      colour = vec4(n * 0.5 + 0.5, 1.0);
+
+//@part ClipFaceFunctions
+// The outward normal of the cut face between q (clipped) and p (kept): minus
+// the normal of the first plane that q is outside of and p inside.
+vec3 clipFaceNormal(vec3 q, vec3 p)
+{
+  for (int i = 0; i < {{N}}; ++i)
+  {
+    if (dot(clipPlanes[i].xyz, q) + clipPlanes[i].w < 0.0 && dot(clipPlanes[i].xyz, p) + clipPlanes[i].w >= 0.0)
+    {
+      return -clipPlanes[i].xyz;
+    }
+  }
+  return vec3(0.0);
+}
+
+//@part ClipRemember
+    if (!insideClip(p))
+    {
+      clippedK = k;
+      continue;
+    }
+
+//@part ClipFaceInit
+  int clippedK = -2;
+
 //@part IsoInit
   vec4 colour = vec4(0.0);
 

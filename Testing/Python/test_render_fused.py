@@ -240,7 +240,8 @@ def test_shading_and_gradient_opacity():
 
 def test_first_hit_normal():
     # The outward normal of the first hit as RGB = n * 0.5 + 0.5: skull (CT
-    # iso 600) and, through the coronal cut, the brain (MRI iso 1).
+    # iso 600) and, through the coronal cut, the cut face (brain and skull),
+    # which takes the cutting plane's outward normal (0, 1, 0): light green.
     mri, ct, m = phantom()
     volume = fusion.fused_volume(mri, ct, m, sample_distance=0.5, clipping_planes=[coronal_cut()])
     mapper = volume.GetMapper()

@@ -439,3 +439,30 @@ def test_float_labels_with_nan_and_half_values_match_reference():
     nan_free = with_labels(Scene(view=(0.3, 1.0, 0.2)), np.nan_to_num(labels, nan=0.0))
     nan_free.place_camera()
     assert np.abs(nan_free.gpu() - gpu).max() <= 1.0, "NaN voxels draw like label 0"
+
+
+def test_first_hit_on_a_cut_face_has_the_plane_normal():
+    # The sphere cut by a plane through its centre that faces away from the
+    # camera's side: rays through the middle enter at the cut face, whose
+    # outward normal is minus the plane's normal (the data's gradient there
+    # points along the radius, not out of the face).
+    from vtkmodules.vtkCommonDataModel import vtkPlane
+    scene = sphere_scene("Normal")
+    view = np.array(scene.view) / np.linalg.norm(scene.view)
+    plane = vtkPlane()
+    plane.SetOrigin(*CENTRE)
+    plane.SetNormal(*(-view))  # keeps the half away from the camera
+    scene.mapper.AddClippingPlane(plane)
+    compare(scene)
+    rgb = scene.gpu()
+    centre = rgb[SIZE[1] // 2, SIZE[0] // 2] / 255.0 * 2.0 - 1.0
+    assert np.dot(centre / np.linalg.norm(centre), view) > 0.995, centre
+    assert "clipFaceNormal" in scene.mapper.GetLastFragmentShaderSource()
+    point, normal = [0.0] * 3, [0.0] * 3
+    assert scene.mapper.PickFirstHit(scene.renderer, scene.volume, SIZE[0] / 2, SIZE[1] / 2, point,
+                                     normal)
+    assert np.dot(normal, view) == pytest.approx(1.0, abs=1e-6)
+    assert abs(np.dot(np.array(point) - CENTRE, view)) < 1e-3, "the point lies on the plane"
+    scene.mapper.SetBlendModeToFirstHitPoint()
+    scene.gpu()
+    assert "clipFaceNormal" not in scene.mapper.GetLastFragmentShaderSource()
