@@ -142,7 +142,7 @@ struct vtkDBSMultiVolumeMapper::Internals
   vtkSmartPointer<vtkTextureObject> Volumes[NumberOfPorts];
   vtkMTimeType VolumeUploadTime[NumberOfPorts] = { 0, 0, 0, 0 };
   vtkSmartPointer<vtkTextureObject> Tables[NumberOfPorts + 1]; // the last: parametric fields
-  vtkSmartPointer<vtkTextureObject> GradientTables[2];          // MRI, CT
+  vtkSmartPointer<vtkTextureObject> GradientTables[NumberOfPorts]; // MRI, CT, field
   vtkSmartPointer<vtkTextureObject> SkipGrid;
   // The occupancy grid is rebuilt only when what it depends on changes
   // (data, tables, thresholds, geometry, parametric fields, block size).
@@ -666,7 +666,7 @@ bool vtkDBSMultiVolumeMapper::BuildScene(
       // vtkVolumeProperty always has at least one iso value (0 by default).
       channel.IsoValue = static_cast<float>(property->GetIsoSurfaceValues()->GetValue(0));
     }
-    if (scene.BlendMode == vtkDBSMultiVolumeScene::Composite && (port == MRIPort || port == CTPort))
+    if (scene.BlendMode == vtkDBSMultiVolumeScene::Composite && port != LabelPort)
     {
       // HasGradientOpacity before GetGradientOpacity: the getter creates a
       // default (constant 1) function when none was set.
@@ -1010,6 +1010,19 @@ std::string vtkDBSMultiVolumeMapper::GenerateFragmentShader(const vtkDBSMultiVol
       }
     }
   }
+  std::string fieldLighting;
+  const vtkDBSMultiVolumeChannel& fieldChannel = scene.Channels[vtkDBSMultiVolumeScene::Field];
+  if (field && (fieldChannel.GradientOpacity || fieldChannel.Shade))
+  {
+    functions += Part("ChannelGradient", "field");
+    declarations += Part("LightingDeclarations", "field");
+    fieldLighting = Part("FieldLighting");
+    fieldLighting = ReplaceAll(fieldLighting, "{{GO}}",
+      fieldChannel.GradientOpacity ? Part("GradientOpacityStep", "field") : "");
+    fieldLighting =
+      ReplaceAll(fieldLighting, "{{SHADE}}", fieldChannel.Shade ? Part("ShadeStep", "field") : "");
+    anyShade = anyShade || fieldChannel.Shade;
+  }
   if (anyShade)
   {
     functions += Part("ShadeFunctions");
@@ -1053,7 +1066,7 @@ std::string vtkDBSMultiVolumeMapper::GenerateFragmentShader(const vtkDBSMultiVol
       std::string fieldParts;
       if (field)
       {
-        fieldParts += Part("FieldVolumeStep");
+        fieldParts += ReplaceAll(Part("FieldVolumeStep"), "{{FIELDLIGHT}}\n", fieldLighting);
       }
       if (!scene.Blobs.empty())
       {

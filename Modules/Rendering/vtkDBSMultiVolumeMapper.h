@@ -36,8 +36,8 @@
  *    volume data", IEEE CG&A 1988, Eq. 1 for the compositing; Engel et al.,
  *    Real-Time Volume Graphics, 2006, Eq. 1.10 for the correction); the field
  *    volume and the parametric fields lie over the tissue at the same sample;
- *    rays stop once A >= 0.995 (early ray termination). Per MRI/CT
- *    property, gradient opacity (when a function was set and
+ *    rays stop once A >= 0.995 (early ray termination). Per MRI, CT and
+ *    field-volume property, gradient opacity (when a function was set and
  *    DisableGradientOpacity is off: a0 *= g(|grad v|), |grad v| in value per
  *    world mm) and shading (ShadeOn: c' = c (ka + kd |n.l|) + ks |n.l|^p with
  *    the property's ambient, diffuse, specular and specular power, a headlight
@@ -76,7 +76,7 @@
  *
  * @warning Sampling error is O(s) in the composite integral (Riemann sum with
  * midpoints) plus the table's piecewise-linear error. Gradient opacity and
- * shading apply to the MRI and CT only (not the field or label volume); the
+ * shading apply to the MRI, CT and field volume (not the label volume); the
  * label volume is ignored by the maximum-intensity, iso-surface and first-hit
  * modes; every input needs at least 2 voxels along each axis. Needs OpenGL 3.2
  * (float 3D textures); Render reports an error and leaves the frame alone

@@ -214,13 +214,25 @@ bool sampleLabel(const Channel& c, glm::vec3 p, float& label)
 }
 
 // Field volume and parametric fields over the tissue sample s.
-glm::vec4 fieldsOver(const Scene& sc, glm::vec3 p, glm::vec4 s)
+glm::vec4 fieldsOver(const Scene& sc, glm::vec3 p, glm::vec3 dir, glm::vec4 s)
 {
   const Channel& field = sc.Channels[Scene::Field];
   float fieldValue;
   if (field.Present && sampleChannel(field, p, fieldValue))
   {
-    const glm::vec4 f = lookupTable(field.Table, field.TableRange, fieldValue);
+    glm::vec4 f = lookupTable(field.Table, field.TableRange, fieldValue);
+    if (field.GradientOpacity || field.Shade)
+    {
+      const glm::vec3 g = channelGradient(field, p);
+      if (field.GradientOpacity)
+      {
+        f.a *= lookupTable(field.GradientTable, field.GradientRange, glm::length(g)).a;
+      }
+      if (field.Shade)
+      {
+        f = glm::vec4(shade(glm::vec3(f), g, dir, field.Lighting), f.a);
+      }
+    }
     const float fa = correctOpacity(f.a, field.UnitDistance, sc.StepMM);
     s = glm::vec4(glm::vec3(f) * fa, fa) + (1.0f - fa) * s;
   }
@@ -332,7 +344,7 @@ glm::vec4 castRay(const Scene& s, glm::vec2 texCoord, float depth, Hit* hit = nu
         const float a = correctOpacity(c.a, s.Channels[channel - 1].UnitDistance, s.StepMM);
         sample = glm::vec4(glm::vec3(c) * a, a);
       }
-      sample = fieldsOver(s, p, sample);
+      sample = fieldsOver(s, p, dir, sample);
       colour += (1.0f - colour.a) * sample;
       if (colour.a >= 0.995f)
       {

@@ -111,6 +111,7 @@ uniform float blobUnitDistance;
     if (sampleChannel(fieldVolume, fieldWorldToIndex, fieldDims, p, fieldValue))
     {
       vec4 f = lookupTable(fieldTable, fieldTableRange, fieldValue);
+{{FIELDLIGHT}}
       float fa = correctOpacity(f.a, fieldUnitDistance);
       s = vec4(f.rgb * fa, fa) + (1.0 - fa) * s;
     }
@@ -217,6 +218,14 @@ vec3 shade(vec3 c, vec3 g, vec3 dir, vec4 lighting)
       {
         vec3 g = {{C}}Gradient(p);
 {{GO}}{{SHADE}}      }
+
+//@part FieldLighting
+      {
+        // Gradient opacity and shading of the field volume.
+        vec3 g = fieldGradient(p);
+        vec4 c = f;
+{{GO}}{{SHADE}}        f = c;
+      }
 
 //@part GradientOpacityStep
         // Gradient opacity: the property's function of |grad| (value/mm).

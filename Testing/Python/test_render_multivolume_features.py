@@ -466,3 +466,22 @@ def test_first_hit_on_a_cut_face_has_the_plane_normal():
     scene.mapper.SetBlendModeToFirstHitPoint()
     scene.gpu()
     assert "clipFaceNormal" not in scene.mapper.GetLastFragmentShaderSource()
+
+
+def test_field_volume_shading_and_gradient_opacity_match_reference():
+    # The field volume's own property: shading and gradient opacity, like the
+    # tissue's; the code is there only while the property asks for it.
+    scene = Scene(mri=image(mri_ball()))
+    x, y, z = grid(16)
+    scene.mapper.SetFieldInputData(image((np.exp(-(x * x + y * y + z * z) / 20.0)).astype(np.float32),
+                                         spacing=(1.2, 0.8, 1.0), origin=(8, 8, 8)))
+    prop = tissue_property(0.1, 1.0, (0.1, 0.3, 1.0), (0.2, 1.0, 0.3), 0.8)
+    scene.mapper.SetInputProperty(2, prop)
+    scene.place_camera()
+    plain = scene.gpu()
+    assert "fieldGradient" not in scene.mapper.GetLastFragmentShaderSource()
+    scene.mapper.SetInputProperty(2, gradient_opacity(shaded(prop), 0.0, 0.1))
+    compare(scene)
+    source = scene.mapper.GetLastFragmentShaderSource()
+    assert "fieldGradient(p)" in source and "fieldLighting" in source and "fieldGradientTable" in source
+    assert math.sqrt(float(((scene.gpu() - plain) ** 2).mean())) > 1.0
