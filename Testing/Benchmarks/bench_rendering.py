@@ -13,7 +13,9 @@ under Xvfb / Mesa llvmpipe.
      would take an hour on two cores).
 
 Frame times are medians of repeated renders, each after a 2-degree camera
-turn (so nothing is cached), after two warm-up frames. matplotlib comes from
+turn (so nothing is cached), after two warm-up frames; the two sides of each
+comparison render in turn (interleaved), so load from other processes on the
+shared machine hits both alike. matplotlib comes from
 a venv this script makes (build/bench-venv). Writes
 Documentation/Benchmarks/rendering.md and rendering.png and ends with the
 headline lines `bench rendering <metric> <value>`.
@@ -146,6 +148,23 @@ def frame_time(window, renderer):
     return statistics.median(times)
 
 
+def interleaved(windows, frames=2 * FRAMES - 1):
+    """Median frame time of each (window, renderer), their frames taken in
+    turn (a, b, a, b, ...) so a change of machine load hits all alike."""
+    for window, _ in windows:
+        window.Render()
+        window.Render()
+    times = [[] for _ in windows]
+    for _ in range(frames):
+        for i, (window, renderer) in enumerate(windows):
+            renderer.GetActiveCamera().Azimuth(2.0)
+            start = time.perf_counter()
+            window.Render()
+            window.WaitForCompletion()
+            times[i].append(time.perf_counter() - start)
+    return [statistics.median(t) for t in times]
+
+
 def ours(mri, ct, step, size=SIZE, skipping=None):
     mapper = vtkDBSMultiVolumeMapper()
     if skipping is not None:
@@ -209,18 +228,15 @@ def main():
     mri, ct = image(mri_np, 1.0), image(ct_np, 1.0)
     step = 1.0
     rows = []
-    w, r, *_ = ours(mri, ct, step)
-    fused_ours = frame_time(w, r)
-    w.Finalize()
-    w, r = vtk_multi(mri, ct, step)
-    fused_vtk = frame_time(w, r)
-    w.Finalize()
-    w, r, *_ = ours(mri, None, step)
-    single_ours = frame_time(w, r)
-    w.Finalize()
-    w, r = vtk_single(mri, step)
-    single_vtk = frame_time(w, r)
-    w.Finalize()
+    # Ours and VTK's frames interleaved (see interleaved()).
+    pair = [ours(mri, ct, step)[:2], vtk_multi(mri, ct, step)]
+    fused_ours, fused_vtk = interleaved(pair)
+    for w, _ in pair:
+        w.Finalize()
+    pair = [ours(mri, None, step)[:2], vtk_single(mri, step)]
+    single_ours, single_vtk = interleaved(pair)
+    for w, _ in pair:
+        w.Finalize()
     rows.append(("fused MRI + CT", fused_ours, fused_vtk))
     rows.append(("MRI only", single_ours, single_vtk))
 
@@ -229,23 +245,12 @@ def main():
     # compared.
     skip_rows = []
     for name, ct_input in (("fused MRI + CT", ct), ("MRI only", None)):
-        pairs = [ours(mri, ct_input, step, skipping=skipping) for skipping in (False, True)]
-        for w, r, *_ in pairs:
-            w.Render()
-            w.Render()
-        times = [[], []]
-        for _ in range(2 * FRAMES - 1):
-            for i, (w, r, *_) in enumerate(pairs):
-                r.GetActiveCamera().Azimuth(2.0)
-                start = time.perf_counter()
-                w.Render()
-                w.WaitForCompletion()
-                times[i].append(time.perf_counter() - start)
-        images = [rgb(w, SIZE) for w, *_ in pairs]
-        for w, *_ in pairs:
+        pairs = [ours(mri, ct_input, step, skipping=skipping)[:2] for skipping in (False, True)]
+        without, with_skipping = interleaved(pairs)
+        images = [rgb(w, SIZE) for w, _ in pairs]
+        for w, _ in pairs:
             w.Finalize()
-        skip_rows.append((name, statistics.median(times[0]), statistics.median(times[1]),
-                          float(np.abs(images[0] - images[1]).max())))
+        skip_rows.append((name, without, with_skipping, float(np.abs(images[0] - images[1]).max())))
 
     # Error against frame time: 128^3 copy, 128 x 128 pixels, reference at 0.1 voxel.
     small_mri, small_ct = image(mri_np[::2, ::2, ::2].copy(), 2.0), image(ct_np[::2, ::2, ::2].copy(), 2.0)
@@ -273,7 +278,8 @@ def main():
              f"Two {N}^3 volumes (MRI uint8, CT int16 in HU), {SIZE} x {SIZE} pixels, the same "
              "transfer functions and sample distance (1 voxel) for both mappers, offscreen under "
              "Xvfb with Mesa llvmpipe on this machine (2 cores). Median of "
-             f"{FRAMES} frames, each after a 2-degree camera turn.", "",
+             f"{2 * FRAMES - 1} frames each, each after a 2-degree camera turn, ours and VTK's "
+             "frames interleaved so that load from other processes hits both alike.", "",
              "| scene | ours (s/frame) | VTK (s/frame) | ours / VTK |", "|---|---|---|---|"]
     for name, a, b in rows:
         lines.append(f"| {name} | {a:.3f} | {b:.3f} | {a / b:.2f} |")
