@@ -125,6 +125,16 @@ def test_clip_plane_widget_moves_the_fused_cut():
     view.Render()
     moved = scene_pixels(view)
     assert np.sqrt(((moved - fixed) ** 2).mean()) > 2.0, "moving the plane changes the fused picture"
+    # A pick in the 3D scene viewport (lower right, its pixels offset in the
+    # window) lands on the cut face, which now lies on the moved plane.
+    point, normal = [0.0] * 3, [0.0] * 3
+    x, y = 300, 100
+    assert mapper.PickFirstHit(renderer, volume, x, y, point, normal)
+    renderer.SetWorldPoint(*point, 1.0)
+    renderer.WorldToDisplay()
+    assert renderer.GetDisplayPoint()[:2] == pytest.approx((x + 0.5, y + 0.5), abs=0.05)
+    assert plane.EvaluateFunction(point) == pytest.approx(0.0, abs=1e-2), "on the cut face"
+    assert normal == pytest.approx((0.0, 1.0, 0.0), abs=1e-6)
     view.ClipPlaneWidgetOff()
     assert planes.IsItemPresent(plane) == 0 and planes.GetNumberOfItems() == 1
     view.Render()
