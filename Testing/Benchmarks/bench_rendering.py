@@ -5,13 +5,17 @@ under Xvfb / Mesa llvmpipe.
   1. Fused: ours with MRI (uint8) + CT (int16), 256^3 each, vs VTK's
      vtkGPUVolumeRayCastMapper with vtkMultiVolume (2 inputs), 512 x 512.
   2. Single: ours with the MRI only vs vtkGPUVolumeRayCastMapper, 512 x 512.
-  3. Image error against frame time for several sample distances: ours
+  3. Empty-space skipping: ours fused and MRI-only with and without it (the
+     images must be identical; the largest difference is reported).
+  4. Image error against frame time for several sample distances: ours
      (GPU) against the CPU reference at step 0.1 voxel, 128 x 128 pixels on
      a 128^3 copy of the data (the reference at 0.1 voxel on 256^3 at 512^2
      would take an hour on two cores).
 
 Frame times are medians of repeated renders, each after a 2-degree camera
-turn (so nothing is cached), after two warm-up frames. matplotlib comes from
+turn (so nothing is cached), after two warm-up frames; the two sides of each
+comparison render in turn (interleaved), so load from other processes on the
+shared machine hits both alike. matplotlib comes from
 a venv this script makes (build/bench-venv). Writes
 Documentation/Benchmarks/rendering.md and rendering.png and ends with the
 headline lines `bench rendering <metric> <value>`.
@@ -144,8 +148,27 @@ def frame_time(window, renderer):
     return statistics.median(times)
 
 
-def ours(mri, ct, step, size=SIZE):
+def interleaved(windows, frames=2 * FRAMES - 1):
+    """Median frame time of each (window, renderer), their frames taken in
+    turn (a, b, a, b, ...) so a change of machine load hits all alike."""
+    for window, _ in windows:
+        window.Render()
+        window.Render()
+    times = [[] for _ in windows]
+    for _ in range(frames):
+        for i, (window, renderer) in enumerate(windows):
+            renderer.GetActiveCamera().Azimuth(2.0)
+            start = time.perf_counter()
+            window.Render()
+            window.WaitForCompletion()
+            times[i].append(time.perf_counter() - start)
+    return [statistics.median(t) for t in times]
+
+
+def ours(mri, ct, step, size=SIZE, skipping=None):
     mapper = vtkDBSMultiVolumeMapper()
+    if skipping is not None:
+        mapper.SetEmptySpaceSkipping(skipping)
     mapper.SetMRIInputData(mri)
     mapper.SetInputProperty(0, mri_prop())
     if ct is not None:
@@ -205,20 +228,29 @@ def main():
     mri, ct = image(mri_np, 1.0), image(ct_np, 1.0)
     step = 1.0
     rows = []
-    w, r, *_ = ours(mri, ct, step)
-    fused_ours = frame_time(w, r)
-    w.Finalize()
-    w, r = vtk_multi(mri, ct, step)
-    fused_vtk = frame_time(w, r)
-    w.Finalize()
-    w, r, *_ = ours(mri, None, step)
-    single_ours = frame_time(w, r)
-    w.Finalize()
-    w, r = vtk_single(mri, step)
-    single_vtk = frame_time(w, r)
-    w.Finalize()
+    # Ours and VTK's frames interleaved (see interleaved()).
+    pair = [ours(mri, ct, step)[:2], vtk_multi(mri, ct, step)]
+    fused_ours, fused_vtk = interleaved(pair)
+    for w, _ in pair:
+        w.Finalize()
+    pair = [ours(mri, None, step)[:2], vtk_single(mri, step)]
+    single_ours, single_vtk = interleaved(pair)
+    for w, _ in pair:
+        w.Finalize()
     rows.append(("fused MRI + CT", fused_ours, fused_vtk))
     rows.append(("MRI only", single_ours, single_vtk))
+
+    # Empty-space skipping off and on, same run, frames interleaved (off, on,
+    # off, on, ...) so a change of machine load hits both alike; the images
+    # compared.
+    skip_rows = []
+    for name, ct_input in (("fused MRI + CT", ct), ("MRI only", None)):
+        pairs = [ours(mri, ct_input, step, skipping=skipping)[:2] for skipping in (False, True)]
+        without, with_skipping = interleaved(pairs)
+        images = [rgb(w, SIZE) for w, _ in pairs]
+        for w, _ in pairs:
+            w.Finalize()
+        skip_rows.append((name, without, with_skipping, float(np.abs(images[0] - images[1]).max())))
 
     # Error against frame time: 128^3 copy, 128 x 128 pixels, reference at 0.1 voxel.
     small_mri, small_ct = image(mri_np[::2, ::2, ::2].copy(), 2.0), image(ct_np[::2, ::2, ::2].copy(), 2.0)
@@ -246,13 +278,25 @@ def main():
              f"Two {N}^3 volumes (MRI uint8, CT int16 in HU), {SIZE} x {SIZE} pixels, the same "
              "transfer functions and sample distance (1 voxel) for both mappers, offscreen under "
              "Xvfb with Mesa llvmpipe on this machine (2 cores). Median of "
-             f"{FRAMES} frames, each after a 2-degree camera turn.", "",
+             f"{2 * FRAMES - 1} frames each, each after a 2-degree camera turn, ours and VTK's "
+             "frames interleaved so that load from other processes hits both alike.", "",
              "| scene | ours (s/frame) | VTK (s/frame) | ours / VTK |", "|---|---|---|---|"]
     for name, a, b in rows:
         lines.append(f"| {name} | {a:.3f} | {b:.3f} | {a / b:.2f} |")
     lines += ["", "VTK: vtkGPUVolumeRayCastMapper with vtkMultiVolume (2 inputs) for the fused "
               "scene, the same mapper with one vtkVolume for the MRI only. Ours: "
               "vtkDBSMultiVolumeMapper (fused rule: MRI inside the brain, CT bone elsewhere).", "",
+              "## Empty-space skipping", "",
+              "Ours without and with empty-space skipping (`EmptySpaceSkipping`, on by default "
+              "and so in the table above; occupancy grid of 8-voxel blocks, rebuilt on the CPU "
+              "only when data, tables or geometry change), same data and camera path, "
+              f"frames of the two interleaved, median of {2 * FRAMES - 1} each; the largest "
+              "per-channel difference of the two final images in 8-bit levels.", "",
+              "| scene | without (s/frame) | with (s/frame) | speed-up | image difference (levels) |",
+              "|---|---|---|---|---|"]
+    for name, a, b, d in skip_rows:
+        lines.append(f"| {name} | {a:.3f} | {b:.3f} | {a / b:.2f} | {d:.0f} |")
+    lines += ["",
               "## Image error against frame time", "",
               "RMSE (8-bit levels) of our GPU image against the CPU reference "
               "(vtkDBSMultiVolumeReferenceRenderer) at step 0.1 voxel, on a 128^3 copy at "
@@ -273,6 +317,8 @@ def main():
     fig.tight_layout()
     fig.savefig(OUT / "rendering.png", dpi=110)
     print("\n".join(lines))
+    print(f"bench rendering fused_skipping_speedup {skip_rows[0][1] / skip_rows[0][2]:.3f}")
+    print(f"bench rendering single_skipping_speedup {skip_rows[1][1] / skip_rows[1][2]:.3f}")
     print(f"bench rendering fused_time_ratio_vs_vtk_multivolume {fused_ours / fused_vtk:.3f}")
     print(f"bench rendering single_time_ratio_vs_vtk {single_ours / single_vtk:.3f}")
 
