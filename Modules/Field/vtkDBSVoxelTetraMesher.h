@@ -14,10 +14,12 @@
  * convention for vtkDBSFieldSolver); the input's field data (e.g. the lead
  * voxelizer's "LabelNames") is passed on. Nodes not used are dropped.
  *
- * This is the structured mesher of the field solver's tests, benchmark and
- * of the pipeline until the CGAL mesher (vtkDBSTetraMesher) is available;
- * points may be moved afterwards (e.g. mapped radially onto a spherical
- * shell) as long as no tetrahedron inverts.
+ * This is the structured mesher of the field solver's analytic tests and
+ * benchmark: nested uniform refinement with a known h, which observed
+ * convergence orders need (a CGAL mesh is neither nested nor uniform). Leads
+ * in a case are meshed by vtkDBSTetraMesher (DBS::Meshing, exact lead
+ * geometry; dbsplan.field). Points may be moved afterwards (e.g. mapped
+ * radially onto a spherical shell) as long as no tetrahedron inverts.
  *
  * @warning Interfaces are staircases of voxel faces (first-order geometry):
  * a curved electrode is resolved only to the voxel size. Six tetrahedra per

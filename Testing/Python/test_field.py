@@ -1,6 +1,8 @@
-"""The field from Python: conductivity table, a 3389 lead solved in its box
-(voltage- and current-controlled, floating and insulating neighbours),
+"""The field from Python: conductivity table, a 3389 lead meshed with its exact
+geometry (vtkDBSTetraMesher) and solved (voltage- and current-controlled,
+floating and insulating neighbours), the case's `field` options,
 `dbsplan solve` and the `field` case output, and their errors."""
+import json
 import subprocess
 import sys
 
@@ -11,7 +13,10 @@ from vtkmodules.util.numpy_support import vtk_to_numpy
 from conftest import write_case
 from dbsplan import field as fieldmodel
 from dbsplan import imageio, leads
-from dbsplan.case import Contact, Lead
+from dbsplan.case import CaseError, Contact, Lead, load_case
+
+#: Small and coarse, for speed: a 6 mm ground sphere, 2 mm tissue cells.
+SMALL = dict(ground_radius=6.0, brain_cell_size=2.0, lead_cell_size=0.3)
 
 
 def run_cli(*args):
@@ -25,6 +30,14 @@ def lead(state="cathode", amplitude=-1.0, unit="V", index=1):
                                contacts=[Contact(index, state, amplitude, unit)]))
 
 
+@pytest.fixture(scope="module")
+def mesh():
+    """The CGAL mesh of the test lead in its 6 mm sphere (shared: meshing is
+    the slow part, and the same lead geometry gives the same mesh)."""
+    grid, centre = fieldmodel.mesh_lead(lead(), fieldmodel.FieldOptions(**SMALL))
+    return grid
+
+
 def test_conductivity_table():
     table = fieldmodel.conductivities()
     assert table["brain"] == pytest.approx(0.2)
@@ -32,25 +45,82 @@ def test_conductivity_table():
     assert table["csf"] > table["grey_matter"] > table["white_matter"]
 
 
-def test_voltage_and_current_controlled_agree():
-    v = fieldmodel.solve_lead(lead(), half_size=4.0, spacing=0.25)
+def test_bad_conductivity_tables(tmp_path):
+    bad = tmp_path / "bad.json"
+    bad.write_text(json.dumps({"tissues": {"brain": -1, "insulation": 0}}))
+    with pytest.raises(fieldmodel.FieldError, match="'brain' is -1"):
+        fieldmodel.conductivities(bad)
+    bad.write_text(json.dumps({"tissues": {"brain": 0.2}}))
+    with pytest.raises(fieldmodel.FieldError, match="'insulation' is missing"):
+        fieldmodel.conductivities(bad)
+    bad.write_text("{")
+    with pytest.raises(fieldmodel.FieldError, match="bad.json"):
+        fieldmodel.conductivities(bad)
+
+
+def test_mesh_is_conforming(mesh):
+    """The contacts of the CGAL mesh carry their catalogue volume (the voxel
+    stand-in was off by the staircase): contact 1 is a 1.5 mm ring shell of
+    the 1.27 mm lead."""
+    from dbsplan.meshing import tetra_volumes
+    points = vtk_to_numpy(mesh.GetPoints().GetData()).astype(float)
+    tets = vtk_to_numpy(mesh.GetCells().GetConnectivityArray()).reshape(-1, 4)
+    labels = vtk_to_numpy(mesh.GetCellData().GetArray("label"))
+    volume = tetra_volumes(points, tets)
+    exact = np.pi * 0.635 ** 2 * 1.5
+    assert volume[labels == fieldmodel.INSULATION + 2].sum() == pytest.approx(exact, rel=0.03)
+    # The sphere of tissue: 4/3 pi 6^3 less the lead inside it, its surface
+    # inscribed facets of up to brain_cell_size (2 mm): a few % less.
+    sphere = 4 / 3 * np.pi * 6.0 ** 3
+    assert 0.9 * sphere < volume[labels == fieldmodel.BRAIN].sum() < sphere
+
+
+def test_voltage_and_current_controlled_agree(mesh):
+    v = fieldmodel.solve_lead(lead(), fieldmodel.FieldOptions(**SMALL), mesh=mesh)
     (c,) = v.contacts
-    # A cathode at -1 V drives current from the grounded box into the contact.
-    assert c.current_a < 0 and 200 < c.impedance_ohm < 5000, c
+    # A cathode at -1 V drives current from the grounded sphere into the contact.
+    assert c.current_a < 0 and 300 < c.impedance_ohm < 1500, c
     assert v.vta_mm3 > 1.0 and v.residual < 1e-9
-    i = fieldmodel.solve_lead(lead(amplitude=1e3 * c.current_a, unit="mA"), half_size=4.0,
-                              spacing=0.25)
+    i = fieldmodel.solve_lead(lead(amplitude=1e3 * c.current_a, unit="mA"),
+                              fieldmodel.FieldOptions(**SMALL), mesh=mesh)
     (ci,) = i.contacts
     assert ci.potential_v == pytest.approx(-1.0, rel=1e-6)
     assert ci.impedance_ohm == pytest.approx(c.impedance_ohm, rel=1e-6)
     assert i.vta_mm3 == pytest.approx(v.vta_mm3, rel=1e-6)
 
 
-def test_floating_neighbours_lower_the_impedance():
-    floating = fieldmodel.solve_lead(lead(), half_size=4.0, spacing=0.25, inactive="floating")
-    insulating = fieldmodel.solve_lead(lead(), half_size=4.0, spacing=0.25, inactive="insulating")
+def test_impedance_against_the_benchmark_and_a_far_ground(mesh):
+    """P2 on the 6 mm sphere against the benchmark's mesh-converged value on
+    the 20 mm sphere (540 ohm, Documentation/Benchmarks/field.md, insulating
+    neighbours) less the resistance of the shell between 6 and 20 mm,
+    (1/6 - 1/20) / (4 pi sigma): far from a small contact its field is a
+    point source's. The coarse mesh here is about 2 % low (the benchmark)."""
+    p2 = fieldmodel.solve_lead(lead(), fieldmodel.FieldOptions(**SMALL, order=2,
+                                                               inactive="insulating"), mesh=mesh)
+    shell = (1 / 6.0 - 1 / 20.0) / (4 * np.pi * 0.2e-3)
+    assert p2.contacts[0].impedance_ohm == pytest.approx(540.0 - shell, rel=0.05)
+
+
+def test_floating_neighbours_lower_the_impedance(mesh):
+    floating = fieldmodel.solve_lead(lead(), fieldmodel.FieldOptions(**SMALL), mesh=mesh)
+    insulating = fieldmodel.solve_lead(lead(), fieldmodel.FieldOptions(**SMALL,
+                                                                       inactive="insulating"),
+                                       mesh=mesh)
     # Floating metal shortcuts part of the tissue: more current, lower impedance.
     assert floating.contacts[0].impedance_ohm < insulating.contacts[0].impedance_ohm
+
+
+def test_vta_threshold_and_tissue(mesh):
+    low = fieldmodel.solve_lead(lead(), fieldmodel.FieldOptions(**SMALL, vta_threshold=0.1),
+                                mesh=mesh)
+    high = fieldmodel.solve_lead(lead(), fieldmodel.FieldOptions(**SMALL, vta_threshold=0.4),
+                                 mesh=mesh)
+    assert low.vta_mm3 > 2 * high.vta_mm3
+    # Voltage-controlled: the impedance scales as 1 / sigma.
+    grey = fieldmodel.solve_lead(lead(), fieldmodel.FieldOptions(**SMALL, tissue="grey_matter"),
+                                 mesh=mesh)
+    assert grey.contacts[0].impedance_ohm == pytest.approx(
+        low.contacts[0].impedance_ohm * 0.2 / 0.23, rel=1e-6)
 
 
 def test_all_contacts_off_is_an_error():
@@ -58,15 +128,53 @@ def test_all_contacts_off_is_an_error():
         fieldmodel.solve_lead(lead(state="off", amplitude=0.0))
 
 
+def test_case_field_options(tmp_path, small_case):
+    small_case["outputs"] = ["field"]
+    small_case["field"] = {"order": 2, "vta_threshold": 0.3, "lead_cell_size": 0.25,
+                           "brain_cell_size": 1.0, "ground_radius": 8.0,
+                           "inactive_contacts": "insulating", "tissue": "grey_matter"}
+    case = load_case(write_case(tmp_path, small_case))
+    options = fieldmodel.FieldOptions(**case.field_options)
+    assert (options.order, options.vta_threshold, options.lead_cell_size, options.brain_cell_size,
+            options.ground_radius, options.inactive, options.tissue) == \
+        (2, 0.3, 0.25, 1.0, 8.0, "insulating", "grey_matter")
+    table = tmp_path / "sigma.json"
+    table.write_text(json.dumps({"tissues": {"brain": 0.3, "insulation": 0.0}}))
+    small_case["field"] = {"conductivity": "sigma.json"}
+    assert load_case(write_case(tmp_path, small_case)).field_options["conductivity"] == table
+
+
+@pytest.mark.parametrize("field, key, message", [
+    ({"order": 3}, "field.order", "out of range"),
+    ({"order": 1.5}, "field.order", "integer"),
+    ({"vta_threshold": 0}, "field.vta_threshold", "out of range"),
+    ({"lead_cell_size": 0.01}, "field.lead_cell_size", "out of range"),
+    ({"ground_radius": "far"}, "field.ground_radius", "expected a number"),
+    ({"inactive_contacts": "open"}, "field.inactive_contacts", "not one of"),
+    ({"tissue": "bone"}, "field.tissue", "not a conducting tissue"),
+    ({"tissue": "insulation"}, "field.tissue", "not a conducting tissue"),
+    ({"conductivity": "missing.json"}, "field.conductivity", "does not exist"),
+    ({"lead_cell_size": 1.0, "brain_cell_size": 0.5}, "field.lead_cell_size", "must not exceed"),
+    ({"spacing": 0.25}, "field.spacing", "unknown key"),
+])
+def test_case_field_errors(tmp_path, small_case, field, key, message):
+    small_case["field"] = field
+    with pytest.raises(CaseError, match=message) as error:
+        load_case(write_case(tmp_path, small_case))
+    assert error.value.key == key
+
+
 def test_solve_cli_writes_volumes_and_report(tmp_path, small_case):
     out = tmp_path / "out"
+    small_case["field"] = {"ground_radius": 8.0, "brain_cell_size": 2.0}
     result = run_cli("solve", write_case(tmp_path, small_case), "-o", out)
     assert result.returncode == 0, result.stderr
     names = sorted(p.name for p in out.iterdir())
     assert names == ["field_magnitude.nii.gz", "field_potential.nii.gz", "report.md",
                      "vta.nii.gz"], names
     report = (out / "report.md").read_text()
-    assert "## Field" in report and "impedance (Ω)" in report and "VTA (mm³)" in report
+    assert "## Field" in report and "impedance (Ω)" in report and "VTA of the lead (mm³)" in report
+    assert "radius 8 mm" in report
     magnitude = imageio.read_image(out / "field_magnitude.nii.gz")
     potential = imageio.read_image(out / "field_potential.nii.gz")
     assert magnitude.GetDimensions() == (40, 40, 40)

@@ -50,6 +50,18 @@ MESHING_KEYS = {
     "exude": ("Exude", "boolean", None, None),
     "protect_lead_edges": ("ProtectLeadEdges", "boolean", None, None),
 }
+#: The optional "field" object: case key -> (dbsplan.field.FieldOptions attribute, low, high)
+#: for numbers (inclusive bounds), or the allowed strings.
+FIELD_NUMBERS = {
+    "order": ("order", 1, 2),
+    "vta_threshold": ("vta_threshold", 1e-6, 1e3),
+    "lead_cell_size": ("lead_cell_size", 0.05, 2.0),
+    "brain_cell_size": ("brain_cell_size", 0.1, 20.0),
+    "ground_radius": ("ground_radius", 3.0, 100.0),
+    "near_radius": ("near_radius", 0.0, 50.0),
+    "near_cell_size": ("near_cell_size", 0.05, 5.0),
+}
+FIELD_CHOICES = {"inactive_contacts": ("inactive", ("floating", "insulating"))}
 IMAGE_FORMATS = ("nii.gz", "nii", "vti")
 INPUT_SUFFIXES = (".nii", ".nii.gz", ".nrrd", ".nhdr", ".vti")
 CONTACT_STATES = ("off", "cathode", "anode")
@@ -126,6 +138,8 @@ class Case:
     preprocessing: Dict[str, List[PreprocessingStep]] = field(default_factory=dict)
     #: vtkDBSTetraMesher property name -> value, from the "meshing" object.
     meshing: Dict[str, Any] = field(default_factory=dict)
+    #: dbsplan.field.FieldOptions attribute -> value, from the "field" object.
+    field_options: Dict[str, Any] = field(default_factory=dict)
     raw: Dict[str, Any] = field(default_factory=dict)
 
     @property
@@ -405,6 +419,45 @@ def _meshing(value: Any, case: Case) -> None:
         case.meshing[prop] = number
 
 
+def _field(value: Any, case: Case, base: Path) -> None:
+    keys = list(FIELD_NUMBERS) + list(FIELD_CHOICES) + ["conductivity", "tissue"]
+    section = _object(value, "field", keys)
+    for key, item in section.items():
+        where = f"field.{key}"
+        if key in FIELD_NUMBERS:
+            attribute, low, high = FIELD_NUMBERS[key]
+            case.field_options[attribute] = _number(item, where, low, high,
+                                                    integer=(key == "order"))
+        elif key in FIELD_CHOICES:
+            attribute, choices = FIELD_CHOICES[key]
+            case.field_options[attribute] = _string(item, where, choices)
+    if "conductivity" in section:
+        text = _string(section["conductivity"], "field.conductivity")
+        table = Path(text) if Path(text).is_absolute() else base / text
+        if not text.lower().endswith(".json"):
+            raise CaseError("field.conductivity", f"{_show(text)} must be a .json table")
+        if not table.is_file():
+            raise CaseError("field.conductivity", f"file {_show(str(table))} does not exist")
+        case.field_options["conductivity"] = table
+    # The table is read now, so a bad table or tissue name fails before anything runs.
+    from .field import FieldError, conductivities
+    try:
+        table = conductivities(case.field_options.get("conductivity"))
+    except FieldError as error:
+        raise CaseError("field.conductivity", str(error)) from None
+    if "tissue" in section:
+        tissue = _string(section["tissue"], "field.tissue")
+        if tissue not in table or tissue == "insulation" or table[tissue] <= 0:
+            conducting = sorted(k for k, v in table.items() if v > 0)
+            raise CaseError("field.tissue", f"{_show(tissue)} is not a conducting tissue of "
+                            f"the table (one of {', '.join(conducting)})")
+        case.field_options["tissue"] = tissue
+    if case.field_options.get("lead_cell_size", 0.3) > case.field_options.get("brain_cell_size", 2.0):
+        raise CaseError("field.lead_cell_size", "must not exceed field.brain_cell_size")
+    if case.field_options.get("near_radius", 0.0) >= case.field_options.get("ground_radius", 20.0):
+        raise CaseError("field.near_radius", "must be smaller than field.ground_radius")
+
+
 def _outputs(value: Any, case: Case) -> None:
     if not isinstance(value, list) or not value:
         raise CaseError("outputs", f"expected a non-empty array of output names, got {_show(value)}")
@@ -424,7 +477,8 @@ def _outputs(value: Any, case: Case) -> None:
 def validate(data: Any, path: Path) -> Case:
     """Checks a parsed case document completely; returns the typed Case."""
     top = _object(data, "", ["version", "name", "description", "inputs", "preprocessing", "leads",
-                             "outputs", "output_format", "snapshot", "meshing"], ["inputs", "outputs"])
+                             "outputs", "output_format", "snapshot", "meshing", "field"],
+                  ["inputs", "outputs"])
     version = _number(top.get("version", SCHEMA_VERSION), "version", integer=True)
     if version != SCHEMA_VERSION:
         raise CaseError("version", f"schema version {version} is not supported (this is {SCHEMA_VERSION})")
@@ -451,6 +505,8 @@ def validate(data: Any, path: Path) -> Case:
             case.snapshot_size = _vector(snap["size"], "snapshot.size", 2, 64, 4096, integer=True)
     if "meshing" in top:
         _meshing(top["meshing"], case)
+    if "field" in top:
+        _field(top["field"], case, path.parent)
     _outputs(top["outputs"], case)
     return case
 

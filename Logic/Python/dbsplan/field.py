@@ -1,24 +1,40 @@
-"""The electric field of a case's leads: a box of tissue around each lead's
-active contacts, voxelized (vtkDBSLeadVoxelizer), meshed (vtkDBSVoxelTetraMesher,
-until the CGAL mesher exists), solved (vtkDBSFieldSolver) and resampled
-(vtkDBSFieldResampler) onto an output grid.
+"""The electric field of a case's leads: for each lead with an active contact,
+a sphere of tissue around its active contacts is meshed with the lead as exact
+geometry (vtkDBSTetraMesher, DBS::Meshing: CGAL Mesh_3, contact surfaces on
+the catalogue's boundaries), solved (vtkDBSFieldSolver) and resampled
+(vtkDBSFieldResampler) onto output grids.
 
-Conductivities come from ``Resources/Conductivity/default.json`` (S/m):
-homogeneous brain, non-conducting insulation. Active contacts are
-voltage-controlled (unit V) or current-controlled (unit mA); the other
-contacts float (or insulate, ``inactive="insulating"``); the box surface is
-ground (0 V). Each lead is solved in its own box; with several leads the
-potential volumes are added and |E| is the largest of the leads' values
-(leads far apart hardly interact).
+DBS::Field does not depend on DBS::Meshing: the solver takes any labelled
+tetrahedral mesh (the analytic tests use structured meshes), so this module
+chains the two layers.
+
+Conductivities come from a table in ``Resources/Conductivity/`` (S/m, tissue
+name -> value; ``default.json``): homogeneous brain, non-conducting
+insulation. Active contacts are voltage-controlled (unit V) or
+current-controlled (unit mA); the other contacts float (or insulate,
+``inactive="insulating"``); the sphere's surface is ground (0 V). Each lead is
+solved in its own sphere; with several leads the potential volumes are added
+and |E| is the largest of the leads' values (leads far apart hardly interact).
 """
-from dataclasses import dataclass, field
-from typing import Dict, List
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Dict, List, Optional
 
 import numpy as np
 from vtkmodules.vtkCommonDataModel import vtkImageData
 
 from . import imageio
 from .resources import load_json, resource
+
+#: Label of the tissue in the field domain (vtkDBSLeadVoxelizer's numbering:
+#: 0 outside, 1 brain, then the lead's insulation and contacts).
+BRAIN = 1
+INSULATION = 2
+#: The same tissue within FieldOptions.near_radius of the active contacts: its
+#: own label only so that the mesher can give it finer cells (where the VTA
+#: surface lies); it has the tissue's conductivity. Above every lead label.
+NEAR = 250
 
 
 class FieldError(RuntimeError):
@@ -27,12 +43,39 @@ class FieldError(RuntimeError):
 
 def conductivities(path=None) -> Dict[str, float]:
     """The conductivity table (tissue name -> S/m)."""
-    data = load_json(path or resource("Conductivity", "default.json"))
-    table = data["tissues"]
+    path = Path(path) if path else resource("Conductivity", "default.json")
+    try:
+        data = load_json(path)
+    except (OSError, ValueError) as error:
+        raise FieldError(f"conductivity table '{path}': {error}") from None
+    table = data.get("tissues") if isinstance(data, dict) else None
+    if not isinstance(table, dict) or not table:
+        raise FieldError(f"conductivity table '{path}': expected an object 'tissues' "
+                         "(tissue name -> S/m)")
     for name, value in table.items():
-        if not isinstance(value, (int, float)) or value < 0 or not np.isfinite(value):
-            raise FieldError(f"conductivity of '{name}' is {value!r}; expected a number >= 0 S/m")
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or value < 0 \
+                or not np.isfinite(value):
+            raise FieldError(f"conductivity table '{path}': '{name}' is {value!r}; "
+                             "expected a number >= 0 S/m")
+    if "insulation" not in table:
+        raise FieldError(f"conductivity table '{path}': tissue 'insulation' is missing")
     return {k: float(v) for k, v in table.items()}
+
+
+@dataclass
+class FieldOptions:
+    """What a case's `field` object sets (Documentation/CaseFile.md)."""
+    order: int = 2                 #: Lagrange order, 1 or 2
+    vta_threshold: float = 0.2     #: V/mm
+    lead_cell_size: float = 0.3    #: mm, cells of the lead and facets of the contacts
+    brain_cell_size: float = 2.0   #: mm, largest cells of the tissue
+    ground_radius: float = 20.0    #: mm, the grounded sphere around the active contacts
+    inactive: str = "floating"     #: the contacts that are off: "floating" or "insulating"
+    conductivity: Optional[Path] = None  #: the table (default Resources/Conductivity/default.json)
+    tissue: str = "brain"          #: the table's tissue that fills the sphere
+    near_radius: float = 0.0       #: mm, a finer zone around the active contacts (0: none)
+    near_cell_size: float = 0.5    #: mm, cells in that zone
+    render_spacing: float = 0.25   #: mm, grid of the field volume in the fused picture
 
 
 @dataclass
@@ -50,29 +93,19 @@ class LeadField:
     contacts: List[ContactResult]
     vta_mm3: float
     unknowns: int
+    cells: int
     iterations: int
     residual: float
+    mesh_seconds: float
     solve_seconds: float
+    centre: tuple = (0.0, 0.0, 0.0)
     mesh: object = None
     solver: object = None
 
 
-def _error_catcher(obj):
-    from . import imageio
-    return imageio._ErrorCatcher(obj)
-
-
-def solve_lead(lead, sigma: float = None, half_size: float = 6.0, spacing: float = 0.25,
-               order: int = 1, inactive: str = "floating", threshold: float = 0.2) -> LeadField:
-    """Solves the field of one vtkDBSLead in a cube of half-size `half_size`
-    mm around its active contacts (voxel mesh of `spacing` mm). Voxels must be
-    smaller than the gap between contacts / sqrt(3) (0.29 mm for a 3389), else
-    neighbouring contacts share mesh nodes and the solver refuses them."""
-    from .vtkDBSFilters import vtkDBSLeadVoxelizer
-    from .vtkDBSField import vtkDBSFieldSolver, vtkDBSVoxelTetraMesher
+def active_centre(lead) -> np.ndarray:
+    """Mean of the active contacts' centres (on the axis, mid-interval)."""
     from .vtkDBSCore import vtkDBSLead
-    if sigma is None:
-        sigma = conductivities()["brain"]
     model = lead.GetModel()
     active = [k for k in range(lead.GetNumberOfContacts())
               if lead.GetContactState(k) != vtkDBSLead.Off]
@@ -84,31 +117,85 @@ def solve_lead(lead, sigma: float = None, half_size: float = 6.0, spacing: float
         p = [0.0, 0.0, 0.0]
         lead.LeadToWorld([s, 0.0, 0.0], p)
         centres.append(p)
-    centre = np.mean(centres, axis=0)
-    n = int(np.ceil(2 * half_size / spacing))
-    mask = vtkImageData()
-    mask.SetDimensions(n, n, n)
-    mask.SetSpacing(spacing, spacing, spacing)
-    mask.SetOrigin(*(centre - 0.5 * (n - 1) * spacing))
-    mask.AllocateScalars(3, 1)  # VTK_UNSIGNED_CHAR
-    mask.GetPointData().GetScalars().Fill(1)
-    voxelizer = vtkDBSLeadVoxelizer()
-    voxelizer.SetInputData(mask)
-    voxelizer.AddLead(lead)
-    mesher = vtkDBSVoxelTetraMesher()
-    mesher.SetInputConnection(voxelizer.GetOutputPort(0))
+    return np.mean(centres, axis=0)
+
+
+def domain_image(centre, radius: float, near_radius: float = 0.0) -> vtkImageData:
+    """Label image of the grounded tissue sphere: BRAIN inside, NEAR within
+    `near_radius` of the centre, 0 outside, on a grid of radius/16 (at most
+    1 mm, at most near_radius/4) voxels (the mesher interpolates the spheres
+    from it; the lead comes from its exact geometry, not from voxels)."""
+    from vtkmodules.util.numpy_support import numpy_to_vtk
+    spacing = min(1.0, radius / 16.0, near_radius / 4.0 if near_radius > 0 else 1.0)
+    n = int(np.ceil(2 * radius / spacing)) + 3
+    idx = (np.arange(n) - 0.5 * (n - 1)) * spacing
+    z, y, x = np.meshgrid(idx, idx, idx, indexing="ij")
+    r2 = x ** 2 + y ** 2 + z ** 2
+    inside = np.where(r2 <= radius ** 2, BRAIN, 0).astype(np.uint8)
+    if 0 < near_radius < radius:
+        inside[r2 <= near_radius ** 2] = NEAR
+    image = vtkImageData()
+    image.SetDimensions(n, n, n)
+    image.SetSpacing(spacing, spacing, spacing)
+    image.SetOrigin(*(np.asarray(centre, float) - 0.5 * (n - 1) * spacing))
+    image.GetPointData().SetScalars(numpy_to_vtk(inside.ravel(), deep=True))
+    return image
+
+
+def mesh_lead(lead, options: FieldOptions, progress=None):
+    """The conforming CGAL mesh of `lead` in its grounded sphere."""
+    from . import meshing
+    centre = active_centre(lead)
+    m = meshing.mesher(domain_image(centre, options.ground_radius, options.near_radius), [lead],
+                       {"LeadCellSize": options.lead_cell_size,
+                        "CellSize": options.brain_cell_size,
+                        # The grounded sphere's facets as coarse as its cells: a finer
+                        # sphere (facet distance 0.1 mm) cost 2.5x the mesh time for
+                        # ~0.1 % of the impedance (1 ohm per mm of radius at 20 mm).
+                        "FacetSize": options.brain_cell_size})
+    if 0 < options.near_radius < options.ground_radius:
+        m.SetLabelCellSize(NEAR, max(options.near_cell_size, options.lead_cell_size))
+    try:
+        grid, _ = meshing.run_mesher(m, progress)
+    except meshing.MeshingError as error:
+        raise FieldError(f"lead '{lead.GetName()}': meshing: {error}") from None
+    return grid, centre
+
+
+def solve_lead(lead, options: FieldOptions = None, progress=None, mesh=None) -> LeadField:
+    """Meshes (unless `mesh`, a vtkDBSTetraMesher output of this lead, is
+    given) and solves the field of one vtkDBSLead."""
+    from .vtkDBSCore import vtkDBSLead
+    from .vtkDBSField import vtkDBSFieldSolver
+    options = options or FieldOptions()
+    if options.inactive not in ("floating", "insulating"):
+        raise FieldError(f"inactive contacts must be 'floating' or 'insulating', not "
+                         f"{options.inactive!r}")
+    table = conductivities(options.conductivity)
+    if table.get(options.tissue, 0.0) <= 0.0:
+        raise FieldError(f"tissue '{options.tissue}' is not a conducting tissue of the "
+                         "conductivity table")
+    started = time.monotonic()
+    if mesh is None:
+        mesh, centre = mesh_lead(lead, options, progress)
+    else:
+        centre = active_centre(lead)
+    mesh_seconds = time.monotonic() - started
     solver = vtkDBSFieldSolver()
-    catcher = _error_catcher(solver)
-    solver.SetInputConnection(mesher.GetOutputPort())
-    solver.SetOrder(order)
-    solver.SetVTAThreshold(threshold)
-    solver.SetLabelConductivity(vtkDBSLeadVoxelizer.Brain, sigma)
-    solver.SetLabelConductivity(voxelizer.GetLabel(0, -1), 0.0)
+    catcher = imageio._ErrorCatcher(solver)
+    if progress:
+        progress.watch(solver)
+    solver.SetInputData(mesh)
+    solver.SetOrder(options.order)
+    solver.SetVTAThreshold(options.vta_threshold)
+    solver.SetLabelConductivity(BRAIN, table[options.tissue])
+    solver.SetLabelConductivity(NEAR, table[options.tissue])
+    solver.SetLabelConductivity(INSULATION, table["insulation"])
     for k in range(lead.GetNumberOfContacts()):
-        label = voxelizer.GetLabel(0, k)
+        label = INSULATION + 1 + k
         state = lead.GetContactState(k)
         if state == vtkDBSLead.Off:
-            if inactive == "floating":
+            if options.inactive == "floating":
                 solver.SetLabelFloating(label)
             else:
                 solver.SetLabelConductivity(label, 0.0)
@@ -121,16 +208,33 @@ def solve_lead(lead, sigma: float = None, half_size: float = 6.0, spacing: float
         raise FieldError(f"lead '{lead.GetName()}': {imageio._last_line(catcher.messages)}")
     names = {vtkDBSLead.Cathode: "cathode", vtkDBSLead.Anode: "anode"}
     contacts = []
-    for k in active:
-        label = voxelizer.GetLabel(0, k)
+    for k in range(lead.GetNumberOfContacts()):
+        if lead.GetContactState(k) == vtkDBSLead.Off:
+            continue
+        label = INSULATION + 1 + k
         contacts.append(ContactResult(k, names.get(lead.GetContactState(k), "on"),
                                       solver.GetContactPotential(label),
                                       solver.GetContactCurrent(label),
                                       solver.GetContactImpedance(label)))
-    mesh = solver.GetOutput()
     return LeadField(lead.GetName(), contacts, solver.GetActivatedVolume(),
-                     solver.GetNumberOfUnknowns(), solver.GetNumberOfIterations(),
-                     solver.GetResidual(), solver.GetSolveSeconds(), mesh, solver)
+                     solver.GetNumberOfUnknowns(), mesh.GetNumberOfCells(),
+                     solver.GetNumberOfIterations(), solver.GetResidual(), mesh_seconds,
+                     solver.GetAssemblySeconds() + solver.GetSolveSeconds(), tuple(centre),
+                     solver.GetOutput(), solver)
+
+
+def local_grid(fields: List[LeadField], spacing: float, half_size: float = 6.0) -> vtkImageData:
+    """An axis-aligned world grid of `spacing` mm over cubes of `half_size`
+    around the solved leads' active contacts (the field volume of the fused
+    picture: the MRI's voxels are too coarse for a VTA of a few mm^3)."""
+    lows = np.min([np.asarray(f.centre) - half_size for f in fields], axis=0)
+    highs = np.max([np.asarray(f.centre) + half_size for f in fields], axis=0)
+    dims = np.maximum(2, np.ceil((highs - lows) / spacing).astype(int) + 1)
+    grid = vtkImageData()
+    grid.SetDimensions(*map(int, dims))
+    grid.SetSpacing(spacing, spacing, spacing)
+    grid.SetOrigin(*lows)
+    return grid
 
 
 def resample(fields: List[LeadField], grid: vtkImageData, threshold: float = 0.2):

@@ -1,9 +1,11 @@
 """The fused 3D scene through DBS::Rendering's vtkDBSMultiVolumeMapper: the
 brain from the (brain-masked) MRI, the skull from the CT through its CT->MRI
-matrix, parametric fields around the active contacts, and the leads as
-opaque geometry that the rays stop at.
+matrix, the field around the active contacts (the solved |E| volume on the
+mapper's field port when there is one, else parametric ellipsoids), and the
+leads as opaque geometry that the rays stop at.
 
     volume = fusion.fused_volume(masked_mri, ct, ct_to_mri, leads)
+    volume = fusion.fused_volume(masked_mri, ct, ct_to_mri, leads, field_image=magnitude)
     window = fusion.fused_scene(masked_mri, ct, ct_to_mri, leads, focus, (512, 512))
 """
 from typing import Sequence
@@ -83,6 +85,31 @@ def field_property() -> vtkVolumeProperty:
     return prop
 
 
+def efield_property(threshold: float = 0.2) -> vtkVolumeProperty:
+    """The solved |E| (V/mm): transparent below half the VTA threshold, a
+    thin yellow shell at the threshold (the VTA surface), orange to red and
+    denser towards the contact (4 x the threshold and above)."""
+    colour = vtkColorTransferFunction()
+    colour.AddRGBPoint(0.5 * threshold, 1.0, 1.0, 0.3)
+    colour.AddRGBPoint(threshold, 1.0, 0.85, 0.1)
+    colour.AddRGBPoint(2.0 * threshold, 1.0, 0.45, 0.05)
+    colour.AddRGBPoint(4.0 * threshold, 0.9, 0.1, 0.05)
+    opacity = vtkPiecewiseFunction()
+    opacity.AddPoint(0.0, 0.0)
+    opacity.AddPoint(0.5 * threshold, 0.0)
+    opacity.AddPoint(threshold, 0.35)
+    opacity.AddPoint(2.0 * threshold, 0.6)
+    opacity.AddPoint(4.0 * threshold, 0.9)
+    prop = vtkVolumeProperty()
+    prop.SetColor(colour)
+    prop.SetScalarOpacity(opacity)
+    # The field volume is fine (a few tenths of a mm); one unit of opacity per
+    # 0.5 mm keeps the VTA a translucent shell, not an opaque blob.
+    prop.SetScalarOpacityUnitDistance(0.5)
+    prop.SetInterpolationTypeToLinear()
+    return prop
+
+
 def matrix4(values) -> vtkMatrix4x4:
     matrix = vtkMatrix4x4()
     values = np.asarray(values, dtype=float)
@@ -118,9 +145,13 @@ def contact_fields(lead, radius_mm: float = 2.5):
 def fused_volume(mri: vtkImageData, ct: vtkImageData = None, ct_to_mri=None, leads=(),
                  brain_mode: bool = True, corridor_mm: float = 4.0, fields: bool = True,
                  sample_distance: float = None, clipping_planes=(),
-                 bone_hu: float = BONE_HU) -> vtkVolume:
+                 bone_hu: float = BONE_HU, field_image: vtkImageData = None,
+                 field_threshold: float = 0.2) -> vtkVolume:
     """vtkVolume with a vtkDBSMultiVolumeMapper of the brain-masked `mri` and
-    (optionally) `ct` placed by the 4x4 `ct_to_mri` (CT frame -> MRI world)."""
+    (optionally) `ct` placed by the 4x4 `ct_to_mri` (CT frame -> MRI world).
+    With `field_image` (the solved |E| in V/mm, dbsplan.field.resample) the
+    field port shows it (efield_property) instead of the parametric
+    ellipsoids."""
     mapper = vtkDBSMultiVolumeMapper()
     mapper.SetMRIInputData(mri)
     mapper.SetInputProperty(vtkDBSMultiVolumeMapper.MRIPort, mri_property(mri))
@@ -137,12 +168,17 @@ def fused_volume(mri: vtkImageData, ct: vtkImageData = None, ct_to_mri=None, lea
     for lead in leads:
         mapper.AddLeadCorridor(list(map(float, lead.entry)), list(map(float, lead.target)),
                                corridor_mm)
-        if fields:
+        if fields and field_image is None:
             for centre, axis, along, across in contact_fields(lead):
                 mapper.AddFieldEllipsoid(list(centre), list(axis), along, across)
     mapper.SetBrainMode(bool(brain_mode and leads))
     if mapper.GetNumberOfFields():
         mapper.SetFieldProperty(field_property())
+    if field_image is not None and fields:
+        # The field grid is axis-aligned in world mm (its own geometry).
+        mapper.SetFieldInputData(field_image)
+        mapper.SetInputProperty(vtkDBSMultiVolumeMapper.FieldPort,
+                                efield_property(field_threshold))
     volume = vtkVolume()
     volume.SetMapper(mapper)
     volume.SetProperty(mapper.GetInputProperty(vtkDBSMultiVolumeMapper.MRIPort))

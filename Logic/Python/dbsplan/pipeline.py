@@ -136,7 +136,8 @@ class Plan:
             Stage("write_mri", "write MRI", [mri], lambda: self._write(mri, "mri")),
             Stage("snapshot", "render snapshot", [mri], self._snapshot),
             Stage("quadview", "render quad view",
-                  [mri] + ([ct] if c.has_ct else []) + (["labels"] if c.has_labels else []),
+                  [mri] + ([ct] if c.has_ct else []) + (["labels"] if c.has_labels else [])
+                  + (["solve_field"] if "field" in c.outputs else []),
                   self._quadview),
             # Skull stripping estimates its thresholds from the raw MRI's histogram.
             Stage("skull_strip", "skull-strip the MRI", ["mri"], self._skull_strip),
@@ -172,6 +173,9 @@ class Plan:
                       self._write_mesh),
             ]
         fused_needs = [mri] + ([ct] if c.has_ct else []) + (["labels"] if c.has_labels else [])
+        if "field" in c.outputs:
+            # The fused pictures show the solved field when the case asks for it.
+            fused_needs.append("solve_field")
         stages.append(Stage("fused", "render fused MRI + CT + fields + leads", fused_needs,
                             self._fused))
         return stages
@@ -354,7 +358,9 @@ class Plan:
             if all(c.state == "off" for c in lead.contacts):
                 continue
             try:
-                results.append(fieldmodel.solve_lead(leads.vtk_lead(lead)))
+                results.append(fieldmodel.solve_lead(
+                    leads.vtk_lead(lead), fieldmodel.FieldOptions(**self.case.field_options),
+                    self.progress))
             except (leads.LeadError, fieldmodel.FieldError) as error:
                 raise PipelineError(str(error)) from None
         if not results:
@@ -364,7 +370,8 @@ class Plan:
 
     def _write_field(self) -> List[Path]:
         from . import field as fieldmodel
-        images = fieldmodel.resample(self.values["solve_field"], self._image("mri"))
+        images = fieldmodel.resample(self.values["solve_field"], self._image("mri"),
+                                     self._field_options().vta_threshold)
         paths = []
         for image, name in zip(images, ("field_potential", "field_magnitude", "vta")):
             path = self.outdir / f"{name}.{self.case.output_format}"
@@ -372,6 +379,24 @@ class Plan:
             self.summary.outputs[name] = path
             paths.append(path)
         return paths
+
+    def _field_options(self):
+        from . import field as fieldmodel
+        return fieldmodel.FieldOptions(**self.case.field_options)
+
+    def _field_volume(self):
+        """|E| of the solved leads on a fine grid around their active contacts
+        (the fused pictures' field volume; the MRI's voxels are too coarse for
+        a VTA of a few mm^3), or None when the field was not solved."""
+        from . import field as fieldmodel
+        if "solve_field" not in self.values:
+            return None
+        if "field_volume" not in self.values:
+            options = self._field_options()
+            grid = fieldmodel.local_grid(self.values["solve_field"], options.render_spacing)
+            self.values["field_volume"] = fieldmodel.resample(
+                self.values["solve_field"], grid, options.vta_threshold)[1]
+        return self.values["field_volume"]
 
     def _mesh(self):
         """vtkDBSTetraMesher over the lead labels with the case's leads as
@@ -468,7 +493,9 @@ class Plan:
         brain = self._brain_mask()
         mri = self._image("mri")
         return fusion.fused_volume(fusion.brain_masked(mri, brain), self.values[ct_name],
-                                   self.summary.ct_to_mri, self.case.leads)
+                                   self.summary.ct_to_mri, self.case.leads,
+                                   field_image=self._field_volume(),
+                                   field_threshold=self._field_options().vta_threshold)
 
     def _fused(self) -> Path:
         from . import fusion, render
@@ -484,7 +511,9 @@ class Plan:
                                 f"({brain.size} voxels, the MRI {mri.GetNumberOfPoints()})")
         ct = self._image("ct") if self.case.has_ct else None
         window = fusion.fused_scene(fusion.brain_masked(mri, brain), ct, self.summary.ct_to_mri,
-                                    self.case.leads, self._focus(), self.case.snapshot_size)
+                                    self.case.leads, self._focus(), self.case.snapshot_size,
+                                    field_image=self._field_volume(),
+                                    field_threshold=self._field_options().vta_threshold)
         image = render.capture(window)
         mapper = window.GetRenderers().GetFirstRenderer().GetVolumes().GetLastProp().GetMapper()
         if not mapper.GetLastRenderSucceeded():

@@ -77,20 +77,28 @@ def render_report(summary: RunSummary) -> str:
         out += ["No leads in this case.", ""]
 
     if summary.fields:
+        from .field import FieldOptions, conductivities
+        o = FieldOptions(**summary.case.field_options)
+        sigma = conductivities(o.conductivity)[o.tissue]
         out += ["## Field", "",
-                "Finite-element solution of div(σ∇V) = 0 (vtkDBSFieldSolver, P1, homogeneous "
-                "brain, insulation non-conducting, inactive contacts floating, box surface 0 V); "
-                "VTA: |E| ≥ 0.2 V/mm.", ""]
+                f"Finite-element solution of div(σ∇V) = 0 (vtkDBSFieldSolver, P{o.order}) on a "
+                "conforming CGAL mesh of each lead in a sphere of tissue (vtkDBSTetraMesher: lead "
+                f"cells {o.lead_cell_size:g} mm, tissue cells up to {o.brain_cell_size:g} mm): "
+                f"{o.tissue} {sigma:g} S/m, insulation non-conducting, inactive contacts "
+                f"{o.inactive}, the sphere of radius {o.ground_radius:g} mm around the active "
+                f"contacts at 0 V. VTA: |E| ≥ {o.vta_threshold:g} V/mm (one volume per lead: the "
+                "field of all its active contacts together).", ""]
         rows = []
         for f in summary.fields:
             for c in f.contacts:
                 rows.append([f.lead, str(c.index), c.state, f"{c.potential_v:.3f}",
                              f"{1e3 * c.current_a:.4f}", f"{c.impedance_ohm:.0f}",
-                             f"{f.vta_mm3:.1f}", str(f.unknowns), str(f.iterations),
-                             f"{f.residual:.1e}"])
+                             f"{f.vta_mm3:.1f}", str(f.cells), str(f.unknowns),
+                             str(f.iterations), f"{f.residual:.1e}",
+                             f"{f.mesh_seconds:.1f} + {f.solve_seconds:.1f}"])
         out += [_table(["lead", "contact", "state", "potential (V)", "current (mA)",
-                        "impedance (Ω)", "VTA (mm³)", "unknowns", "CG iterations", "residual"],
-                       rows), ""]
+                        "impedance (Ω)", "VTA of the lead (mm³)", "tetrahedra", "unknowns",
+                        "CG iterations", "residual", "mesh + solve (s)"], rows), ""]
 
     out += ["## Stages", "", "Only the stages that the requested outputs need were run.", ""]
     out += [_table(["stage", "seconds"], [[s.title, f"{s.seconds:.2f}"] for s in summary.stages]), ""]
