@@ -3,12 +3,31 @@ set(classes
   vtkDBSMeditWriter
   vtkDBSTetraMesher)
 
-# CGAL is header-only and slow to compile: all of it lives in one translation
-# unit (dbsMesh3.cxx) behind a plain C++ interface, so that editing the VTK
-# classes never recompiles CGAL.
+# CGAL is header-only and slow to compile: all of it lives behind a plain C++
+# interface (dbsMesh3.h), so that editing the VTK classes never recompiles
+# CGAL. The sequential instantiation is dbsMesh3.cxx; with TBB (Debian's
+# libtbb-dev) the parallel one is a second translation unit,
+# dbsMesh3Parallel.cxx, so that neither compilation holds two copies of
+# Mesh_3 in memory.
+find_package(TBB QUIET)
+set(sources dbsMesh3.cxx)
+if(TBB_FOUND)
+  include("${CGAL_DIR}/CGAL_TBB_support.cmake")
+  list(APPEND sources dbsMesh3Parallel.cxx)
+  message(STATUS "DBS::Meshing: parallel meshing with TBB ${TBB_VERSION}")
+else()
+  message(STATUS "DBS::Meshing: TBB not found, sequential meshing only")
+endif()
+
 vtk_module_add_module(DBS::Meshing
   CLASSES ${classes}
-  SOURCES dbsMesh3.cxx
-  PRIVATE_HEADERS dbsMesh3.h)
+  SOURCES ${sources}
+  PRIVATE_HEADERS dbsMesh3.h dbsMesh3Generate.h)
 
 vtk_module_link(DBS::Meshing PRIVATE CGAL::CGAL glm::glm)
+if(TBB_FOUND)
+  # CGAL_LINKED_WITH_TBB for both translation units, so that CGAL's classes
+  # have one definition in the library.
+  vtk_module_link(DBS::Meshing PRIVATE CGAL::TBB_support)
+  vtk_module_definitions(DBS::Meshing PRIVATE DBS_MESH3_PARALLEL)
+endif()

@@ -6,6 +6,7 @@
 #define dbsMesh3_h
 
 #include <array>
+#include <cstddef>
 #include <cstdint>
 #include <functional>
 #include <string>
@@ -15,6 +16,15 @@ namespace dbs
 {
 namespace mesh3
 {
+
+/// A segment (local frame) from a point inside a part of the domain to a
+/// point beyond it; where the labelling changes along it (the first change
+/// from Inside, found by CGAL's bisection) becomes an initial surface vertex.
+struct SeedSegment
+{
+  std::array<double, 3> Inside{};
+  std::array<double, 3> Outside{};
+};
 
 /// Everything the mesher needs, in the image's local frame: a point's local
 /// coordinates are Spacing * (i, j, k) (the extent's indices, no origin, no
@@ -37,6 +47,13 @@ struct Input
   std::vector<std::vector<std::array<double, 3>>> Features;
   double EdgeSize = 0.0; // protection ball spacing along the features
 
+  /// Initial surface points on every part CGAL's random initial points may
+  /// miss (every lead piece, every connected component of the image); a
+  /// crossing closer than SeedSpacing (mm) to one already inserted, or in a
+  /// protecting ball, is skipped.
+  std::vector<SeedSegment> SeedSegments;
+  double SeedSpacing = 0.05;
+
   /// Criteria (mm, degrees), as CGAL's Mesh_criteria_3 names them.
   double FacetAngle = 30.0;
   double FacetSize = 3.0;
@@ -55,6 +72,8 @@ struct Input
   /// Seconds per optimiser; 0 = no limit (deterministic).
   double OptimiserTimeLimit = 0.0;
   unsigned int Seed = 0;
+  /// CGAL::Parallel_tag (TBB threads): faster, not reproducible.
+  bool Parallel = false;
 
   /// Called between the stages with a fraction in [0, 1] and the stage name.
   std::function<void(double, const char*)> Progress;
@@ -70,6 +89,7 @@ struct Output
   std::string Error;
   double RefinementSeconds = 0.0;
   double OptimisationSeconds = 0.0;
+  std::size_t SeedPoints = 0; // initial points inserted from the seed segments
 };
 
 /// Runs CGAL make_mesh_3 (then the optimisers asked for) on a
@@ -77,6 +97,14 @@ struct Output
 /// interpolation, as create_labeled_image_mesh_domain builds it) with the
 /// override on top. False (and Output::Error) on failure.
 bool Generate(const Input& input, Output& output);
+
+/// True when the module was built with TBB (Input::Parallel works).
+bool ParallelAvailable();
+
+#ifdef DBS_MESH3_PARALLEL
+/// The CGAL::Parallel_tag instantiation (dbsMesh3Parallel.cxx).
+bool GenerateParallel(const Input& input, Output& output);
+#endif
 
 }
 }

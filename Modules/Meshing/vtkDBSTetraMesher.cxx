@@ -29,9 +29,12 @@
 
 #include <glm/glm.hpp>
 
+#include <algorithm>
 #include <array>
 #include <atomic>
 #include <cmath>
+#include <cstdint>
+#include <deque>
 #include <sstream>
 #include <vector>
 
@@ -45,8 +48,10 @@ struct LeadSolid
   glm::dvec3 Target, Axis, E1, E2, P1;
   double Radius = 0.0;
   double ShaftLength = 0.0;
+  double Length = 0.0; // tip (s = 0) to the shaft's end
   const vtkDBSElectrodeModel* Model = nullptr;
   int Base = 0;
+  std::string Name;
 
   bool Inside(const glm::dvec3& p) const
   {
@@ -63,15 +68,143 @@ struct LeadSolid
     return contact < 0 ? this->Base : this->Base + 1 + contact;
   }
 
-  /// World point at axial position s and angle (degrees) on the surface.
-  glm::dvec3 Surface(double s, double angle) const
+  /// The solid's radius at axial position s (the tip hemisphere below r).
+  double RadiusAt(double s) const
   {
     const double r = this->Radius;
-    const double rho = s >= r ? r : std::sqrt(std::max(0.0, r * r - (r - s) * (r - s)));
+    return s >= r ? r : std::sqrt(std::max(0.0, r * r - (r - s) * (r - s)));
+  }
+
+  /// World point at axial position s, distance rho from the axis and angle
+  /// (degrees) in the vtkDBSLead frame.
+  glm::dvec3 At(double s, double rho, double angle) const
+  {
     const double a = glm::radians(angle);
     return this->Target + s * this->Axis + rho * (std::cos(a) * this->E1 + std::sin(a) * this->E2);
   }
+
+  /// World point at axial position s and angle (degrees) on the surface.
+  glm::dvec3 Surface(double s, double angle) const
+  {
+    return this->At(s, this->RadiusAt(s), angle);
+  }
+
+  /// Axial position and angle (degrees, [0, 360)) of a world point.
+  void Coordinates(const glm::dvec3& p, double& s, double& angle) const
+  {
+    const glm::dvec3 d = p - this->Target;
+    s = glm::dot(d, this->Axis);
+    angle = glm::degrees(std::atan2(glm::dot(d, this->E2), glm::dot(d, this->E1)));
+    angle = angle < 0.0 ? angle + 360.0 : angle;
+  }
 };
+
+/// A connected part of a lead's solid with one label: an axial interval
+/// between contact boundaries (tip to the first contact, a contact, a gap,
+/// the shaft above the last contact) and, where a ring is segmented, one
+/// angular piece of it (a segment or the insulation between two).
+struct LeadPiece
+{
+  double S0 = 0.0, S1 = 0.0; // axial interval (mm from the tip)
+  double A0 = 0.0, A1 = 360.0; // angles (degrees), A0 < A1 <= A0 + 360
+  int Label = 0;
+
+  double MidS() const { return 0.5 * (this->S0 + this->S1); }
+  double MidAngle() const { return 0.5 * (this->A0 + this->A1); }
+  bool Contains(double s, double angle) const
+  {
+    if (s < this->S0 || s > this->S1)
+    {
+      return false;
+    }
+    double a = angle;
+    while (a < this->A0)
+    {
+      a += 360.0;
+    }
+    return a <= this->A1;
+  }
+};
+
+/// The pieces of a lead, from its catalogue model.
+std::vector<LeadPiece> LeadPieces(const LeadSolid& solid)
+{
+  vtkDBSElectrodeModel* model = const_cast<vtkDBSElectrodeModel*>(solid.Model);
+  std::vector<double> cuts = { 0.0, solid.Length };
+  for (int k = 0; k < model->GetNumberOfContacts(); ++k)
+  {
+    cuts.push_back(model->GetContactStart(k));
+    cuts.push_back(model->GetContactEnd(k));
+  }
+  std::sort(cuts.begin(), cuts.end());
+  cuts.erase(std::unique(cuts.begin(), cuts.end(),
+               [](double a, double b) { return std::abs(a - b) < 1e-9; }),
+    cuts.end());
+  std::vector<LeadPiece> pieces;
+  for (std::size_t i = 0; i + 1 < cuts.size(); ++i)
+  {
+    const double s0 = cuts[i], s1 = std::min(cuts[i + 1], solid.Length);
+    if (s1 - s0 < 1e-9)
+    {
+      continue;
+    }
+    const double mid = 0.5 * (s0 + s1);
+    std::vector<double> bounds;
+    for (int k = 0; k < model->GetNumberOfContacts(); ++k)
+    {
+      if (model->IsContactSegment(k) && model->GetContactStart(k) < mid &&
+        model->GetContactEnd(k) > mid)
+      {
+        for (double a : { model->GetContactAngleStart(k),
+               model->GetContactAngleStart(k) + model->GetContactAngleExtent(k) })
+        {
+          bounds.push_back(std::fmod(std::fmod(a, 360.0) + 360.0, 360.0));
+        }
+      }
+    }
+    std::sort(bounds.begin(), bounds.end());
+    bounds.erase(std::unique(bounds.begin(), bounds.end(),
+                   [](double a, double b) { return std::abs(a - b) < 1e-9; }),
+      bounds.end());
+    if (bounds.empty())
+    {
+      bounds.push_back(0.0);
+    }
+    for (std::size_t j = 0; j < bounds.size(); ++j)
+    {
+      LeadPiece piece;
+      piece.S0 = s0;
+      piece.S1 = s1;
+      piece.A0 = bounds[j];
+      piece.A1 = j + 1 < bounds.size() ? bounds[j + 1] : bounds[0] + 360.0;
+      const double rho = 0.5 * solid.RadiusAt(mid);
+      piece.Label = solid.LabelAt(solid.At(mid, rho, piece.MidAngle()));
+      pieces.push_back(piece);
+    }
+  }
+  return pieces;
+}
+
+/// Human-readable name of a piece ("left/insulation s 0-1.5 mm").
+std::string PieceName(const LeadSolid& solid, const LeadPiece& piece, vtkStringArray* names)
+{
+  std::ostringstream os;
+  if (names && names->GetNumberOfValues() > piece.Label)
+  {
+    os << names->GetValue(piece.Label);
+  }
+  else
+  {
+    os << solid.Name << (piece.Label == solid.Base ? "/insulation" : "/contact");
+  }
+  os << " (label " << piece.Label << ", s " << piece.S0 << "-" << piece.S1 << " mm";
+  if (piece.A1 - piece.A0 < 360.0)
+  {
+    os << ", " << piece.A0 << "-" << piece.A1 << " deg";
+  }
+  os << ")";
+  return os.str();
+}
 
 /// Local frame (Spacing * ijk) <-> world (Origin + Direction * local).
 struct Frame
@@ -118,6 +251,127 @@ vtkIdType ToLabels(const T* in, vtkIdType n, std::uint8_t* out, double& bad)
   return -1;
 }
 
+/// Initial-point segments for every 6-connected component of every label of
+/// the image: from the component's deepest voxel (farthest, in 6-steps, from
+/// another label or the image's faces) along the six axis directions to the
+/// first voxel of another label (or one beyond the image).
+void AddComponentSeeds(const std::vector<std::uint8_t>& labels, const int dims[3],
+  const double spacing[3], const int extentMin[3], std::vector<dbs::mesh3::SeedSegment>& seeds,
+  vtkIdType& components)
+{
+  const vtkIdType nx = dims[0], ny = dims[1], nz = dims[2];
+  const vtkIdType n = nx * ny * nz;
+  const vtkIdType strides[3] = { 1, nx, nx * ny };
+  auto ijk = [&](vtkIdType v, int c[3]) {
+    c[0] = static_cast<int>(v % nx);
+    c[1] = static_cast<int>((v / nx) % ny);
+    c[2] = static_cast<int>(v / (nx * ny));
+  };
+  constexpr std::uint16_t unset = 0xFFFF;
+  std::vector<std::uint16_t> depth(static_cast<std::size_t>(n), unset);
+  std::vector<vtkIdType> queue;
+  for (vtkIdType v = 0; v < n; ++v)
+  {
+    int c[3];
+    ijk(v, c);
+    bool edge = false;
+    for (int a = 0; a < 3 && !edge; ++a)
+    {
+      edge = c[a] == 0 || c[a] == dims[a] - 1 || labels[v - strides[a]] != labels[v] ||
+        labels[v + strides[a]] != labels[v];
+    }
+    if (edge)
+    {
+      depth[v] = 0;
+      queue.push_back(v);
+    }
+  }
+  for (std::size_t head = 0; head < queue.size(); ++head)
+  {
+    const vtkIdType v = queue[head];
+    int c[3];
+    ijk(v, c);
+    for (int a = 0; a < 3; ++a)
+    {
+      for (int d : { -1, 1 })
+      {
+        if (c[a] + d < 0 || c[a] + d >= dims[a])
+        {
+          continue;
+        }
+        const vtkIdType w = v + d * strides[a];
+        if (depth[w] == unset && labels[w] == labels[v])
+        {
+          depth[w] = static_cast<std::uint16_t>(std::min<int>(depth[v] + 1, unset - 1));
+          queue.push_back(w);
+        }
+      }
+    }
+  }
+  std::vector<std::int32_t> component(static_cast<std::size_t>(n), -1);
+  std::vector<vtkIdType> stack;
+  components = 0;
+  for (vtkIdType start = 0; start < n; ++start)
+  {
+    if (component[start] >= 0)
+    {
+      continue;
+    }
+    const std::int32_t id = static_cast<std::int32_t>(components++);
+    vtkIdType deepest = start;
+    component[start] = id;
+    stack.assign(1, start);
+    while (!stack.empty())
+    {
+      const vtkIdType v = stack.back();
+      stack.pop_back();
+      if (depth[v] > depth[deepest])
+      {
+        deepest = v;
+      }
+      int c[3];
+      ijk(v, c);
+      for (int a = 0; a < 3; ++a)
+      {
+        for (int d : { -1, 1 })
+        {
+          if (c[a] + d < 0 || c[a] + d >= dims[a])
+          {
+            continue;
+          }
+          const vtkIdType w = v + d * strides[a];
+          if (component[w] < 0 && labels[w] == labels[start])
+          {
+            component[w] = id;
+            stack.push_back(w);
+          }
+        }
+      }
+    }
+    int c[3];
+    ijk(deepest, c);
+    for (int a = 0; a < 3; ++a)
+    {
+      for (int d : { -1, 1 })
+      {
+        int e[3] = { c[0], c[1], c[2] };
+        do
+        {
+          e[a] += d;
+        } while (e[a] >= 0 && e[a] < dims[a] &&
+          labels[e[0] + nx * (e[1] + ny * static_cast<vtkIdType>(e[2]))] == labels[deepest]);
+        dbs::mesh3::SeedSegment seed;
+        for (int b = 0; b < 3; ++b)
+        {
+          seed.Inside[b] = (c[b] + extentMin[b]) * spacing[b];
+          seed.Outside[b] = (e[b] + extentMin[b]) * spacing[b];
+        }
+        seeds.push_back(seed);
+      }
+    }
+  }
+}
+
 /// Volume of a regular tetrahedron whose circumradius is `radius`:
 /// edge = 4 R / sqrt(6), V = edge^3 / (6 sqrt(2)).
 double RegularTetrahedronVolume(double radius)
@@ -150,6 +404,11 @@ int vtkDBSTetraMesher::FillOutputPortInformation(int port, vtkInformation* info)
   info->Set(vtkDataObject::DATA_TYPE_NAME(),
     port == MeshPort ? "vtkUnstructuredGrid" : "vtkPolyData");
   return 1;
+}
+
+bool vtkDBSTetraMesher::ParallelAvailable()
+{
+  return dbs::mesh3::ParallelAvailable();
 }
 
 vtkPolyData* vtkDBSTetraMesher::GetBoundaryOutput()
@@ -415,8 +674,10 @@ int vtkDBSTetraMesher::RequestData(
     s.Radius = model->GetRadius();
     s.P1 = s.Target + s.Radius * s.Axis;
     s.ShaftLength = lead->GetLength() - s.Radius;
+    s.Length = lead->GetLength();
     s.Model = model;
     s.Base = base;
+    s.Name = lead->GetName() ? lead->GetName() : "";
     solids.push_back(s);
     base = last + 1;
   }
@@ -520,6 +781,13 @@ int vtkDBSTetraMesher::RequestData(
     for (int l = firstLeadLabel; l <= lastLeadLabel; ++l)
     {
       in.LabelSize[l] = this->LeadCellSize;
+    }
+  }
+  if (this->InsulationCellSize > 0.0)
+  {
+    for (const LeadSolid& solid : solids)
+    {
+      in.LabelSize[solid.Base] = this->InsulationCellSize;
     }
   }
   for (const auto& entry : this->LabelCellSizes)
@@ -670,6 +938,98 @@ int vtkDBSTetraMesher::RequestData(
       }
     }
   }
+  // --- initial points on every part ---------------------------------------------
+  // CGAL's initial points (random rays from the box centre) can miss a part
+  // much smaller than the box; a part without a vertex on its surface is
+  // meshed as its surroundings. Every lead piece and every connected
+  // component of the image gets segments whose surface crossings become
+  // initial vertices (dbs::mesh3::InsertSeeds).
+  std::vector<std::vector<LeadPiece>> pieces;
+  for (const LeadSolid& solid : solids)
+  {
+    pieces.push_back(LeadPieces(solid));
+  }
+  double smallestSize = this->CellSize;
+  for (int l = 1; l < 256; ++l)
+  {
+    smallestSize = std::min(smallestSize, sizeOf(l));
+  }
+  in.SeedSpacing = 0.05 * smallestSize;
+  this->NumberOfImageComponents = 0;
+  if (this->SeedEveryPart)
+  {
+    auto add = [&](const glm::dvec3& a, const glm::dvec3& b) {
+      in.SeedSegments.push_back({ frame.Local(a), frame.Local(b) });
+    };
+    for (std::size_t l = 0; l < solids.size(); ++l)
+    {
+      const LeadSolid& solid = solids[l];
+      for (const LeadPiece& piece : pieces[l])
+      {
+        const double mid = piece.MidS(), rho = solid.RadiusAt(mid), r = solid.Radius;
+        const double arc = piece.A1 - piece.A0;
+        std::vector<double> around, along;
+        if (arc >= 360.0)
+        {
+          around = { 0.0, 60.0, 120.0, 180.0, 240.0, 300.0 };
+          along = { 30.0, 150.0, 270.0 };
+        }
+        else
+        {
+          around.push_back(piece.MidAngle());
+          for (double a = piece.A0 + 30.0; a < piece.A1 - 29.0; a += 60.0)
+          {
+            if (std::abs(a - piece.MidAngle()) > 15.0)
+            {
+              around.push_back(a);
+            }
+          }
+          along.push_back(piece.MidAngle());
+        }
+        // Out through the lead's surface.
+        for (double a : around)
+        {
+          add(solid.At(mid, 0.5 * rho, a), solid.At(mid, 1.5 * r, a));
+        }
+        // Across the interface above (into the middle of the next interval,
+        // or beyond the shaft's end) and, for the tip piece, out through the
+        // tip.
+        double above = piece.S1 + r;
+        for (const LeadPiece& other : pieces[l])
+        {
+          if (std::abs(other.S0 - piece.S1) < 1e-9)
+          {
+            above = other.MidS();
+          }
+        }
+        for (double a : along)
+        {
+          add(solid.At(mid, 0.5 * rho, a), solid.At(above, 0.5 * rho, a));
+          if (piece.S0 < 1e-9)
+          {
+            add(solid.At(mid, 0.5 * rho, a), solid.At(-0.5 * r, 0.5 * rho, a));
+          }
+        }
+        // Across the sides of a segment (or of the insulation between two).
+        if (arc < 360.0)
+        {
+          const double d = std::min(10.0, 0.25 * arc);
+          add(solid.At(mid, 0.6 * rho, piece.A0 + d), solid.At(mid, 0.6 * rho, piece.A0 - d));
+          add(solid.At(mid, 0.6 * rho, piece.A1 - d), solid.At(mid, 0.6 * rho, piece.A1 + d));
+        }
+      }
+    }
+    AddComponentSeeds(labels, dims, spacing, in.ExtentMin, in.SeedSegments,
+      this->NumberOfImageComponents);
+  }
+  in.Parallel = this->Parallel;
+  if (this->Parallel && !dbs::mesh3::ParallelAvailable())
+  {
+    vtkErrorMacro("Parallel is on but DBSPlan was built without TBB (install libtbb-dev and "
+                  "reconfigure): turn Parallel off");
+    return 0;
+  }
+
   in.EdgeSize = edgeSize;
   in.ErrorBound = this->ErrorBound;
   in.Lloyd = this->Lloyd;
@@ -692,6 +1052,7 @@ int vtkDBSTetraMesher::RequestData(
     return 0;
   }
   this->RefinementTime = out.RefinementSeconds;
+  this->NumberOfSeedPoints = static_cast<vtkIdType>(out.SeedPoints);
   this->OptimisationTime = out.OptimisationSeconds;
   const vtkIdType nTets = static_cast<vtkIdType>(out.TetrahedronLabels.size());
   if (nTets == 0)
@@ -723,6 +1084,82 @@ int vtkDBSTetraMesher::RequestData(
       if (labelAtWorld(centre) != 0)
       {
         expected[s.Base + 1 + k] = true;
+      }
+    }
+  }
+  // Every lead piece whose centre lies in the domain must hold cells of its
+  // label (a piece can go missing while its label exists elsewhere, as the
+  // tip insulation below the first contact did before the seeding).
+  if (!solids.empty())
+  {
+    std::vector<std::vector<char>> found(solids.size());
+    for (std::size_t l = 0; l < solids.size(); ++l)
+    {
+      found[l].assign(pieces[l].size(), 0);
+    }
+    for (vtkIdType c = 0; c < nTets; ++c)
+    {
+      const int label = out.TetrahedronLabels[c];
+      if (label < firstLeadLabel || label > lastLeadLabel)
+      {
+        continue;
+      }
+      double centroid[3] = { 0.0, 0.0, 0.0 };
+      for (int v = 0; v < 4; ++v)
+      {
+        for (int a = 0; a < 3; ++a)
+        {
+          centroid[a] += 0.25 * out.Points[3 * out.Tetrahedra[4 * c + v] + a];
+        }
+      }
+      const glm::dvec3 w = frame.World(centroid);
+      for (std::size_t l = 0; l < solids.size(); ++l)
+      {
+        const LeadSolid& solid = solids[l];
+        if (label < solid.Base || label > solid.Base + solid.Model->GetNumberOfContacts())
+        {
+          continue;
+        }
+        double sAxial, angle;
+        solid.Coordinates(w, sAxial, angle);
+        // A cell's centroid may lie a little outside the piece its
+        // circumcentre (which set its label) is in.
+        const double margin = 0.5 * sizeOf(label);
+        const double angleMargin = glm::degrees(margin / solid.Radius);
+        for (std::size_t k = 0; k < pieces[l].size(); ++k)
+        {
+          LeadPiece wide = pieces[l][k];
+          wide.S0 -= margin;
+          wide.S1 += margin;
+          if (wide.A1 - wide.A0 < 360.0)
+          {
+            wide.A0 -= angleMargin;
+            wide.A1 += angleMargin;
+          }
+          if (wide.Label == label && wide.Contains(sAxial, angle))
+          {
+            found[l][k] = 1;
+          }
+        }
+      }
+    }
+    for (std::size_t l = 0; l < solids.size(); ++l)
+    {
+      for (std::size_t k = 0; k < pieces[l].size(); ++k)
+      {
+        const LeadPiece& piece = pieces[l][k];
+        const LeadSolid& solid = solids[l];
+        const glm::dvec3 centre =
+          solid.At(piece.MidS(), 0.5 * solid.RadiusAt(piece.MidS()), piece.MidAngle());
+        const std::array<double, 3> local = frame.Local(centre);
+        const bool inDomain = labelAtWorld(centre) != 0 && in.Override(local.data()) == piece.Label;
+        if (inDomain && !found[l][k])
+        {
+          vtkErrorMacro("lead piece " << PieceName(solid, piece, names)
+                                      << " has no tetrahedron in the mesh: CGAL did not find this "
+                                         "part of the lead (lower LeadCellSize)");
+          return 0;
+        }
       }
     }
   }
@@ -809,6 +1246,7 @@ void vtkDBSTetraMesher::PrintSelf(ostream& os, vtkIndent indent)
   os << indent << "CellRadiusEdgeRatio: " << this->CellRadiusEdgeRatio << "\n";
   os << indent << "CellSize: " << this->CellSize << "\n";
   os << indent << "LeadCellSize: " << this->LeadCellSize << "\n";
+  os << indent << "InsulationCellSize: " << this->InsulationCellSize << "\n";
   os << indent << "LabelCellSizes:";
   for (const auto& entry : this->LabelCellSizes)
   {
@@ -822,6 +1260,10 @@ void vtkDBSTetraMesher::PrintSelf(ostream& os, vtkIndent indent)
   os << indent << "Seed: " << this->Seed << "\n";
   os << indent << "MemoryLimit: " << this->MemoryLimit << "\n";
   os << indent << "ErrorBound: " << this->ErrorBound << "\n";
+  os << indent << "SeedEveryPart: " << this->SeedEveryPart << "\n";
+  os << indent << "Parallel: " << this->Parallel << "\n";
+  os << indent << "NumberOfSeedPoints: " << this->NumberOfSeedPoints << "\n";
+  os << indent << "NumberOfImageComponents: " << this->NumberOfImageComponents << "\n";
   os << indent << "Leads: " << this->Leads->GetNumberOfItems() << "\n";
   os << indent << "EstimatedNumberOfCells: " << this->EstimatedNumberOfCells << "\n";
   os << indent << "LastStage: " << this->LastStage << "\n";

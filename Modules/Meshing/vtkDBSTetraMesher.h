@@ -52,8 +52,18 @@
  * above the limit, a label present in the input that no tetrahedron carries
  * (named: the criteria cannot resolve it), or a CGAL failure.
  *
- * Sequential (CGAL::Sequential_tag): for a given Seed the mesh is the same
- * on every run.
+ * Initial points: CGAL's own (protecting balls on the contact edges, random
+ * rays from the box centre) miss parts much smaller than the image, which
+ * are then meshed as their surroundings; so every lead piece (tip, contact,
+ * insulation gap, segment) and every 6-connected component of the image
+ * gets vertices on its surface before the refinement: the first crossing
+ * of the labelling along short segments from inside the part outwards
+ * (SeedEveryPart). After meshing, every lead piece whose centre is in the
+ * domain must carry tetrahedra of its label (else an error names it).
+ *
+ * Sequential (CGAL::Sequential_tag) by default: for a given Seed the mesh is
+ * the same on every run. Parallel (CGAL::Parallel_tag, TBB) when built with
+ * TBB and Parallel is on: valid meshes, not reproducible.
  *
  * @warning CGAL's refinement terminates for FacetAngle <= 30 and
  * CellRadiusEdgeRatio >= 2; other values may not terminate. Slivers may
@@ -120,6 +130,14 @@ public:
   ///@}
 
   ///@{
+  /// Size bound (mm) for the leads' insulation labels instead of
+  /// LeadCellSize (0: LeadCellSize). The contacts keep LeadCellSize; a
+  /// coarser insulation spares the long shaft's fine surface.
+  vtkSetClampMacro(InsulationCellSize, double, 0.0, 1.0e6);
+  vtkGetMacro(InsulationCellSize, double);
+  ///@}
+
+  ///@{
   /// Absolute precision (mm) of the surface points found by bisection
   /// (CGAL's relative_error_bound times the image box diagonal).
   vtkSetClampMacro(ErrorBound, double, 1.0e-9, 1.0e3);
@@ -160,6 +178,29 @@ public:
   ///@}
 
   ///@{
+  /// Initial points on every part (on by default): every lead piece (tip,
+  /// contacts, insulation between them, segments) and every 6-connected
+  /// component of the image gets a vertex on its surface before refinement.
+  /// Off: CGAL's own initial points only (random rays from the box centre,
+  /// as make_mesh_3 places them), which can miss a part much smaller than
+  /// the image; kept for comparison and diagnosis.
+  vtkSetMacro(SeedEveryPart, bool);
+  vtkGetMacro(SeedEveryPart, bool);
+  vtkBooleanMacro(SeedEveryPart, bool);
+  ///@}
+
+  ///@{
+  /// Parallel refinement and optimisation (CGAL::Parallel_tag, TBB threads;
+  /// off by default). The parallel mesh is valid but not reproducible: it
+  /// depends on the thread schedule. An error when DBSPlan was built
+  /// without TBB (see ParallelAvailable()).
+  vtkSetMacro(Parallel, bool);
+  vtkGetMacro(Parallel, bool);
+  vtkBooleanMacro(Parallel, bool);
+  static bool ParallelAvailable();
+  ///@}
+
+  ///@{
   /// Memory limit (MiB) for the estimate; 0 = the memory available now.
   vtkSetClampMacro(MemoryLimit, double, 0.0, 1.0e9);
   vtkGetMacro(MemoryLimit, double);
@@ -179,6 +220,8 @@ public:
   vtkGetMacro(EstimatedMemory, double);
   vtkGetMacro(RefinementTime, double);
   vtkGetMacro(OptimisationTime, double);
+  vtkGetMacro(NumberOfSeedPoints, vtkIdType);
+  vtkGetMacro(NumberOfImageComponents, vtkIdType);
   const char* GetLastStage() const { return this->LastStage.c_str(); }
   ///@}
 
@@ -205,6 +248,7 @@ private:
   double CellRadiusEdgeRatio = 3.0;
   double CellSize = 4.0;
   double LeadCellSize = 0.3;
+  double InsulationCellSize = 0.0;
   bool ProtectLeadEdges = true;
   bool Lloyd = false;
   bool Odt = false;
@@ -214,6 +258,10 @@ private:
   unsigned int Seed = 0;
   double MemoryLimit = 0.0;
   double ErrorBound = 1.0e-3;
+  bool SeedEveryPart = true;
+  bool Parallel = false;
+  vtkIdType NumberOfSeedPoints = 0;
+  vtkIdType NumberOfImageComponents = 0;
   double RefinementTime = 0.0;
   double OptimisationTime = 0.0;
   std::map<int, double> LabelCellSizes;

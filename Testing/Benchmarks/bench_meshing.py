@@ -47,7 +47,13 @@ def ensure_venv():
     if check.returncode != 0:
         print("bench: pip-installing pygalmesh (builds from source against Debian's CGAL; minutes)",
               flush=True)
-        subprocess.run([str(python), "-m", "pip", "install", "-q", *PEERS], check=True)
+        # One compiler job: pygalmesh's CGAL translation units need about 3 GB
+        # each, and the machine is shared. Eigen and CGAL are Debian's.
+        env = dict(os.environ, MAX_JOBS="1", CMAKE_BUILD_PARALLEL_LEVEL="1",
+                   EIGEN_INCLUDE_DIR="/usr/include/eigen3",
+                   CPATH="/usr/include/eigen3" + (":" + os.environ["CPATH"] if os.environ.get("CPATH") else ""))
+        subprocess.run([str(python), "-m", "pip", "install", "-q", "--no-binary", "pygalmesh", *PEERS],
+                       check=True, env=env)
     os.execv(str(python), [str(python), __file__, *sys.argv[1:]])
 
 

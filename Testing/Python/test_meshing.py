@@ -141,6 +141,13 @@ def lead_in_sphere(model="Medtronic 3389", spacing=0.5, radius=20.0):
     return labels, lead, radius, target, axis
 
 
+def case_lead_of(lead):
+    """The case-file lead (dbsplan.case.Lead) of a vtkDBSLead."""
+    from dbsplan.case import Lead
+    return Lead(name=lead.GetName(), model=lead.GetModel().GetName(), target=tuple(lead.GetTarget()),
+                entry=tuple(lead.GetEntry()), rotation_deg=lead.GetRotation(), contacts=[])
+
+
 def _cylinder_in_ball(r, R, a):
     """Volume of the part of a cylinder of radius r about a line through the
     ball's centre, from axial position a (from the centre) to the sphere."""
@@ -176,9 +183,9 @@ def test_lead_in_sphere_volumes_and_contact_areas(model):
     assert abs(volumes[1] - brain_exact) / brain_exact < 0.02
 
     # Contact areas against the catalogue, every subdomain closed.
-    case_lead = type("CaseLead", (), {"name": "L", "model": model})()
-    q = meshing.quality(grid, boundary, labels, [case_lead])
+    q = meshing.quality(grid, boundary, labels, [case_lead_of(lead)])
     assert len(q["contacts"]) == cat.number_of_contacts
+    assert q["lead_pieces"] and q["missing_lead_pieces"] == []
     for c in q["contacts"]:
         assert abs(c["relative_error"]) < 0.02, c
     assert all(r["watertight"] for r in q["labels"]), [r for r in q["labels"] if not r["watertight"]]
@@ -321,8 +328,13 @@ def test_bad_inputs():
 def test_label_that_cgal_cannot_resolve_is_named():
     values = np.zeros((30, 30, 30), np.uint8)
     values[4:26, 4:26, 4:26] = 1
-    values[15, 15, 15] = 7  # one voxel: below what the criteria resolve
-    _fails(label_image(values), r"label 7 has no tetrahedron in the mesh \(1 voxels\)")
+    values[15, 15, 15] = 7  # one voxel: far below the criteria
+    # With CGAL's own initial points it is not found, and named.
+    _fails(label_image(values), r"label 7 has no tetrahedron in the mesh \(1 voxels\)", SeedEveryPart=False)
+    # Seeded (the default), its component gets surface points and cells.
+    grid, _ = mesh(label_image(values))
+    volumes = volumes_by_label(grid)
+    assert 0.0 < volumes[7] < 1.0, volumes
 
 
 def test_lead_labels_must_match_the_table():
@@ -372,3 +384,126 @@ def test_case_meshing_section_is_validated(tmp_path, small_case):
     small_case["meshing"] = {"cell_size": 2.5, "seed": 4, "exude": False}
     case = load_case(write_case(tmp_path, small_case))
     assert case.meshing == {"CellSize": 2.5, "Seed": 4, "Exude": False}
+
+
+# -- every part meshed (initial points on every lead piece and image component) ------------
+
+def demo_lead_labels(tmp_path):
+    """The demo's lead label image (96^3 phantom at 2.25 mm, two 3389 leads) and
+    its case leads, through the plan's own stages."""
+    from dbsplan.case import load_case
+    from dbsplan.pipeline import Plan
+    from dbsplan.resources import resource
+    case = load_case(resource("Cases") / "demo.json")
+    case.outputs = ["lead_labels"]
+    plan = Plan(case, tmp_path, show_progress=False)
+    plan.run()
+    return plan.values["lead_labels"], case.leads
+
+
+def test_demo_left_lead_tip_is_meshed(tmp_path):
+    # At lead_cell_size 0.5 CGAL's own initial points (random rays from the
+    # box centre) missed the left lead's tip insulation (1.6 mm^3 below
+    # contact 0, a separate component of the insulation label): it was
+    # meshed as brain and contact 0 reported +19 % area. Refinement alone
+    # shows it; the optimisers are off to keep the test short.
+    labels, case_leads = demo_lead_labels(tmp_path)
+    vtk_leads = [dbs_leads.vtk_lead(lead) for lead in case_leads]
+    grid, boundary = mesh(labels, vtk_leads, LeadCellSize=0.5, Perturb=False, Exude=False)
+    q = meshing.quality(grid, boundary, labels, case_leads)
+    assert q["missing_lead_pieces"] == []
+    tips = [p for p in q["lead_pieces"] if p["name"].endswith("/insulation") and p["piece"].startswith("s 0–")]
+    assert len(tips) == 2 and all(p["in_domain"] and p["cells"] > 0 for p in tips), tips
+    for c in q["contacts"]:
+        assert abs(c["relative_error"]) < 0.02, c
+    insulation = {r["name"]: r for r in q["labels"]}
+    for lead in ("left", "right"):
+        # tip, three gaps, the shaft: five pieces of insulation
+        assert insulation[f"{lead}/insulation"]["mesh_components"] == 5, insulation[f"{lead}/insulation"]
+    # CGAL's own initial points alone still miss it, and the mesher's
+    # per-piece check names the piece.
+    _fails(labels, r"lead piece left/insulation \(label 2, s 0-1.5 mm\) has no tetrahedron", vtk_leads,
+           LeadCellSize=0.5, Perturb=False, Exude=False, SeedEveryPart=False)
+
+
+def test_quality_reports_a_missing_lead_piece():
+    # A mesh whose tip insulation was meshed as brain: the per-label
+    # figures still list the insulation, the per-piece check names the tip.
+    labels, lead, *_ = lead_in_sphere(spacing=1.0, radius=8.0)
+    grid, boundary = mesh(labels, [lead], LeadCellSize=0.6)
+    case_lead = case_lead_of(lead)
+    q = meshing.quality(grid, boundary, labels, [case_lead])
+    assert q["missing_lead_pieces"] == []
+    points, tets, cell_labels, _, _ = meshing.arrays(grid, boundary)
+    axis = np.array(lead.GetEntry()) - np.array(lead.GetTarget())
+    axis /= np.linalg.norm(axis)
+    s = (points[tets].mean(axis=1) - np.array(lead.GetTarget())) @ axis
+    tip = (cell_labels == 2) & (s < 1.5)
+    assert tip.any()
+    relabelled = vtk_to_numpy(grid.GetCellData().GetArray("label"))
+    relabelled[tip] = 1
+    grid.GetCellData().GetArray("label").Modified()
+    q = meshing.quality(grid, boundary, labels, [case_lead])
+    assert [(p["name"], p["piece"]) for p in q["missing_lead_pieces"]] == [("L/insulation", "s 0–1.5 mm")]
+    assert "1 missing: L/insulation s 0–1.5 mm" in meshing.quality_markdown(q)
+
+
+def blobs_in_sphere(count=12, radius=1.3, seed=2):
+    """A brain sphere (R = 20 mm, 1 mm voxels) holding `count` small balls of
+    label 2 (radius 1.3 mm: 7 to 19 voxels each) at random places."""
+    n, c = 46, 22.5
+    p = world_grid((n, n, n), (1.0,) * 3, (-c, -c, -c))
+    values = (np.linalg.norm(p, axis=-1) <= 20.0).astype(np.uint8)
+    rng = np.random.default_rng(seed)
+    centres = []
+    while len(centres) < count:
+        q = rng.uniform(-14.0, 14.0, 3)
+        if np.linalg.norm(q) < 15.0 and all(np.linalg.norm(q - o) > 5.0 for o in centres):
+            centres.append(q)
+    for q in centres:
+        values[np.linalg.norm(p - q, axis=-1) <= radius] = 2
+    return label_image(values, (1.0,) * 3, (-c, -c, -c)), count
+
+
+def test_every_small_image_component_is_meshed():
+    image, count = blobs_in_sphere()
+    grid, boundary = mesh(image)
+    q = meshing.quality(grid, boundary, image)
+    row = {r["label"]: r for r in q["labels"]}[2]
+    assert row["image_components"] == count
+    assert row["mesh_components"] == count, row
+    assert q["labels_with_fewer_components"] == []
+    assert all(r["watertight"] for r in q["labels"])
+
+
+# -- parallel meshing (TBB) ------------------------------------------------------------------
+
+@pytest.mark.skipif(not vtkDBSTetraMesher.ParallelAvailable(), reason="built without TBB")
+def test_parallel_mesh_is_valid():
+    # Not equal to the sequential mesh (the thread schedule decides the
+    # insertion order); valid: volumes, closed subdomains, positive cells.
+    image = sphere_labels(n=66, radius=30.0, inner=18.0)
+    grid, boundary = mesh(image, Parallel=True)
+    volumes = volumes_by_label(grid)
+    inner = 4.0 / 3.0 * math.pi * 18.0 ** 3
+    shell = 4.0 / 3.0 * math.pi * 30.0 ** 3 - inner
+    assert abs(volumes[2] - inner) / inner < 0.02
+    assert abs(volumes[1] - shell) / shell < 0.02
+    q = meshing.quality(grid, boundary, image)
+    assert all(r["watertight"] for r in q["labels"]) and q["outer_boundary_unmatched_edges"] == 0
+    assert q["negative_or_zero_volumes"] == 0
+
+
+@pytest.mark.skipif(not vtkDBSTetraMesher.ParallelAvailable(), reason="built without TBB")
+def test_parallel_lead_mesh_is_valid():
+    from dbsplan import catalogue
+    labels, lead, *_ = lead_in_sphere(spacing=1.0, radius=10.0)
+    grid, boundary = mesh(labels, [lead], LeadCellSize=0.5, Parallel=True)
+    case_lead = case_lead_of(lead)
+    q = meshing.quality(grid, boundary, labels, [case_lead])
+    assert q["missing_lead_pieces"] == []
+    assert len(q["contacts"]) == catalogue.find_model("Medtronic 3389").number_of_contacts
+    for c in q["contacts"]:
+        assert abs(c["relative_error"]) < 0.02, c
+    assert all(r["watertight"] for r in q["labels"]), [r for r in q["labels"] if not r["watertight"]]
+    assert q["negative_or_zero_volumes"] == 0

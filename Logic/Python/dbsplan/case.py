@@ -42,6 +42,7 @@ MESHING_KEYS = {
     "cell_radius_edge_ratio": ("CellRadiusEdgeRatio", "positive", 0.0, 1.0e6),
     "cell_size": ("CellSize", "positive", 0.0, 1.0e6),
     "lead_cell_size": ("LeadCellSize", "number", 0.0, 1.0e6),
+    "insulation_cell_size": ("InsulationCellSize", "number", 0.0, 1.0e6),
     "optimiser_time_limit": ("OptimiserTimeLimit", "number", 0.0, 1.0e6),
     "seed": ("Seed", "integer", 0, 2 ** 32 - 1),
     "lloyd": ("Lloyd", "boolean", None, None),
@@ -49,6 +50,7 @@ MESHING_KEYS = {
     "perturb": ("Perturb", "boolean", None, None),
     "exude": ("Exude", "boolean", None, None),
     "protect_lead_edges": ("ProtectLeadEdges", "boolean", None, None),
+    "parallel": ("Parallel", "boolean", None, None),
 }
 IMAGE_FORMATS = ("nii.gz", "nii", "vti")
 INPUT_SUFFIXES = (".nii", ".nii.gz", ".nrrd", ".nhdr", ".vti")

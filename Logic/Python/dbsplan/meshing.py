@@ -14,7 +14,12 @@ The quality figures (all numpy over the mesher's two outputs):
   label, against the catalogue's lateral area 2 pi r (s1 - s0) * arc / 360
   (exact also on the hemispherical tip, a zone of a sphere);
 - watertightness of each subdomain: its boundary triangles, oriented out of
-  it, must pair every directed edge with its reverse.
+  it, must pair every directed edge with its reverse;
+- connected components: the face-connected components of each label's
+  tetrahedra against the image's 6-connected components of that label and,
+  for leads, every catalogue piece (tip, contacts, insulation gaps, segments)
+  must hold tetrahedra of its label — a piece can go missing while its label
+  exists elsewhere, which the per-label volumes do not show.
 """
 import json
 import math
@@ -145,6 +150,153 @@ def unmatched_edges(tris_oriented) -> int:
     return int(np.abs(fc - bc).sum() // 2)
 
 
+def mesh_components(tets, labels) -> Dict[int, np.ndarray]:
+    """label -> cell counts of its face-connected components (largest first)."""
+    n = len(tets)
+    if n == 0:
+        return {}
+    faces = np.sort(np.concatenate([tets[:, [1, 2, 3]], tets[:, [0, 2, 3]], tets[:, [0, 1, 3]],
+                                    tets[:, [0, 1, 2]]]), axis=1)
+    owner = np.tile(np.arange(n), 4)
+    order = np.lexsort(faces.T[::-1])
+    faces, owner = faces[order], owner[order]
+    same = np.all(faces[1:] == faces[:-1], axis=1)
+    a, b = owner[:-1][same], owner[1:][same]
+    keep = labels[a] == labels[b]
+    a, b = a[keep], b[keep]
+    parent = np.arange(n)
+    while True:  # hooking and pointer jumping until every edge joins one root
+        pa, pb = parent[a], parent[b]
+        differ = pa != pb
+        if not differ.any():
+            break
+        low, high = np.minimum(pa[differ], pb[differ]), np.maximum(pa[differ], pb[differ])
+        np.minimum.at(parent, high, low)
+        while True:
+            grand = parent[parent]
+            if np.array_equal(grand, parent):
+                break
+            parent = grand
+    result = {}
+    for value in np.unique(labels):
+        roots = parent[labels == value]
+        _, sizes = np.unique(roots, return_counts=True)
+        result[int(value)] = np.sort(sizes)[::-1]
+    return result
+
+
+def image_components(label_image, value) -> int:
+    """6-connected components of one label in the image."""
+    from vtkmodules.vtkImagingMorphological import vtkImageConnectivityFilter
+    f = vtkImageConnectivityFilter()
+    f.SetInputData(label_image)
+    f.SetScalarRange(value, value)
+    f.SetExtractionModeToAllRegions()
+    f.Update()
+    return int(f.GetNumberOfExtractedRegions())
+
+
+def lead_pieces(vtk_lead) -> List[dict]:
+    """The connected parts of a lead's solid with one label each, from its
+    catalogue model (as vtkDBSTetraMesher seeds and checks them): axial
+    intervals between contact boundaries, split into angular pieces where a
+    ring is segmented. Angles in degrees in the vtkDBSLead frame."""
+    model = vtk_lead.GetModel()
+    length = vtk_lead.GetLength()
+    nc = model.GetNumberOfContacts()
+    cuts = sorted({0.0, length, *[model.GetContactStart(k) for k in range(nc)],
+                   *[model.GetContactEnd(k) for k in range(nc)]})
+    pieces = []
+    for s0, s1 in zip(cuts[:-1], cuts[1:]):
+        s1 = min(s1, length)
+        if s1 - s0 < 1e-9:
+            continue
+        mid = 0.5 * (s0 + s1)
+        bounds = sorted({(a % 360.0) for k in range(nc) if model.IsContactSegment(k)
+                         and model.GetContactStart(k) < mid < model.GetContactEnd(k)
+                         for a in (model.GetContactAngleStart(k),
+                                   model.GetContactAngleStart(k) + model.GetContactAngleExtent(k))})
+        bounds = bounds or [0.0]
+        for j, a0 in enumerate(bounds):
+            a1 = bounds[j + 1] if j + 1 < len(bounds) else bounds[0] + 360.0
+            contact = model.FindContact(mid, (0.5 * (a0 + a1)) % 360.0)
+            pieces.append({"s0": s0, "s1": s1, "a0": a0, "a1": a1, "contact": contact})
+    return pieces
+
+
+def _lead_frame(vtk_lead):
+    frame = {"target": np.array(vtk_lead.GetTarget(), float)}
+    for key, getter in (("axis", vtk_lead.GetAxis), ("e1", vtk_lead.GetReferenceDirection),
+                        ("e2", vtk_lead.GetSecondDirection)):
+        v = [0.0, 0.0, 0.0]
+        getter(v)
+        frame[key] = np.array(v, float)
+    frame["radius"] = vtk_lead.GetModel().GetRadius()
+    return frame
+
+
+def _label_at(label_image, points):
+    """Nearest-voxel labels of world points (0 outside the image)."""
+    values = imageio.scalars(label_image).reshape(-1)
+    dims = np.array(label_image.GetDimensions())
+    origin = np.array(label_image.GetOrigin())
+    spacing = np.array(label_image.GetSpacing())
+    m = label_image.GetDirectionMatrix()
+    direction = np.array([[m.GetElement(i, j) for j in range(3)] for i in range(3)])
+    ijk = np.rint(((np.atleast_2d(points) - origin) @ direction) / spacing).astype(np.int64)
+    inside = np.all((ijk >= 0) & (ijk < dims), axis=1)
+    result = np.zeros(len(ijk), np.int64)
+    i = ijk[inside]
+    result[inside] = values[i[:, 0] + dims[0] * (i[:, 1] + dims[1] * i[:, 2])]
+    return result
+
+
+def lead_piece_report(points, tets, labels, names, leads, label_image=None) -> List[dict]:
+    """Every catalogue piece of every lead: its label, whether its centre is
+    in the meshed domain (the image is not 0 there) and how many tetrahedra of
+    its label have their centroid in it (within half the label's median edge)."""
+    from . import leads as lead_module
+    index = {name: value for value, name in enumerate(names)}
+    centroids = points[tets].mean(axis=1)
+    rows = []
+    for lead in leads:
+        base = index.get(f"{lead.name}/insulation")
+        if base is None or not hasattr(lead, "target"):
+            continue  # not a lead of this mesh, or no geometry to check against
+        vlead = lead_module.vtk_lead(lead)
+        f = _lead_frame(vlead)
+        for piece in lead_pieces(vlead):
+            label = base if piece["contact"] < 0 else base + 1 + piece["contact"]
+            mask = labels == label
+            cells = tets[mask]
+            if len(cells):
+                edges = np.linalg.norm(points[cells[:, 0]] - points[cells[:, 1]], axis=1)
+                margin = 0.5 * float(np.median(edges))
+            else:
+                margin = 0.0
+            d = centroids[mask] - f["target"]
+            s = d @ f["axis"]
+            angle = np.degrees(np.arctan2(d @ f["e2"], d @ f["e1"])) % 360.0
+            inside = (s >= piece["s0"] - margin) & (s <= piece["s1"] + margin)
+            if piece["a1"] - piece["a0"] < 360.0:
+                slack = np.degrees(margin / f["radius"])
+                rel = (angle - (piece["a0"] - slack)) % 360.0
+                inside &= rel <= (piece["a1"] - piece["a0"] + 2 * slack)
+            mid = 0.5 * (piece["s0"] + piece["s1"])
+            r = f["radius"]
+            rho = 0.5 * (r if mid >= r else math.sqrt(max(0.0, r * r - (r - mid) ** 2)))
+            a = math.radians(0.5 * (piece["a0"] + piece["a1"]))
+            centre = f["target"] + mid * f["axis"] + rho * (math.cos(a) * f["e1"] + math.sin(a) * f["e2"])
+            in_domain = bool(_label_at(label_image, centre)[0] != 0) if label_image is not None else True
+            name = names[label] if label < len(names) else str(label)
+            arc = "" if piece["a1"] - piece["a0"] >= 360.0 else f", {piece['a0']:g}–{piece['a1']:g}°"
+            rows.append({"lead": lead.name, "label": int(label), "name": name,
+                         "piece": f"s {piece['s0']:g}–{piece['s1']:g} mm{arc}",
+                         "in_domain": in_domain, "cells": int(inside.sum()),
+                         "missing": bool(in_domain and not inside.any())})
+    return rows
+
+
 # -- the report ---------------------------------------------------------------------
 
 def lead_parts(names: List[str], leads) -> Dict[int, dict]:
@@ -224,6 +376,15 @@ def quality(grid, boundary, label_image=None, leads=()) -> dict:
         row["unmatched_edges"] = unmatched_edges(oriented)
         row["watertight"] = bool(len(oriented) > 0 and row["unmatched_edges"] == 0)
         rows.append(row)
+    components = mesh_components(tets, labels)
+    for row in rows:
+        sizes = components.get(row["label"], np.zeros(0, np.int64))
+        row["mesh_components"] = int(len(sizes))
+        row["component_cells"] = sizes[:8].tolist()
+        if label_image is not None and row["label"] not in lead_labels:
+            row["image_components"] = image_components(label_image, row["label"])
+    pieces = lead_piece_report(points, tets, labels, names, leads, label_image)
+    missing = [r for r in rows if "image_components" in r and r["mesh_components"] < r["image_components"]]
     contacts = []
     areas = triangle_areas(points, tris)
     for value, part in sorted(parts.items()):
@@ -245,7 +406,11 @@ def quality(grid, boundary, label_image=None, leads=()) -> dict:
         "radius_edge_histogram": {"bins": [0.0] + RADIUS_EDGE_BINS[:-1] + ["inf"],
                                   "counts": hist.tolist()},
         "negative_or_zero_volumes": int((volumes <= 0).sum()),
-        "labels": rows, "contacts": contacts,
+        "labels": rows, "contacts": contacts, "lead_pieces": pieces,
+        "missing_lead_pieces": [p for p in pieces if p["missing"]],
+        "labels_with_fewer_components": [{"label": r["label"], "name": r["name"],
+                                          "mesh_components": r["mesh_components"],
+                                          "image_components": r["image_components"]} for r in missing],
         "outer_boundary_unmatched_edges": unmatched_edges(outer_tris),
     }
 
@@ -261,8 +426,9 @@ def quality_markdown(q: dict, title: str = "Mesh quality") -> str:
            f"radius-edge ratio median {q['radius_edge_median']:.3f}, max {q['radius_edge_max']:.3f}; "
            f"{q['negative_or_zero_volumes']} cells of volume <= 0.", ""]
     out += ["| label | name | cells | volume (mm³) | voxel volume (mm³) | error vs voxels | "
-            "catalogue volume (mm³) | error vs catalogue | dihedral min–max (°) | boundary triangles | watertight |",
-            "|---|---|---|---|---|---|---|---|---|---|---|"]
+            "catalogue volume (mm³) | error vs catalogue | dihedral min–max (°) | boundary triangles | watertight | "
+            "components (mesh / image) |",
+            "|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in q["labels"]:
         dih = (f"{r['min_dihedral_deg']:.1f}–{r['max_dihedral_deg']:.1f}"
                if r["min_dihedral_deg"] is not None else "")
@@ -271,8 +437,25 @@ def quality_markdown(q: dict, title: str = "Mesh quality") -> str:
                    f"{r.get('voxel_volume_mm3', 0):.3f} | {_pct(r.get('relative_error_vs_voxels'))} | "
                    f"{'' if cat is None else f'{cat:.3f}'} | {_pct(r.get('relative_error_vs_catalogue'))} | "
                    f"{dih} | {r['boundary_triangles']} | "
-                   f"{'yes' if r['watertight'] else 'no (%d open edges)' % r['unmatched_edges']} |")
+                   f"{'yes' if r['watertight'] else 'no (%d open edges)' % r['unmatched_edges']} | "
+                   f"{r.get('mesh_components', '')} / {r.get('image_components', '–')} |")
     out.append("")
+    if q.get("lead_pieces"):
+        missing = q["missing_lead_pieces"]
+        out += [f"Lead pieces (every catalogue part of every lead must hold tetrahedra of its label): "
+                f"{len(q['lead_pieces'])} pieces, "
+                + (f"**{len(missing)} missing: " + ", ".join(f"{m['name']} {m['piece']}" for m in missing) + "**"
+                   if missing else "none missing") + ".", "",
+                "| lead | label | piece | in the domain | tetrahedra |", "|---|---|---|---|---|"]
+        for piece in q["lead_pieces"]:
+            out.append(f"| {piece['lead']} | {piece['name']} | {piece['piece']} | "
+                       f"{'yes' if piece['in_domain'] else 'no'} | "
+                       f"{piece['cells']}{' **missing**' if piece['missing'] else ''} |")
+        out.append("")
+    if q.get("labels_with_fewer_components"):
+        out += ["Labels with fewer mesh components than image components: " + ", ".join(
+            f"{m['label']} {m['name']} ({m['mesh_components']} / {m['image_components']})"
+            for m in q["labels_with_fewer_components"]) + ".", ""]
     if q["contacts"]:
         out += ["Contact surface areas (triangles between the contact and tissue):", "",
                 "| lead | contact | mesh area (mm²) | catalogue area (mm²) | error |", "|---|---|---|---|---|"]
@@ -331,28 +514,8 @@ def write_text(text: str, path: Path) -> Path:
     return path
 
 
-def picture(grid, path: Path, focus, size=(900, 700)) -> Path:
-    """The mesh cut by the coronal plane through `focus` (whole cells behind
-    it kept), cells coloured by label with their edges drawn."""
-    from vtkmodules.vtkCommonDataModel import vtkPlane
-    from vtkmodules.vtkFiltersExtraction import vtkExtractGeometry
-    from vtkmodules.vtkFiltersGeometry import vtkDataSetSurfaceFilter
-    from vtkmodules.vtkRenderingCore import vtkActor, vtkDataSetMapper, vtkRenderer
+def _label_colours(top: int):
     from vtkmodules.vtkCommonCore import vtkLookupTable
-    import vtkmodules.vtkRenderingOpenGL2  # noqa: F401
-    from . import render
-    plane = vtkPlane()
-    plane.SetOrigin(*focus)
-    plane.SetNormal(0.0, 1.0, 0.0)
-    clip = vtkExtractGeometry()
-    clip.SetInputData(grid)
-    clip.SetImplicitFunction(plane)
-    clip.ExtractInsideOn()
-    clip.ExtractBoundaryCellsOn()
-    surface = vtkDataSetSurfaceFilter()
-    surface.SetInputConnection(clip.GetOutputPort())
-    labels = vtk_to_numpy(grid.GetCellData().GetArray("label"))
-    top = int(labels.max()) if len(labels) else 1
     lut = vtkLookupTable()
     lut.SetNumberOfTableValues(top + 1)
     lut.SetTableRange(0, top)
@@ -364,40 +527,89 @@ def picture(grid, path: Path, focus, size=(900, 700)) -> Path:
             r, g, b = (1.0, 0.55, 0.1) if value % 2 else (0.2, 0.45, 1.0)
         lut.SetTableValue(value, r, g, b, 1.0)
     lut.Build()
+    return lut
+
+
+def picture(grid, path: Path, focus, size=(1400, 700), axis=None) -> Path:
+    """The mesh cut open by a plane (whole cells on one side kept, so the cut
+    shows the tetrahedra), cells coloured by label, edges drawn. With a lead
+    `axis` (unit vector from the target `focus` towards the entry) the plane
+    contains the lead's axis: left the whole mesh, right a close-up of the
+    contacts (about 16 mm wide). Without, the coronal plane through `focus`."""
+    from vtkmodules.vtkCommonDataModel import vtkPlane
+    from vtkmodules.vtkFiltersExtraction import vtkExtractGeometry
+    from vtkmodules.vtkFiltersGeometry import vtkDataSetSurfaceFilter
+    from vtkmodules.vtkRenderingCore import vtkActor, vtkDataSetMapper, vtkRenderer
+    import vtkmodules.vtkRenderingOpenGL2  # noqa: F401
+    from . import render
+    focus = np.asarray(focus, float)
+    if axis is None:
+        normal, up = np.array([0.0, 1.0, 0.0]), np.array([0.0, 0.0, 1.0])
+        views = [(focus, None)]
+    else:
+        axis = np.asarray(axis, float) / np.linalg.norm(axis)
+        # The plane holds the axis and is as vertical as the axis allows.
+        side = np.cross(axis, [0.0, 0.0, 1.0])
+        side = side if np.linalg.norm(side) > 1e-6 else np.array([1.0, 0.0, 0.0])
+        normal = np.cross(side / np.linalg.norm(side), axis)
+        normal /= np.linalg.norm(normal)
+        up = axis
+        views = [(focus, None), (focus + 5.0 * axis, 16.0)]
+    plane = vtkPlane()
+    plane.SetOrigin(*focus)
+    plane.SetNormal(*normal)
+    clip = vtkExtractGeometry()
+    clip.SetInputData(grid)
+    clip.SetImplicitFunction(plane)
+    clip.ExtractInsideOn()
+    clip.ExtractBoundaryCellsOn()
+    surface = vtkDataSetSurfaceFilter()
+    surface.SetInputConnection(clip.GetOutputPort())
+    labels = vtk_to_numpy(grid.GetCellData().GetArray("label"))
+    top = int(labels.max()) if len(labels) else 1
     mapper = vtkDataSetMapper()
     mapper.SetInputConnection(surface.GetOutputPort())
     mapper.SetScalarModeToUseCellFieldData()
     mapper.SelectColorArray("label")
-    mapper.SetLookupTable(lut)
+    mapper.SetLookupTable(_label_colours(top))
     mapper.SetScalarRange(0, top)
     mapper.ScalarVisibilityOn()
-    actor = vtkActor()
-    actor.SetMapper(mapper)
-    actor.GetProperty().EdgeVisibilityOn()
-    actor.GetProperty().SetEdgeColor(0.15, 0.15, 0.15)
-    actor.GetProperty().SetLineWidth(0.5)
-    renderer = vtkRenderer()
-    renderer.SetBackground(1.0, 1.0, 1.0)
-    renderer.AddActor(actor)
-    window = render.offscreen_window(size)
-    window.AddRenderer(renderer)
-    camera = renderer.GetActiveCamera()
-    camera.SetFocalPoint(*focus)
-    camera.SetPosition(*(np.asarray(focus) + np.array([0.35, 1.0, 0.45]) * 400.0))
-    camera.SetViewUp(0.0, 0.0, 1.0)
-    renderer.ResetCamera()
-    renderer.ResetCameraClippingRange()
+    window = render.offscreen_window(size if axis is not None else (size[1] * 9 // 7, size[1]))
+    for i, (centre, width) in enumerate(views):
+        actor = vtkActor()
+        actor.SetMapper(mapper)
+        actor.GetProperty().EdgeVisibilityOn()
+        actor.GetProperty().SetEdgeColor(0.15, 0.15, 0.15)
+        actor.GetProperty().SetLineWidth(0.5 if width is None else 1.0)
+        renderer = vtkRenderer()
+        renderer.SetBackground(1.0, 1.0, 1.0)
+        renderer.SetViewport(i / len(views), 0.0, (i + 1) / len(views), 1.0)
+        renderer.AddActor(actor)
+        window.AddRenderer(renderer)
+        camera = renderer.GetActiveCamera()
+        camera.SetFocalPoint(*centre)
+        # Looking at the cut face (from the side the normal points away from).
+        camera.SetPosition(*(centre - normal * 400.0))
+        camera.SetViewUp(*up)
+        renderer.ResetCamera()
+        if width is not None:
+            camera.SetFocalPoint(*centre)
+            camera.SetPosition(*(centre - normal * 60.0))
+            camera.SetViewAngle(2.0 * math.degrees(math.atan(0.5 * width / 60.0)))
+        renderer.ResetCameraClippingRange()
     image = render.capture(window)
     render.check_not_blank(image, "mesh picture")
     return render.write_png(image, path)
 
 
-def write_outputs(grid, boundary, outdir: Path, quality_report: dict, focus, stem="mesh") -> Dict[str, Path]:
-    """mesh.mesh, mesh.vtu, mesh_quality.md/.json, mesh.png in `outdir`."""
+def write_outputs(grid, boundary, outdir: Path, quality_report: dict, focus, stem="mesh",
+                  axis=None) -> Dict[str, Path]:
+    """mesh.mesh, mesh.vtu, mesh_quality.md/.json, mesh.png in `outdir`
+    (the picture cut through the lead axis `axis` at `focus` when given)."""
     outdir = Path(outdir)
     paths = {"mesh": write_medit(grid, boundary, outdir / f"{stem}.mesh"),
              "mesh_vtu": write_vtu(grid, outdir / f"{stem}.vtu"),
              "mesh_quality": write_text(quality_markdown(quality_report), outdir / f"{stem}_quality.md"),
              "mesh_quality_json": write_text(json.dumps(quality_report, indent=1), outdir / f"{stem}_quality.json"),
-             "mesh_picture": picture(grid, outdir / f"{stem}.png", focus)}
+             "mesh_picture": picture(grid, outdir / f"{stem}.png", focus, axis=axis)}
     return paths

@@ -390,7 +390,11 @@ class Plan:
         grid, boundary = self.values["mesh"]
         q = meshing.quality(grid, boundary, self.values["lead_labels"], self.case.leads)
         try:
-            paths = meshing.write_outputs(grid, boundary, self.outdir, q, self._focus())
+            axis = None
+            if self.case.leads:
+                lead = self.case.leads[0]
+                axis = np.asarray(lead.entry, float) - np.asarray(lead.target, float)
+            paths = meshing.write_outputs(grid, boundary, self.outdir, q, self._focus(), axis=axis)
         except meshing.MeshingError as error:
             raise PipelineError(str(error)) from None
         self.summary.outputs.update(paths)
