@@ -588,13 +588,14 @@ def picture(grid, path: Path, focus, size=(1400, 700), axis=None) -> Path:
         window.AddRenderer(renderer)
         camera = renderer.GetActiveCamera()
         camera.SetFocalPoint(*centre)
-        # Looking at the cut face (from the side the normal points away from).
-        camera.SetPosition(*(centre - normal * 400.0))
+        # The kept cells lie on the plane's negative side: look at their cut
+        # face from the positive side.
+        camera.SetPosition(*(centre + normal * 400.0))
         camera.SetViewUp(*up)
         renderer.ResetCamera()
         if width is not None:
             camera.SetFocalPoint(*centre)
-            camera.SetPosition(*(centre - normal * 60.0))
+            camera.SetPosition(*(centre + normal * 60.0))
             camera.SetViewAngle(2.0 * math.degrees(math.atan(0.5 * width / 60.0)))
         renderer.ResetCameraClippingRange()
     image = render.capture(window)
