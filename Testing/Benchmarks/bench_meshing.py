@@ -6,8 +6,11 @@ Input: three nested spheres (radii 60, 40 and 20 mm, labels 1, 2, 3) on a
 
   1. Time (median of REPEATS runs) and cell count at the reference's default
      criteria (facet angle 30 deg, facet size 3, facet distance 2, radius-edge
-     3, cell size 4 mm), perturb and exude on, Lloyd and ODT off, the same
-     relative error bound (pygalmesh's 1e-3 of the box diagonal).
+     3, cell size 4 mm), the same relative error bound (pygalmesh's 1e-3 of
+     the box diagonal), Lloyd, ODT and perturbation off, exudation on without
+     a time limit on both sides. (pygalmesh stops its perturbation after the
+     refinement's time, make_mesh_3's default, which vtkDBSTetraMesher does
+     not do: with perturbation the two would not run the same algorithm.)
   2. Mesh time, cell count and label-volume error (largest relative error of
      the three labels against the analytic volumes) against the size
      criteria, all scaled by one factor: the error-vs-run-time table.
@@ -102,7 +105,9 @@ def ours(image, c):
                                    "FacetDistance": c["facet_distance"],
                                    "CellRadiusEdgeRatio": c["radius_edge"], "CellSize": c["cell_size"],
                                    # pygalmesh's relative_error_bound 1e-3 of CGAL's image box diagonal
-                                   "ErrorBound": 1e-3 * math.sqrt(3.0) * (N - 1) * H, "Seed": 0})
+                                   "ErrorBound": 1e-3 * math.sqrt(3.0) * (N - 1) * H, "Seed": 0,
+                                   "Lloyd": False, "Odt": False, "Perturb": False, "Exude": True,
+                                   "OptimiserTimeLimit": 0.0, "Parallel": False})
     start = time.perf_counter()
     grid, _ = meshing.run_mesher(m)
     seconds = time.perf_counter() - start
@@ -117,7 +122,7 @@ def theirs(labels_kji, c):
     mesh = pygalmesh.generate_from_array(
         vol, (H, H, H), min_facet_angle=c["facet_angle"], max_radius_surface_delaunay_ball=c["facet_size"],
         max_facet_distance=c["facet_distance"], max_circumradius_edge_ratio=c["radius_edge"],
-        max_cell_circumradius=c["cell_size"], lloyd=False, odt=False, perturb=True, exude=True,
+        max_cell_circumradius=c["cell_size"], lloyd=False, odt=False, perturb=False, exude=True,
         verbose=False, seed=0)
     seconds = time.perf_counter() - start
     tets = mesh.cells_dict["tetra"].astype(np.int64)
@@ -150,7 +155,7 @@ def main():
     ratio = ours_t / theirs_t
 
     sweep = []
-    for factor in (2.0, 1.0, 0.6, 0.4):
+    for factor in (2.0, 1.0, 0.7, 0.5):
         c = dict(DEFAULT)
         for key in ("facet_size", "facet_distance", "cell_size"):
             c[key] = DEFAULT[key] * factor
@@ -182,8 +187,11 @@ def main():
           "label's mesh volume and its analytic volume.", "",
           f"## Default criteria (median of {REPEATS} runs)", "",
           "Facet angle 30°, facet size 3 mm, facet distance 2 mm, radius-edge ratio 3, cell size 4 mm; "
-          "perturb and exude on (time limit: the refinement time, make_mesh_3's default), Lloyd and ODT off; "
-          "relative error bound 1e-3 of the image box diagonal for both.", "",
+          "exudation on without a time limit, perturbation, Lloyd and ODT off (pygalmesh would stop its "
+          "perturbation after the refinement's time, make_mesh_3's default; ours does not, so with it the two "
+          "would not run the same algorithm); relative error bound 1e-3 of the image box diagonal for both. "
+          "Ours also places initial points on every connected component of the image (seeding), "
+          "part of its time.", "",
           "| | time (s) | runs (s) | cells | label-volume error |", "|---|---|---|---|---|",
           f"| vtkDBSTetraMesher | {ours_t:.2f} | {', '.join(f'{t:.2f}' for t in ours_times)} | "
           f"{len(ours_result[1])} | {100 * ours_err:.3f} % |",

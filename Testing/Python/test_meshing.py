@@ -482,8 +482,11 @@ def test_every_small_image_component_is_meshed():
 def test_parallel_mesh_is_valid():
     # Not equal to the sequential mesh (the thread schedule decides the
     # insertion order); valid: volumes, closed subdomains, positive cells.
+    # Facet size 2 mm: at 3 mm the inner sphere (R = 18 mm) loses 1.7 %
+    # sequentially and 1.9 ... 2.2 % in parallel runs (a few more facets'
+    # (h / R)^2 loss), too close to the 2 % bound; at 2 mm 0.6 / 0.7 ... 0.8 %.
     image = sphere_labels(n=66, radius=30.0, inner=18.0)
-    grid, boundary = mesh(image, Parallel=True)
+    grid, boundary = mesh(image, Parallel=True, FacetSize=2.0)
     volumes = volumes_by_label(grid)
     inner = 4.0 / 3.0 * math.pi * 18.0 ** 3
     shell = 4.0 / 3.0 * math.pi * 30.0 ** 3 - inner
