@@ -33,7 +33,9 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[2]
 BUILD = Path(os.environ.get("DBSPLAN_BUILD_DIR", ROOT / "build"))
 VENV = BUILD / "bench-venv-meshing"
-PEERS = ["pygalmesh", "matplotlib"]
+# numpy < 2: Debian's numpy (1.24) must stay the one VTK, meshio and dbsplan see; matplotlib
+# and contourpy releases that accept it.
+PEERS = ["pygalmesh", "numpy<2", "matplotlib<3.9", "contourpy<1.3"]
 OUT = ROOT / "Documentation" / "Benchmarks"
 REPEATS = 3
 
@@ -100,31 +102,50 @@ def to_vtk(labels):
     return image
 
 
-def ours(image, c):
+class quiet_stdout:
+    """Sends file descriptor 1 to /dev/null: pygalmesh's CGAL prints the
+    exuder's progress (about 100 000 lines per run) whatever `verbose` says;
+    both sides run with it silenced."""
+    def __enter__(self):
+        sys.stdout.flush()
+        self.saved = os.dup(1)
+        null = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(null, 1)
+        os.close(null)
+
+    def __exit__(self, *exc):
+        sys.stdout.flush()
+        os.dup2(self.saved, 1)
+        os.close(self.saved)
+
+
+def ours(image, c, exude=True):
     m = meshing.mesher(image, (), {"FacetAngle": c["facet_angle"], "FacetSize": c["facet_size"],
                                    "FacetDistance": c["facet_distance"],
                                    "CellRadiusEdgeRatio": c["radius_edge"], "CellSize": c["cell_size"],
                                    # pygalmesh's relative_error_bound 1e-3 of CGAL's image box diagonal
                                    "ErrorBound": 1e-3 * math.sqrt(3.0) * (N - 1) * H, "Seed": 0,
-                                   "Lloyd": False, "Odt": False, "Perturb": False, "Exude": True,
+                                   "Lloyd": False, "Odt": False, "Perturb": False, "Exude": exude,
                                    "OptimiserTimeLimit": 0.0, "Parallel": False})
-    start = time.perf_counter()
-    grid, _ = meshing.run_mesher(m)
-    seconds = time.perf_counter() - start
+    with quiet_stdout():
+        start = time.perf_counter()
+        grid, _ = meshing.run_mesher(m)
+        seconds = time.perf_counter() - start
     points, tets, labels, _, _ = meshing.arrays(grid, None)
     return seconds, points, tets, labels
 
 
-def theirs(labels_kji, c):
+def theirs(labels_kji, c, exude=True):
     # pygalmesh indexes the array as [x, y, z].
     vol = np.ascontiguousarray(np.transpose(labels_kji, (2, 1, 0)))
-    start = time.perf_counter()
-    mesh = pygalmesh.generate_from_array(
-        vol, (H, H, H), min_facet_angle=c["facet_angle"], max_radius_surface_delaunay_ball=c["facet_size"],
-        max_facet_distance=c["facet_distance"], max_circumradius_edge_ratio=c["radius_edge"],
-        max_cell_circumradius=c["cell_size"], lloyd=False, odt=False, perturb=False, exude=True,
-        verbose=False, seed=0)
-    seconds = time.perf_counter() - start
+    with quiet_stdout():
+        start = time.perf_counter()
+        mesh = pygalmesh.generate_from_array(
+            vol, (H, H, H), min_facet_angle=c["facet_angle"], max_radius_surface_delaunay_ball=c["facet_size"],
+            max_facet_distance=c["facet_distance"], max_circumradius_edge_ratio=c["radius_edge"],
+            max_cell_circumradius=c["cell_size"], lloyd=False, odt=False, perturb=False, exude=exude,
+            verbose=False, seed=0)
+        seconds = time.perf_counter() - start
     tets = mesh.cells_dict["tetra"].astype(np.int64)
     labels = np.asarray(mesh.cell_data_dict["medit:ref"]["tetra"]).astype(np.int64)
     return seconds, np.asarray(mesh.points, float), tets, labels
@@ -153,6 +174,20 @@ def main():
     ours_t, theirs_t = float(np.median(ours_times)), float(np.median(theirs_times))
     ours_err, theirs_err = volume_error(*ours_result), volume_error(*theirs_result)
     ratio = ours_t / theirs_t
+
+    # Refinement only (no optimiser): the part of the run where the two
+    # differ most (the domain oracle, the input/output conversion).
+    refine_ours, refine_theirs = [], []
+    for _ in range(REPEATS):
+        t, p, k, l = ours(image, DEFAULT, exude=False)
+        refine_ours.append(t)
+        refine_ours_result = (p, k, l)
+        t, p, k, l = theirs(labels, DEFAULT, exude=False)
+        refine_theirs.append(t)
+        refine_theirs_result = (p, k, l)
+        print(f"bench:   refinement only: ours {refine_ours[-1]:.2f} s, pygalmesh {refine_theirs[-1]:.2f} s",
+              flush=True)
+    refine_ratio = float(np.median(refine_ours)) / float(np.median(refine_theirs))
 
     sweep = []
     for factor in (2.0, 1.0, 0.7, 0.5):
@@ -198,6 +233,13 @@ def main():
           f"| pygalmesh | {theirs_t:.2f} | {', '.join(f'{t:.2f}' for t in theirs_times)} | "
           f"{len(theirs_result[1])} | {100 * theirs_err:.3f} % |",
           f"| ratio (ours / pygalmesh) | {ratio:.3f} | | | |", "",
+          f"Refinement only (no optimiser, median of {REPEATS} runs):", "",
+          "| | time (s) | runs (s) | cells | label-volume error |", "|---|---|---|---|---|",
+          f"| vtkDBSTetraMesher | {np.median(refine_ours):.2f} | {', '.join(f'{t:.2f}' for t in refine_ours)} | "
+          f"{len(refine_ours_result[1])} | {100 * volume_error(*refine_ours_result):.3f} % |",
+          f"| pygalmesh | {np.median(refine_theirs):.2f} | {', '.join(f'{t:.2f}' for t in refine_theirs)} | "
+          f"{len(refine_theirs_result[1])} | {100 * volume_error(*refine_theirs_result):.3f} % |",
+          f"| ratio (ours / pygalmesh) | {refine_ratio:.3f} | | | |", "",
           "## Error against run time", "",
           "All size criteria (facet size, facet distance, cell size) scaled by one factor; one run each.", "",
           "| factor | facet size / distance / cell size (mm) | ours time (s) | ours cells | ours error | "
@@ -211,6 +253,7 @@ def main():
            "conversion (ours: vtkImageData in, vtkUnstructuredGrid out; pygalmesh: its temporary INR and "
            "Medit files).", ""]
     (OUT / "meshing.md").write_text("\n".join(md), encoding="utf-8")
+    print(f"bench meshing time_ratio_refinement_only {refine_ratio:.3f}")
     print(f"bench meshing time_ratio_vs_pygalmesh {ratio:.3f}")
     print(f"bench meshing label_volume_error {ours_err:.5f}")
 
