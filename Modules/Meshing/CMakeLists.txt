@@ -19,6 +19,16 @@ else()
   message(STATUS "DBS::Meshing: TBB not found, sequential meshing only")
 endif()
 
+# g++ collects its garbage only once its heap has grown by ggc-min-expand
+# percent since the last collection (default 100 % on machines with 1 GB or
+# more, heap at least 128 MB). Collecting at 5 % (64 MB) lowers the peak
+# memory of each of these two files from 3.4-3.5 GB to 2.7 GB and doubles its
+# compile time (48 s -> 102 s on a quiet 2-core machine; Meshing.md).
+if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
+  set_source_files_properties(${sources} PROPERTIES
+    COMPILE_OPTIONS "--param=ggc-min-expand=5;--param=ggc-min-heapsize=65536")
+endif()
+
 vtk_module_add_module(DBS::Meshing
   CLASSES ${classes}
   SOURCES ${sources}
