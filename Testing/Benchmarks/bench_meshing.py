@@ -6,8 +6,11 @@ Input: three nested spheres (radii 60, 40 and 20 mm, labels 1, 2, 3) on a
 
   1. Time (median of REPEATS runs) and cell count at the reference's default
      criteria (facet angle 30 deg, facet size 3, facet distance 2, radius-edge
-     3, cell size 4 mm), perturb and exude on, Lloyd and ODT off, the same
-     relative error bound (pygalmesh's 1e-3 of the box diagonal).
+     3, cell size 4 mm), the same relative error bound (pygalmesh's 1e-3 of
+     the box diagonal), Lloyd, ODT and perturbation off, exudation on without
+     a time limit on both sides. (pygalmesh stops its perturbation after the
+     refinement's time, make_mesh_3's default, which vtkDBSTetraMesher does
+     not do: with perturbation the two would not run the same algorithm.)
   2. Mesh time, cell count and label-volume error (largest relative error of
      the three labels against the analytic volumes) against the size
      criteria, all scaled by one factor: the error-vs-run-time table.
@@ -30,7 +33,9 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[2]
 BUILD = Path(os.environ.get("DBSPLAN_BUILD_DIR", ROOT / "build"))
 VENV = BUILD / "bench-venv-meshing"
-PEERS = ["pygalmesh", "matplotlib"]
+# numpy < 2: Debian's numpy (1.24) must stay the one VTK, meshio and dbsplan see; matplotlib
+# and contourpy releases that accept it.
+PEERS = ["pygalmesh", "numpy<2", "matplotlib<3.9", "contourpy<1.3"]
 OUT = ROOT / "Documentation" / "Benchmarks"
 REPEATS = 3
 
@@ -47,7 +52,13 @@ def ensure_venv():
     if check.returncode != 0:
         print("bench: pip-installing pygalmesh (builds from source against Debian's CGAL; minutes)",
               flush=True)
-        subprocess.run([str(python), "-m", "pip", "install", "-q", *PEERS], check=True)
+        # One compiler job: pygalmesh's CGAL translation units need about 3 GB
+        # each, and the machine is shared. Eigen and CGAL are Debian's.
+        env = dict(os.environ, MAX_JOBS="1", CMAKE_BUILD_PARALLEL_LEVEL="1",
+                   EIGEN_INCLUDE_DIR="/usr/include/eigen3",
+                   CPATH="/usr/include/eigen3" + (":" + os.environ["CPATH"] if os.environ.get("CPATH") else ""))
+        subprocess.run([str(python), "-m", "pip", "install", "-q", "--no-binary", "pygalmesh", *PEERS],
+                       check=True, env=env)
     os.execv(str(python), [str(python), __file__, *sys.argv[1:]])
 
 
@@ -91,29 +102,50 @@ def to_vtk(labels):
     return image
 
 
-def ours(image, c):
+class quiet_stdout:
+    """Sends file descriptor 1 to /dev/null: pygalmesh's CGAL prints the
+    exuder's progress (about 100 000 lines per run) whatever `verbose` says;
+    both sides run with it silenced."""
+    def __enter__(self):
+        sys.stdout.flush()
+        self.saved = os.dup(1)
+        null = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(null, 1)
+        os.close(null)
+
+    def __exit__(self, *exc):
+        sys.stdout.flush()
+        os.dup2(self.saved, 1)
+        os.close(self.saved)
+
+
+def ours(image, c, exude=True):
     m = meshing.mesher(image, (), {"FacetAngle": c["facet_angle"], "FacetSize": c["facet_size"],
                                    "FacetDistance": c["facet_distance"],
                                    "CellRadiusEdgeRatio": c["radius_edge"], "CellSize": c["cell_size"],
                                    # pygalmesh's relative_error_bound 1e-3 of CGAL's image box diagonal
-                                   "ErrorBound": 1e-3 * math.sqrt(3.0) * (N - 1) * H, "Seed": 0})
-    start = time.perf_counter()
-    grid, _ = meshing.run_mesher(m)
-    seconds = time.perf_counter() - start
+                                   "ErrorBound": 1e-3 * math.sqrt(3.0) * (N - 1) * H, "Seed": 0,
+                                   "Lloyd": False, "Odt": False, "Perturb": False, "Exude": exude,
+                                   "OptimiserTimeLimit": 0.0, "Parallel": False})
+    with quiet_stdout():
+        start = time.perf_counter()
+        grid, _ = meshing.run_mesher(m)
+        seconds = time.perf_counter() - start
     points, tets, labels, _, _ = meshing.arrays(grid, None)
     return seconds, points, tets, labels
 
 
-def theirs(labels_kji, c):
+def theirs(labels_kji, c, exude=True):
     # pygalmesh indexes the array as [x, y, z].
     vol = np.ascontiguousarray(np.transpose(labels_kji, (2, 1, 0)))
-    start = time.perf_counter()
-    mesh = pygalmesh.generate_from_array(
-        vol, (H, H, H), min_facet_angle=c["facet_angle"], max_radius_surface_delaunay_ball=c["facet_size"],
-        max_facet_distance=c["facet_distance"], max_circumradius_edge_ratio=c["radius_edge"],
-        max_cell_circumradius=c["cell_size"], lloyd=False, odt=False, perturb=True, exude=True,
-        verbose=False, seed=0)
-    seconds = time.perf_counter() - start
+    with quiet_stdout():
+        start = time.perf_counter()
+        mesh = pygalmesh.generate_from_array(
+            vol, (H, H, H), min_facet_angle=c["facet_angle"], max_radius_surface_delaunay_ball=c["facet_size"],
+            max_facet_distance=c["facet_distance"], max_circumradius_edge_ratio=c["radius_edge"],
+            max_cell_circumradius=c["cell_size"], lloyd=False, odt=False, perturb=False, exude=exude,
+            verbose=False, seed=0)
+        seconds = time.perf_counter() - start
     tets = mesh.cells_dict["tetra"].astype(np.int64)
     labels = np.asarray(mesh.cell_data_dict["medit:ref"]["tetra"]).astype(np.int64)
     return seconds, np.asarray(mesh.points, float), tets, labels
@@ -143,8 +175,22 @@ def main():
     ours_err, theirs_err = volume_error(*ours_result), volume_error(*theirs_result)
     ratio = ours_t / theirs_t
 
+    # Refinement only (no optimiser): the part of the run where the two
+    # differ most (the domain oracle, the input/output conversion).
+    refine_ours, refine_theirs = [], []
+    for _ in range(REPEATS):
+        t, p, k, l = ours(image, DEFAULT, exude=False)
+        refine_ours.append(t)
+        refine_ours_result = (p, k, l)
+        t, p, k, l = theirs(labels, DEFAULT, exude=False)
+        refine_theirs.append(t)
+        refine_theirs_result = (p, k, l)
+        print(f"bench:   refinement only: ours {refine_ours[-1]:.2f} s, pygalmesh {refine_theirs[-1]:.2f} s",
+              flush=True)
+    refine_ratio = float(np.median(refine_ours)) / float(np.median(refine_theirs))
+
     sweep = []
-    for factor in (2.0, 1.0, 0.6, 0.4):
+    for factor in (2.0, 1.0, 0.7, 0.5):
         c = dict(DEFAULT)
         for key in ("facet_size", "facet_distance", "cell_size"):
             c[key] = DEFAULT[key] * factor
@@ -176,14 +222,24 @@ def main():
           "label's mesh volume and its analytic volume.", "",
           f"## Default criteria (median of {REPEATS} runs)", "",
           "Facet angle 30°, facet size 3 mm, facet distance 2 mm, radius-edge ratio 3, cell size 4 mm; "
-          "perturb and exude on (time limit: the refinement time, make_mesh_3's default), Lloyd and ODT off; "
-          "relative error bound 1e-3 of the image box diagonal for both.", "",
+          "exudation on without a time limit, perturbation, Lloyd and ODT off (pygalmesh would stop its "
+          "perturbation after the refinement's time, make_mesh_3's default; ours does not, so with it the two "
+          "would not run the same algorithm); relative error bound 1e-3 of the image box diagonal for both. "
+          "Ours also places initial points on every connected component of the image (seeding), "
+          "part of its time.", "",
           "| | time (s) | runs (s) | cells | label-volume error |", "|---|---|---|---|---|",
           f"| vtkDBSTetraMesher | {ours_t:.2f} | {', '.join(f'{t:.2f}' for t in ours_times)} | "
           f"{len(ours_result[1])} | {100 * ours_err:.3f} % |",
           f"| pygalmesh | {theirs_t:.2f} | {', '.join(f'{t:.2f}' for t in theirs_times)} | "
           f"{len(theirs_result[1])} | {100 * theirs_err:.3f} % |",
           f"| ratio (ours / pygalmesh) | {ratio:.3f} | | | |", "",
+          f"Refinement only (no optimiser, median of {REPEATS} runs):", "",
+          "| | time (s) | runs (s) | cells | label-volume error |", "|---|---|---|---|---|",
+          f"| vtkDBSTetraMesher | {np.median(refine_ours):.2f} | {', '.join(f'{t:.2f}' for t in refine_ours)} | "
+          f"{len(refine_ours_result[1])} | {100 * volume_error(*refine_ours_result):.3f} % |",
+          f"| pygalmesh | {np.median(refine_theirs):.2f} | {', '.join(f'{t:.2f}' for t in refine_theirs)} | "
+          f"{len(refine_theirs_result[1])} | {100 * volume_error(*refine_theirs_result):.3f} % |",
+          f"| ratio (ours / pygalmesh) | {refine_ratio:.3f} | | | |", "",
           "## Error against run time", "",
           "All size criteria (facet size, facet distance, cell size) scaled by one factor; one run each.", "",
           "| factor | facet size / distance / cell size (mm) | ours time (s) | ours cells | ours error | "
@@ -197,6 +253,7 @@ def main():
            "conversion (ours: vtkImageData in, vtkUnstructuredGrid out; pygalmesh: its temporary INR and "
            "Medit files).", ""]
     (OUT / "meshing.md").write_text("\n".join(md), encoding="utf-8")
+    print(f"bench meshing time_ratio_refinement_only {refine_ratio:.3f}")
     print(f"bench meshing time_ratio_vs_pygalmesh {ratio:.3f}")
     print(f"bench meshing label_volume_error {ours_err:.5f}")
 
