@@ -3,7 +3,7 @@
 // concentric spheres and coaxial cylinders on structured Kuhn meshes of a box
 // away from the singularity (P1 L2 order ~2, P2 ~3), a two-layer sphere with
 // a conductivity jump on a radially mapped mesh (contrasts 1e-6 .. 1e6,
-// maximum principle), contact currents and impedance against 4 pi sigma B,
+// maximum principle), a 0.1 mm encapsulation layer, contact currents and impedance against 4 pi sigma B,
 // current-controlled and floating contacts, the resampler and VTA, the
 // parametric field source, and the error cases.
 #include "vtkDBSAnalyticPotential.h"
@@ -25,6 +25,7 @@
 #include "vtkSmartPointer.h"
 #include "vtkUnstructuredGrid.h"
 
+#include <algorithm>
 #include <cmath>
 #include <functional>
 #include <limits>
@@ -160,6 +161,69 @@ void TestTwoLayer()
     }
     DBS_CHECK(errors[1] < 0.35 * errors[0] && errors[1] < 0.03,
       "two-layer contrast " << ratio << " converges: " << errors[0] << " -> " << errors[1]);
+  }
+}
+
+/// A 0.1 mm encapsulation layer around a contact (a = 0.6 mm, b = 0.7 mm,
+/// ground at R = 2.6 mm, tissue 0.2 S/m): the chronic 0.1 S/m layer, and a
+/// near-insulating scar (2e-4 S/m) that takes 99.6 % of the voltage drop in
+/// 1/20 of the radial extent. One and two P1 cells across the layer: the
+/// potential on the layer's outer surface, the L2 error and its order.
+void TestEncapsulationLayer()
+{
+  const double a = 0.6, b = 0.7, outer = 2.6, tissue = 0.2;
+  for (double layer : { 0.1, 2e-4 })
+  {
+    vtkNew<vtkDBSAnalyticPotential> exact;
+    exact->SetKind(vtkDBSAnalyticPotential::TwoLayerSphere);
+    exact->SetInnerRadius(a);
+    exact->SetInterfaceRadius(b);
+    exact->SetOuterRadius(outer);
+    exact->SetInnerConductivity(layer);
+    exact->SetOuterConductivity(tissue);
+    double errors[2];
+    for (int level = 0; level < 2; ++level)
+    {
+      const int n = 20 << level; // the interface on a grid plane: (b - a) / (R - a) n = 1, 2
+      auto mesh = Wedge(n, a, b, outer);
+      vtkNew<vtkDBSFieldSolver> solver;
+      solver->SetInputData(mesh);
+      solver->SetLabelConductivity(1, layer);
+      solver->SetLabelConductivity(2, tissue);
+      solver->SetBoundaryPotentialFunction(exact);
+      solver->SetTolerance(1e-12);
+      const bool ok = solver->GetExecutive()->Update() == 1;
+      DBS_CHECK(ok, "encapsulation " << layer << " S/m, n " << n << " solves");
+      if (!ok)
+      {
+        return;
+      }
+      double norms[4];
+      solver->ComputeErrorNorms(exact, norms);
+      errors[level] = norms[0] / norms[1];
+      DBS_CHECK(solver->GetMinimumPotential() >= -1e-9 && solver->GetMaximumPotential() <= 1 + 1e-9,
+        "maximum principle with encapsulation " << layer);
+      // The nodes on the layer's outer surface r = b against V(b).
+      vtkDataArray* v = solver->GetOutput()->GetPointData()->GetArray("potential");
+      const double vb = exact->EvaluateFunction(b, 0.0, 0.0);
+      double worst = 0.0;
+      for (vtkIdType i = 0; i < mesh->GetNumberOfPoints(); ++i)
+      {
+        double x[3];
+        mesh->GetPoint(i, x);
+        if (std::abs(std::sqrt(x[0] * x[0] + x[1] * x[1] + x[2] * x[2]) - b) < 1e-9)
+        {
+          worst = std::max(worst, std::abs(v->GetComponent(i, 0) - vb));
+        }
+      }
+      std::cout << "encapsulation " << layer << " S/m, n " << n << ": V(b) " << vb
+                << ", worst node error " << worst << ", L2 " << errors[level] << ", "
+                << solver->GetNumberOfIterations() << " iterations\n";
+      DBS_CHECK(worst < 0.01, "encapsulation " << layer << " S/m, n " << n
+                                                << ": V(b) off by " << worst << " (exact " << vb << ")");
+    }
+    const double order = std::log2(errors[0] / errors[1]);
+    DBS_CHECK(order > 1.7 && order < 2.5, "encapsulation " << layer << " S/m: L2 order " << order);
   }
 }
 
@@ -495,6 +559,7 @@ int TestFieldSolver(int, char*[])
     TestConvergence(cylinders, corigin, "coaxial cylinders");
   }
   TestTwoLayer();
+  TestEncapsulationLayer();
   TestContactCurrent();
   TestFloatingAndEdges();
   TestErrors();

@@ -110,6 +110,36 @@ def test_floating_neighbours_lower_the_impedance(mesh):
     assert floating.contacts[0].impedance_ohm < insulating.contacts[0].impedance_ohm
 
 
+def test_slivers_left_in_the_mesh(mesh):
+    """CGAL's refinement without perturbation and exudation leaves slivers
+    (dihedral angles down to a few hundredths of a degree): the solve still
+    converges, keeps the potential within the boundary values (-1 V contact,
+    0 V sphere) and gives the impedance and VTA of the optimised mesh."""
+    from dbsplan import meshing
+    l = lead()
+    raw = meshing.mesher(fieldmodel.domain_image(fieldmodel.active_centre(l), SMALL["ground_radius"]),
+                         [l], {"LeadCellSize": SMALL["lead_cell_size"],
+                               "CellSize": SMALL["brain_cell_size"],
+                               "FacetSize": SMALL["brain_cell_size"],
+                               "Perturb": False, "Exude": False})
+    grid, _ = meshing.run_mesher(raw)
+    points = vtk_to_numpy(grid.GetPoints().GetData()).astype(float)
+    tets = vtk_to_numpy(grid.GetCells().GetConnectivityArray()).reshape(-1, 4)
+    smallest = meshing.dihedral_angles(points, tets).min(axis=1)
+    assert smallest.min() < 1.0 and (smallest < 5.0).sum() >= 50, "the raw mesh has slivers"
+    options = fieldmodel.FieldOptions(**SMALL, order=2, inactive="insulating")
+    sliver = fieldmodel.solve_lead(lead(), options, mesh=grid)
+    optimised = fieldmodel.solve_lead(lead(), options, mesh=mesh)
+    assert sliver.residual < 1e-9
+    assert sliver.contacts[0].impedance_ohm == pytest.approx(optimised.contacts[0].impedance_ohm,
+                                                             rel=0.01)
+    assert sliver.vta_mm3 == pytest.approx(optimised.vta_mm3, rel=0.05)
+    p1 = fieldmodel.solve_lead(lead(), fieldmodel.FieldOptions(**SMALL, inactive="insulating"),
+                               mesh=grid)
+    assert p1.solver.GetMinimumPotential() >= -1.0 - 1e-9
+    assert p1.solver.GetMaximumPotential() <= 1e-9
+
+
 def test_vta_threshold_and_tissue(mesh):
     low = fieldmodel.solve_lead(lead(), fieldmodel.FieldOptions(**SMALL, vta_threshold=0.1),
                                 mesh=mesh)
