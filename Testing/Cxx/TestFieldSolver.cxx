@@ -82,18 +82,41 @@ struct Run
   vtkIdType Unknowns = 0;
 };
 
-Run Solve(vtkUnstructuredGrid* mesh, int order, vtkDBSAnalyticPotential* exact, double sigma1,
-  double sigma2)
+/// The solver on `mesh` (labels 1 and 2 with sigma1, sigma2) with Dirichlet
+/// data from `exact` on the whole boundary, updated; `ok` says whether it solved.
+vtkSmartPointer<vtkDBSFieldSolver> SolveExact(vtkUnstructuredGrid* mesh, int order,
+  vtkDBSAnalyticPotential* exact, double sigma1, double sigma2, bool& ok)
 {
-  vtkNew<vtkDBSFieldSolver> solver;
+  auto solver = vtkSmartPointer<vtkDBSFieldSolver>::New();
   solver->SetInputData(mesh);
   solver->SetOrder(order);
   solver->SetLabelConductivity(1, sigma1);
   solver->SetLabelConductivity(2, sigma2);
   solver->SetBoundaryPotentialFunction(exact);
   solver->SetTolerance(1e-12);
+  ok = solver->GetExecutive()->Update() == 1;
+  return solver;
+}
+
+/// The closed form of the two-layer sphere (sigma1 on a < r < b, sigma2 on b < r < R).
+vtkSmartPointer<vtkDBSAnalyticPotential> TwoLayerSphere(
+  double a, double b, double outer, double sigma1, double sigma2)
+{
+  auto exact = vtkSmartPointer<vtkDBSAnalyticPotential>::New();
+  exact->SetKind(vtkDBSAnalyticPotential::TwoLayerSphere);
+  exact->SetInnerRadius(a);
+  exact->SetInterfaceRadius(b);
+  exact->SetOuterRadius(outer);
+  exact->SetInnerConductivity(sigma1);
+  exact->SetOuterConductivity(sigma2);
+  return exact;
+}
+
+Run Solve(vtkUnstructuredGrid* mesh, int order, vtkDBSAnalyticPotential* exact, double sigma1,
+  double sigma2)
+{
   Run run;
-  run.Ok = solver->GetExecutive()->Update() == 1;
+  auto solver = SolveExact(mesh, order, exact, sigma1, sigma2, run.Ok);
   double norms[4] = { 0, 0, 0, 0 };
   if (run.Ok && solver->ComputeErrorNorms(exact, norms))
   {
@@ -128,25 +151,14 @@ void TestTwoLayer()
   const double a = 0.5, b = 1.0, outer = 2.0;
   for (double ratio : { 1e-6, 1e-2, 1.0, 1e2, 1e6 })
   {
-    vtkNew<vtkDBSAnalyticPotential> exact;
-    exact->SetKind(vtkDBSAnalyticPotential::TwoLayerSphere);
-    exact->SetInnerRadius(a);
-    exact->SetInterfaceRadius(b);
-    exact->SetOuterRadius(outer);
-    exact->SetInnerConductivity(0.2);
-    exact->SetOuterConductivity(0.2 * ratio);
+    auto exact = TwoLayerSphere(a, b, outer, 0.2, 0.2 * ratio);
     double errors[2];
     for (int level = 0; level < 2; ++level)
     {
       const int n = 6 << level;
       auto mesh = Wedge(n, a, b, outer);
-      vtkNew<vtkDBSFieldSolver> solver;
-      solver->SetInputData(mesh);
-      solver->SetLabelConductivity(1, 0.2);
-      solver->SetLabelConductivity(2, 0.2 * ratio);
-      solver->SetBoundaryPotentialFunction(exact);
-      solver->SetTolerance(1e-12);
-      const bool ok = solver->GetExecutive()->Update() == 1;
+      bool ok = false;
+      auto solver = SolveExact(mesh, 1, exact, 0.2, 0.2 * ratio, ok);
       DBS_CHECK(ok, "two-layer sphere, contrast " << ratio << ", n " << n);
       double norms[4];
       solver->ComputeErrorNorms(exact, norms);
@@ -174,25 +186,14 @@ void TestEncapsulationLayer()
   const double a = 0.6, b = 0.7, outer = 2.6, tissue = 0.2;
   for (double layer : { 0.1, 2e-4 })
   {
-    vtkNew<vtkDBSAnalyticPotential> exact;
-    exact->SetKind(vtkDBSAnalyticPotential::TwoLayerSphere);
-    exact->SetInnerRadius(a);
-    exact->SetInterfaceRadius(b);
-    exact->SetOuterRadius(outer);
-    exact->SetInnerConductivity(layer);
-    exact->SetOuterConductivity(tissue);
+    auto exact = TwoLayerSphere(a, b, outer, layer, tissue);
     double errors[2];
     for (int level = 0; level < 2; ++level)
     {
       const int n = 20 << level; // the interface on a grid plane: (b - a) / (R - a) n = 1, 2
       auto mesh = Wedge(n, a, b, outer);
-      vtkNew<vtkDBSFieldSolver> solver;
-      solver->SetInputData(mesh);
-      solver->SetLabelConductivity(1, layer);
-      solver->SetLabelConductivity(2, tissue);
-      solver->SetBoundaryPotentialFunction(exact);
-      solver->SetTolerance(1e-12);
-      const bool ok = solver->GetExecutive()->Update() == 1;
+      bool ok = false;
+      auto solver = SolveExact(mesh, 1, exact, layer, tissue, ok);
       DBS_CHECK(ok, "encapsulation " << layer << " S/m, n " << n << " solves");
       if (!ok)
       {

@@ -116,13 +116,8 @@ def test_slivers_left_in_the_mesh(mesh):
     converges, keeps the potential within the boundary values (-1 V contact,
     0 V sphere) and gives the impedance and VTA of the optimised mesh."""
     from dbsplan import meshing
-    l = lead()
-    raw = meshing.mesher(fieldmodel.domain_image(fieldmodel.active_centre(l), SMALL["ground_radius"]),
-                         [l], {"LeadCellSize": SMALL["lead_cell_size"],
-                               "CellSize": SMALL["brain_cell_size"],
-                               "FacetSize": SMALL["brain_cell_size"],
-                               "Perturb": False, "Exude": False})
-    grid, _ = meshing.run_mesher(raw)
+    grid, _ = fieldmodel.mesh_lead(lead(), fieldmodel.FieldOptions(**SMALL),
+                                   criteria={"Perturb": False, "Exude": False})
     points = vtk_to_numpy(grid.GetPoints().GetData()).astype(float)
     tets = vtk_to_numpy(grid.GetCells().GetConnectivityArray()).reshape(-1, 4)
     smallest = meshing.dihedral_angles(points, tets).min(axis=1)

@@ -51,25 +51,7 @@ def phantom(spacing=(3.0, 3.0, 3.0), dims=(64, 64, 64), ct_rotation=(4.0, -3.0, 
 
 
 def window_of(volume, leads=()):
-    from vtkmodules.vtkRenderingCore import vtkRenderer
-    from dbsplan import render
-    renderer = vtkRenderer()
-    renderer.SetBackground(0.08, 0.09, 0.12)
-    renderer.AddVolume(volume)
-    for lead in leads:
-        for actor in render.lead_actors(lead):
-            renderer.AddActor(actor)
-    window = render.offscreen_window(SIZE)
-    window.AddRenderer(renderer)
-    camera = renderer.GetActiveCamera()
-    camera.SetFocalPoint(*FOCUS)
-    camera.SetPosition(*(np.asarray(FOCUS) + np.array([0.45, 1.0, 0.5]) * 400.0))
-    camera.SetViewUp(0.0, 0.0, 1.0)
-    renderer.ResetCamera()
-    camera.SetFocalPoint(*FOCUS)
-    camera.Zoom(1.3)
-    renderer.ResetCameraClippingRange()
-    return window
+    return fusion.volume_window(volume, leads, FOCUS, SIZE, zoom=1.3)
 
 
 def check(window, name):

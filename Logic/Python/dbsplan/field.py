@@ -142,8 +142,9 @@ def domain_image(centre, radius: float, near_radius: float = 0.0) -> vtkImageDat
     return image
 
 
-def mesh_lead(lead, options: FieldOptions, progress=None):
-    """The conforming CGAL mesh of `lead` in its grounded sphere."""
+def mesh_lead(lead, options: FieldOptions, progress=None, criteria: Optional[dict] = None):
+    """The conforming CGAL mesh of `lead` in its grounded sphere; `criteria`
+    (vtkDBSTetraMesher property names) are set after the options' sizes."""
     from . import meshing
     centre = active_centre(lead)
     m = meshing.mesher(domain_image(centre, options.ground_radius, options.near_radius), [lead],
@@ -152,7 +153,7 @@ def mesh_lead(lead, options: FieldOptions, progress=None):
                         # The grounded sphere's facets as coarse as its cells: a finer
                         # sphere (facet distance 0.1 mm) cost 2.5x the mesh time for
                         # ~0.1 % of the impedance (1 ohm per mm of radius at 20 mm).
-                        "FacetSize": options.brain_cell_size})
+                        "FacetSize": options.brain_cell_size, **(criteria or {})})
     if 0 < options.near_radius < options.ground_radius:
         m.SetLabelCellSize(NEAR, max(options.near_cell_size, options.lead_cell_size))
     try:

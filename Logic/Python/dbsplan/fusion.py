@@ -191,16 +191,23 @@ def fused_scene(mri: vtkImageData, ct, ct_to_mri, leads, focus, size: Sequence[i
     with `cut`, the head is cut open by a coronal plane through `focus` (the
     posterior half stays), so the leads and fields inside show."""
     from vtkmodules.vtkCommonDataModel import vtkPlane
-    from . import render
     planes = list(options.pop("clipping_planes", ()))
     if cut:
         plane = vtkPlane()
         plane.SetOrigin(*focus)
         plane.SetNormal(0.0, -1.0, 0.0)
         planes.append(plane)
+    return volume_window(fused_volume(mri, ct, ct_to_mri, leads, clipping_planes=planes, **options),
+                         leads, focus, size)
+
+
+def volume_window(volume, leads, focus, size: Sequence[int], zoom: float = 1.4):
+    """An offscreen window showing `volume` and the leads' actors, seen from
+    anterior-right-superior towards `focus` (the fused pictures' camera)."""
+    from . import render
     renderer = vtkRenderer()
     renderer.SetBackground(0.08, 0.09, 0.12)
-    renderer.AddVolume(fused_volume(mri, ct, ct_to_mri, leads, clipping_planes=planes, **options))
+    renderer.AddVolume(volume)
     for lead in leads:
         for actor in render.lead_actors(lead):
             renderer.AddActor(actor)
@@ -212,6 +219,6 @@ def fused_scene(mri: vtkImageData, ct, ct_to_mri, leads, focus, size: Sequence[i
     camera.SetViewUp(0.0, 0.0, 1.0)
     renderer.ResetCamera()
     camera.SetFocalPoint(*focus)
-    camera.Zoom(1.4)
+    camera.Zoom(zoom)
     renderer.ResetCameraClippingRange()
     return window
