@@ -31,9 +31,11 @@ find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 # Where the wrapped package lands in the build tree: build/lib/python3/dist-packages/dbsplan
 set(DBSPLAN_PYTHON_DESTINATION "${CMAKE_INSTALL_LIBDIR}/python3/dist-packages")
 
-file(GLOB_RECURSE dbs_module_files CONFIGURE_DEPENDS
+# The installed modules: Modules/* (Core, IO, Filters, Meshing, Field,
+# Rendering) and Widgets. Test-only classes are a module of their own in
+# Testing/Support, built with the tests and never installed.
+file(GLOB dbs_module_files CONFIGURE_DEPENDS
   "${CMAKE_CURRENT_SOURCE_DIR}/Modules/*/vtk.module"
-  "${CMAKE_CURRENT_SOURCE_DIR}/Logic/vtk.module"
   "${CMAKE_CURRENT_SOURCE_DIR}/Widgets/vtk.module")
 
 vtk_module_scan(

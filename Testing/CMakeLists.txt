@@ -3,6 +3,13 @@ set(dbs_python_path "${CMAKE_BINARY_DIR}/${DBSPLAN_PYTHON_DESTINATION}")
 set(dbs_test_temp "${CMAKE_BINARY_DIR}/Testing/Temporary")
 file(MAKE_DIRECTORY "${dbs_test_temp}")
 
+# Test-only classes (DBS::TestingSupport): excluded from "all" and from install.
+add_subdirectory(Support EXCLUDE_FROM_ALL)
+# Built with everything else although its folder is excluded from "all"
+# (the target lives here: "all" ignores targets of excluded folders).
+add_custom_target(dbs_testing_support ALL)
+add_dependencies(dbs_testing_support vtkDBSTestingSupportPython)
+
 # --- C++ tests -------------------------------------------------------------
 set(dbs_cxx_tests
   TestAnisotropicDiffusion
@@ -15,7 +22,7 @@ set(dbs_cxx_tests
   TestSkullStrip)
 foreach (test IN LISTS dbs_cxx_tests)
   add_executable(${test} Cxx/${test}.cxx)
-  target_link_libraries(${test} PRIVATE DBS::Core DBS::Rendering DBS::Filters DBS::Field DBS::Logic
+  target_link_libraries(${test} PRIVATE DBS::Core DBS::IO DBS::Rendering DBS::Filters DBS::Field DBS::TestingSupport
     VTK::CommonCore VTK::CommonDataModel VTK::CommonMath VTK::FiltersCore VTK::IOImage VTK::vtksys)
   target_include_directories(${test} PRIVATE "${CMAKE_CURRENT_SOURCE_DIR}/Cxx")
   add_test(NAME ${test} COMMAND ${test} "${dbs_test_temp}")

@@ -1,6 +1,8 @@
 // DBSPlan — BSD 3-Clause licence, see LICENSE.
 #include "vtkDBSQuadView.h"
 
+#include "dbsAtomicFile.h"
+
 #include "vtkCamera.h"
 #include "vtkColorTransferFunction.h"
 #include "vtkDBSLead.h"
@@ -35,7 +37,6 @@
 #include "vtkWindowToImageFilter.h"
 
 #include "vtkAutoInit.h"
-#include <vtksys/SystemTools.hxx>
 
 // The quad view creates render windows, GPU volume mappers and text: make
 // sure the OpenGL implementations are registered even when the caller (a
@@ -45,9 +46,7 @@ VTK_MODULE_INIT(vtkRenderingVolumeOpenGL2);
 VTK_MODULE_INIT(vtkRenderingFreeType);
 
 #include <algorithm>
-#include <cstdio>
 #include <string>
-#include <unistd.h>
 
 vtkStandardNewMacro(vtkDBSQuadView);
 
@@ -585,23 +584,20 @@ bool vtkDBSQuadView::WritePNG(const std::string& path)
   grab->SetInputBufferTypeToRGB();
   grab->ReadFrontBufferOff();
   grab->Update();
-  const std::string folder = vtksys::SystemTools::GetFilenamePath(path);
-  const std::string temporary = (folder.empty() ? std::string(".") : folder) + "/.tmp-" +
-    std::to_string(getpid()) + "-" + vtksys::SystemTools::GetFilenameName(path);
+  dbs::AtomicFile file(path);
   vtkNew<vtkPNGWriter> writer;
   writer->SetInputConnection(grab->GetOutputPort());
-  writer->SetFileName(temporary.c_str());
+  writer->SetFileName(file.GetTemporaryPath().c_str());
   writer->Write();
-  if (writer->GetErrorCode() != 0 || !vtksys::SystemTools::FileExists(temporary))
+  std::string error;
+  if (writer->GetErrorCode() != 0)
   {
-    vtksys::SystemTools::RemoveFile(temporary);
     vtkErrorMacro("cannot write " << path);
     return false;
   }
-  if (std::rename(temporary.c_str(), path.c_str()) != 0)
+  if (!file.Commit(&error))
   {
-    vtksys::SystemTools::RemoveFile(temporary);
-    vtkErrorMacro("cannot rename " << temporary << " to " << path);
+    vtkErrorMacro("cannot write " << path << ": " << error);
     return false;
   }
   return true;

@@ -1,9 +1,7 @@
 set(classes
-  vtkDBSAnalyticPotential
   vtkDBSFieldResampler
   vtkDBSFieldSolver
-  vtkDBSParametricFieldSource
-  vtkDBSVoxelTetraMesher)
+  vtkDBSParametricFieldSource)
 
 # The linear-solver interface and its Eigen back end stay private: no Eigen
 # type appears in a wrapped header.

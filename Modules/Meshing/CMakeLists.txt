@@ -1,6 +1,4 @@
 set(classes
-  vtkDBSMeditReader
-  vtkDBSMeditWriter
   vtkDBSTetraMesher)
 
 # CGAL is header-only and slow to compile: all of it lives behind a plain C++

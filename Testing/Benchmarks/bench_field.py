@@ -69,6 +69,7 @@ from vtkmodules.util.numpy_support import numpy_to_vtk, vtk_to_numpy  # noqa: E4
 from vtkmodules.vtkCommonDataModel import vtkImageData  # noqa: E402
 
 import dbsplan  # noqa: E402
+from dbsplan.vtkDBSTestingSupport import vtkDBSAnalyticPotential, vtkDBSVoxelTetraMesher  # noqa: E402  (test-only classes, build tree only)
 from dbsplan import leads as leadmodule  # noqa: E402
 
 
@@ -79,7 +80,7 @@ def box_mesh(n, h, origin, labels=None):
     image.SetOrigin(*(np.asarray(origin) + 0.5 * h))
     values = np.ones(n ** 3, np.int32) if labels is None else labels.astype(np.int32).ravel()
     image.GetPointData().SetScalars(numpy_to_vtk(values, deep=True))
-    mesher = dbsplan.vtkDBSVoxelTetraMesher()
+    mesher = vtkDBSVoxelTetraMesher()
     mesher.SetInputData(image)
     mesher.Update()
     return mesher.GetOutput()
@@ -361,22 +362,22 @@ def compare(ours, peers, peer_error, zone=()):
 
 def main():
     started = time.monotonic()
-    spheres = dbsplan.vtkDBSAnalyticPotential()
+    spheres = vtkDBSAnalyticPotential()
     spheres.SetInnerRadius(0.5)
     spheres.SetOuterRadius(4.0)
     box = lambda origin: (lambda n: box_mesh(n, 1.0 / n, origin))  # noqa: E731
     sphere_rows = convergence("spheres", spheres,
                               {1: [(n, box((1, 1, 1))) for n in (4, 8, 16, 32)],
                                2: [(n, box((1, 1, 1))) for n in (2, 4, 8, 16)]}, {1: 0.2})
-    cylinders = dbsplan.vtkDBSAnalyticPotential()
-    cylinders.SetKind(dbsplan.vtkDBSAnalyticPotential.CoaxialCylinders)
+    cylinders = vtkDBSAnalyticPotential()
+    cylinders.SetKind(vtkDBSAnalyticPotential.CoaxialCylinders)
     cylinders.SetInnerRadius(0.5)
     cylinders.SetOuterRadius(4.0)
     cylinder_rows = convergence("cylinders", cylinders,
                                 {1: [(n, box((1, 0.5, 0))) for n in (4, 8, 16, 32)],
                                  2: [(n, box((1, 0.5, 0))) for n in (2, 4, 8, 16)]}, {1: 0.2})
-    layered = dbsplan.vtkDBSAnalyticPotential()
-    layered.SetKind(dbsplan.vtkDBSAnalyticPotential.TwoLayerSphere)
+    layered = vtkDBSAnalyticPotential()
+    layered.SetKind(vtkDBSAnalyticPotential.TwoLayerSphere)
     layered.SetInnerRadius(0.5)
     layered.SetInterfaceRadius(1.0)
     layered.SetOuterRadius(2.0)

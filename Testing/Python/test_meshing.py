@@ -13,7 +13,8 @@ from conftest import write_case
 from dbsplan import meshing
 from dbsplan.vtkDBSCore import vtkDBSLead
 from dbsplan.vtkDBSFilters import vtkDBSLeadVoxelizer
-from dbsplan.vtkDBSMeshing import vtkDBSMeditReader, vtkDBSTetraMesher
+from dbsplan.vtkDBSIO import vtkDBSMeditReader
+from dbsplan.vtkDBSMeshing import vtkDBSTetraMesher
 from dbsplan import leads as dbs_leads
 
 

@@ -13,7 +13,7 @@ from vtkmodules.vtkCommonMath import vtkMatrix4x4
 from vtkmodules.util.misc import calldata_type
 from vtkmodules.util.vtkConstants import VTK_STRING
 
-from .vtkDBSLogic import vtkDBSImageReader, vtkDBSImageWriter
+from .vtkDBSIO import vtkDBSImageReader, vtkDBSImageWriter
 
 
 class ImageIOError(RuntimeError):

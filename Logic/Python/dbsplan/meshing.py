@@ -478,7 +478,7 @@ def _atomic(path: Path) -> Path:
 
 
 def write_medit(grid, boundary, path: Path) -> Path:
-    from .vtkDBSMeshing import vtkDBSMeditWriter
+    from .vtkDBSIO import vtkDBSMeditWriter
     writer = vtkDBSMeditWriter()
     catcher = imageio._ErrorCatcher(writer)
     writer.SetInputData(grid)

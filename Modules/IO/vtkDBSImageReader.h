@@ -28,12 +28,12 @@
 #ifndef vtkDBSImageReader_h
 #define vtkDBSImageReader_h
 
-#include "vtkDBSLogicModule.h" // For export macro
+#include "vtkDBSIOModule.h" // For export macro
 #include "vtkImageAlgorithm.h"
 
 #include <string> // For std::string
 
-class VTKDBSLOGIC_EXPORT vtkDBSImageReader : public vtkImageAlgorithm
+class VTKDBSIO_EXPORT vtkDBSImageReader : public vtkImageAlgorithm
 {
 public:
   static vtkDBSImageReader* New();

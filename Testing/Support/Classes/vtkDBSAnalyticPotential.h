@@ -33,10 +33,10 @@
 #ifndef vtkDBSAnalyticPotential_h
 #define vtkDBSAnalyticPotential_h
 
-#include "vtkDBSFieldModule.h" // For export macro
+#include "vtkDBSTestingSupportModule.h" // For export macro
 #include "vtkImplicitFunction.h"
 
-class VTKDBSFIELD_EXPORT vtkDBSAnalyticPotential : public vtkImplicitFunction
+class VTKDBSTESTINGSUPPORT_EXPORT vtkDBSAnalyticPotential : public vtkImplicitFunction
 {
 public:
   static vtkDBSAnalyticPotential* New();

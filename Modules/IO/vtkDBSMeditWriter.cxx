@@ -1,6 +1,8 @@
 // DBSPlan — BSD 3-Clause licence, see LICENSE.
 #include "vtkDBSMeditWriter.h"
 
+#include "dbsAtomicFile.h"
+
 #include "vtkCellArray.h"
 #include "vtkCellData.h"
 #include "vtkDataArray.h"
@@ -16,7 +18,6 @@
 #include <string>
 #include <vector>
 
-#include <unistd.h>
 
 vtkStandardNewMacro(vtkDBSMeditWriter);
 
@@ -92,9 +93,8 @@ void vtkDBSMeditWriter::WriteData()
     }
   }
 
-  const std::string temporary = this->FileName.substr(0, this->FileName.find_last_of('/') + 1) +
-    ".tmp-" + std::to_string(getpid()) + "-" +
-    this->FileName.substr(this->FileName.find_last_of('/') + 1);
+  dbs::AtomicFile file(this->FileName);
+  const std::string& temporary = file.GetTemporaryPath();
   FILE* f = std::fopen(temporary.c_str(), "w");
   if (!f)
   {
@@ -135,7 +135,6 @@ void vtkDBSMeditWriter::WriteData()
       if (count != 3)
       {
         std::fclose(f);
-        std::remove(temporary.c_str());
         fail("boundary cell " + std::to_string(c) + " is not a triangle");
         return;
       }
@@ -160,9 +159,8 @@ void vtkDBSMeditWriter::WriteData()
   }
   ok &= std::fprintf(f, "\nEnd\n") > 0;
   ok &= std::fclose(f) == 0;
-  if (!ok || std::rename(temporary.c_str(), this->FileName.c_str()) != 0)
+  if (!ok || !file.Commit())
   {
-    std::remove(temporary.c_str());
     fail("cannot write '" + this->FileName + "'");
   }
 }

@@ -19,12 +19,12 @@
 #ifndef vtkDBSImageWriter_h
 #define vtkDBSImageWriter_h
 
-#include "vtkDBSLogicModule.h" // For export macro
+#include "vtkDBSIOModule.h" // For export macro
 #include "vtkWriter.h"
 
 class vtkImageData;
 
-class VTKDBSLOGIC_EXPORT vtkDBSImageWriter : public vtkWriter
+class VTKDBSIO_EXPORT vtkDBSImageWriter : public vtkWriter
 {
 public:
   static vtkDBSImageWriter* New();

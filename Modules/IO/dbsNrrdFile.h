@@ -1,6 +1,6 @@
 // DBSPlan — BSD 3-Clause licence, see LICENSE.
 // A NRRD (teem) reader for 3D images: header fields and voxel data, raw or
-// gzip encoded, attached or detached. Private to DBS::Logic.
+// gzip encoded, attached or detached. Private to DBS::IO.
 //
 // Why not vtkNrrdReader: Debian's VTK registers vtkPNrrdReader as its
 // object-factory override, and that one refuses to read without an MPI

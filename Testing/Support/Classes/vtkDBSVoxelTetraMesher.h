@@ -28,10 +28,10 @@
 #ifndef vtkDBSVoxelTetraMesher_h
 #define vtkDBSVoxelTetraMesher_h
 
-#include "vtkDBSFieldModule.h" // For export macro
+#include "vtkDBSTestingSupportModule.h" // For export macro
 #include "vtkUnstructuredGridAlgorithm.h"
 
-class VTKDBSFIELD_EXPORT vtkDBSVoxelTetraMesher : public vtkUnstructuredGridAlgorithm
+class VTKDBSTESTINGSUPPORT_EXPORT vtkDBSVoxelTetraMesher : public vtkUnstructuredGridAlgorithm
 {
 public:
   static vtkDBSVoxelTetraMesher* New();

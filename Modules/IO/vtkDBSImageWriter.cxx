@@ -1,6 +1,8 @@
 // DBSPlan — BSD 3-Clause licence, see LICENSE.
 #include "vtkDBSImageWriter.h"
 
+#include "dbsAtomicFile.h"
+
 #include "vtkDBSImageReader.h"
 #include "vtkImageData.h"
 #include "vtkInformation.h"
@@ -11,12 +13,6 @@
 #include "vtkObjectFactory.h"
 #include "vtkPointData.h"
 #include "vtkXMLImageDataWriter.h"
-
-#include <vtksys/SystemTools.hxx>
-
-#include <cstdio>
-#include <random>
-#include <sstream>
 
 vtkStandardNewMacro(vtkDBSImageWriter);
 
@@ -75,33 +71,19 @@ void vtkDBSImageWriter::WriteData()
     vtkErrorMacro("Cannot write '" << target << "': the input is not an image with scalars.");
     return;
   }
-  std::string folder = vtksys::SystemTools::GetFilenamePath(target);
-  if (folder.empty())
+  dbs::AtomicFile file(target);
+  if (!file.FolderExists())
   {
-    folder = ".";
-  }
-  if (!vtksys::SystemTools::FileIsDirectory(folder))
-  {
-    vtkErrorMacro("Cannot write '" << target << "': folder '" << folder << "' does not exist.");
+    vtkErrorMacro("Cannot write '" << target << "': folder '" << file.GetFolder() << "' does not exist.");
     return;
   }
-  // Same folder (so rename is atomic), same extension (the NIfTI writer picks
-  // compression from it), hidden name.
-  std::random_device random;
-  std::ostringstream temporary;
-  temporary << folder << "/.tmp-" << std::hex << random() << "-"
-            << vtksys::SystemTools::GetFilenameName(target);
-  const std::string temporaryPath = temporary.str();
-
-  if (!this->WriteFile(input, temporaryPath.c_str()))
+  if (!this->WriteFile(input, file.GetTemporaryPath().c_str()))
   {
-    vtksys::SystemTools::RemoveFile(temporaryPath);
     vtkErrorMacro("Writing '" << target << "' failed (disk full or no permission?); nothing was written.");
     return;
   }
-  if (std::rename(temporaryPath.c_str(), target.c_str()) != 0)
+  if (!file.Commit())
   {
-    vtksys::SystemTools::RemoveFile(temporaryPath);
     vtkErrorMacro("Cannot move the written image onto '" << target << "'.");
     return;
   }

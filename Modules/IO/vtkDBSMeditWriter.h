@@ -25,12 +25,12 @@
 #ifndef vtkDBSMeditWriter_h
 #define vtkDBSMeditWriter_h
 
-#include "vtkDBSMeshingModule.h" // For export macro
+#include "vtkDBSIOModule.h" // For export macro
 #include "vtkWriter.h"
 
 #include <string> // For the file name
 
-class VTKDBSMESHING_EXPORT vtkDBSMeditWriter : public vtkWriter
+class VTKDBSIO_EXPORT vtkDBSMeditWriter : public vtkWriter
 {
 public:
   static vtkDBSMeditWriter* New();

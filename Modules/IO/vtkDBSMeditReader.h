@@ -24,14 +24,14 @@
 #ifndef vtkDBSMeditReader_h
 #define vtkDBSMeditReader_h
 
-#include "vtkDBSMeshingModule.h" // For export macro
+#include "vtkDBSIOModule.h" // For export macro
 #include "vtkUnstructuredGridAlgorithm.h"
 
 #include <string> // For the file name
 
 class vtkPolyData;
 
-class VTKDBSMESHING_EXPORT vtkDBSMeditReader : public vtkUnstructuredGridAlgorithm
+class VTKDBSIO_EXPORT vtkDBSMeditReader : public vtkUnstructuredGridAlgorithm
 {
 public:
   static vtkDBSMeditReader* New();
