@@ -1,6 +1,8 @@
 // DBSPlan — BSD 3-Clause licence, see LICENSE.
 #include "vtkDBSFieldResampler.h"
 
+#include "dbsTetraBasis.h"
+
 #include "vtkCellData.h"
 #include "vtkDataArray.h"
 #include "vtkFloatArray.h"
@@ -132,6 +134,7 @@ int vtkDBSFieldResampler::RequestData(
     {
       continue;
     }
+    const int order = type == VTK_TETRA ? 1 : 2;
     if (conductivity && !(conductivity->GetComponent(c, 0) > 0.0))
     {
       continue;
@@ -162,15 +165,11 @@ int vtkDBSFieldResampler::RequestData(
         hi[k] = std::max(hi[k], index[k]);
       }
     }
-    // Barycentric gradients: rows of the inverse of J = [x1-x0, x2-x0, x3-x0].
+    // Barycentric gradients: rows of J^-1, J = [x1-x0, x2-x0, x3-x0]. J is
+    // inverted by vtkMath (adjoint / det), as before the basis was shared:
+    // the solver's cofactors x 1/det would move the last bits.
     double j[3][3], inv[3][3];
-    for (int r = 0; r < 3; ++r)
-    {
-      for (int col = 0; col < 3; ++col)
-      {
-        j[r][col] = x[col + 1][r] - x[0][r];
-      }
-    }
+    dbs::tetra::Jacobian(x, j);
     const double det = vtkMath::Determinant3x3(j);
     if (det == 0.0 || !std::isfinite(det))
     {
@@ -204,36 +203,13 @@ int vtkDBSFieldResampler::RequestData(
           }
           double p[3];
           grid->TransformIndexToPhysicalPoint(i, j, k, p);
-          const double d[3] = { p[0] - x[0][0], p[1] - x[0][1], p[2] - x[0][2] };
           double l[4];
-          for (int r = 0; r < 3; ++r)
-          {
-            l[r + 1] = inv[r][0] * d[0] + inv[r][1] * d[1] +
-              inv[r][2] * d[2];
-          }
-          l[0] = 1.0 - l[1] - l[2] - l[3];
+          dbs::tetra::BarycentricCoordinates(inv, x[0], p, l);
           if (l[0] < -1e-9 || l[1] < -1e-9 || l[2] < -1e-9 || l[3] < -1e-9)
           {
             continue;
           }
-          double value = 0.0;
-          if (type == VTK_TETRA)
-          {
-            value = l[0] * nodal[0] + l[1] * nodal[1] + l[2] * nodal[2] + l[3] * nodal[3];
-          }
-          else
-          {
-            static const int edges[6][2] = { { 0, 1 }, { 1, 2 }, { 0, 2 }, { 0, 3 }, { 1, 3 },
-              { 2, 3 } };
-            for (int a = 0; a < 4; ++a)
-            {
-              value += l[a] * (2.0 * l[a] - 1.0) * nodal[a];
-            }
-            for (int ed = 0; ed < 6; ++ed)
-            {
-              value += 4.0 * l[edges[ed][0]] * l[edges[ed][1]] * nodal[4 + ed];
-            }
-          }
+          const double value = dbs::tetra::Interpolate(order, l, nodal);
           claimed[id] = 1;
           v[id] = static_cast<float>(value);
           e[id] = fieldValue;

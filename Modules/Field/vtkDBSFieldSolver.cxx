@@ -2,6 +2,7 @@
 #include "vtkDBSFieldSolver.h"
 
 #include "dbsFieldLinearSolver.h"
+#include "dbsTetraBasis.h"
 
 #include "vtkCellArray.h"
 #include "vtkCellData.h"
@@ -26,86 +27,17 @@
 #include <cmath>
 #include <cstdint>
 #include <limits>
-#include <sstream>
 
 vtkStandardNewMacro(vtkDBSFieldSolver);
 vtkCxxSetObjectMacro(vtkDBSFieldSolver, BoundaryPotentialFunction, vtkImplicitFunction);
 
 namespace
 {
+namespace tetra = dbs::tetra;
+using dbs::field::SparseMatrix;
+using dbs::field::Vector;
+
 constexpr double NaN = std::numeric_limits<double>::quiet_NaN();
-// VTK_QUADRATIC_TETRA's edge order (nodes 4..9).
-constexpr int EdgeVertices[6][2] = { { 0, 1 }, { 1, 2 }, { 0, 2 }, { 0, 3 }, { 1, 3 }, { 2, 3 } };
-
-/// Barycentric gradients of tetrahedron x (rows 0..3) and its signed 6 x volume.
-double BarycentricGradients(const double x[4][3], double g[4][3])
-{
-  double j[3][3];
-  for (int c = 0; c < 3; ++c)
-  {
-    for (int r = 0; r < 3; ++r)
-    {
-      j[r][c] = x[c + 1][r] - x[0][r];
-    }
-  }
-  const double det = j[0][0] * (j[1][1] * j[2][2] - j[1][2] * j[2][1]) -
-    j[0][1] * (j[1][0] * j[2][2] - j[1][2] * j[2][0]) +
-    j[0][2] * (j[1][0] * j[2][1] - j[1][1] * j[2][0]);
-  if (det == 0.0)
-  {
-    return 0.0;
-  }
-  // Rows of J^-1 are the gradients of l1, l2, l3 (cofactors / det).
-  const double inv = 1.0 / det;
-  g[1][0] = (j[1][1] * j[2][2] - j[1][2] * j[2][1]) * inv;
-  g[1][1] = (j[0][2] * j[2][1] - j[0][1] * j[2][2]) * inv;
-  g[1][2] = (j[0][1] * j[1][2] - j[0][2] * j[1][1]) * inv;
-  g[2][0] = (j[1][2] * j[2][0] - j[1][0] * j[2][2]) * inv;
-  g[2][1] = (j[0][0] * j[2][2] - j[0][2] * j[2][0]) * inv;
-  g[2][2] = (j[0][2] * j[1][0] - j[0][0] * j[1][2]) * inv;
-  g[3][0] = (j[1][0] * j[2][1] - j[1][1] * j[2][0]) * inv;
-  g[3][1] = (j[0][1] * j[2][0] - j[0][0] * j[2][1]) * inv;
-  g[3][2] = (j[0][0] * j[1][1] - j[0][1] * j[1][0]) * inv;
-  for (int c = 0; c < 3; ++c)
-  {
-    g[0][c] = -(g[1][c] + g[2][c] + g[3][c]);
-  }
-  return det;
-}
-
-/// Basis values and gradients at barycentric point l (P1: 4, P2: 10, VTK order).
-void Basis(int order, const double l[4], const double g[4][3], double phi[10], double dphi[10][3])
-{
-  if (order == 1)
-  {
-    for (int a = 0; a < 4; ++a)
-    {
-      phi[a] = l[a];
-      for (int c = 0; c < 3; ++c)
-      {
-        dphi[a][c] = g[a][c];
-      }
-    }
-    return;
-  }
-  for (int a = 0; a < 4; ++a)
-  {
-    phi[a] = l[a] * (2.0 * l[a] - 1.0);
-    for (int c = 0; c < 3; ++c)
-    {
-      dphi[a][c] = (4.0 * l[a] - 1.0) * g[a][c];
-    }
-  }
-  for (int e = 0; e < 6; ++e)
-  {
-    const int i = EdgeVertices[e][0], k = EdgeVertices[e][1];
-    phi[4 + e] = 4.0 * l[i] * l[k];
-    for (int c = 0; c < 3; ++c)
-    {
-      dphi[4 + e][c] = 4.0 * (l[k] * g[i][c] + l[i] * g[k][c]);
-    }
-  }
-}
 
 uint64_t EdgeKey(vtkIdType a, vtkIdType b)
 {
@@ -131,6 +63,121 @@ struct vtkDBSFieldSolver::Solution
   std::vector<vtkIdType> CellNodes;           // Local nodes per cell
   std::vector<double> CellSigma;
   std::vector<double> NodeValue;
+};
+
+/// What one update works on, step by step: the mesh read into arrays, the
+/// node numbering, the element matrices, the node roles, the global system
+/// and the solution.
+struct vtkDBSFieldSolver::Problem
+{
+  vtkUnstructuredGrid* Input = nullptr;
+  vtkDataArray* Labels = nullptr; // the cell array "label"
+  vtkIdType NumberOfCells = 0;
+  vtkIdType NumberOfPoints = 0;
+  int Order = 1;
+  int Local = 4; // nodes per cell
+
+  // Cells: conductivity (S/m) and the index of the contact condition (-1 none).
+  std::vector<double> CellSigma;
+  std::vector<int> CellCondition;
+  // The contact conditions in label order, and their types (Condition::Type).
+  std::vector<int> ConditionLabels;
+  std::vector<int> ConditionType;
+
+  // Nodes: the mesh points, then (P2) one per unique edge.
+  std::vector<vtkIdType> CellNodes; // Local nodes per cell, VTK order
+  std::vector<uint64_t> Edges;      // the edge nodes' keys, sorted
+  vtkIdType NumberOfNodes = 0;
+  std::vector<std::array<double, 3>> Vertices;
+
+  // Element stiffness matrices (Local x Local per cell; freed by the assembly).
+  std::vector<double> ElementMatrices;
+  std::vector<double> CellVolume; // mm^3, 0 for non-conducting or degenerate cells
+  std::vector<char> CellDegenerate;
+
+  // Node roles: NodeCondition -1 none, >= 0 a contact condition, Outer the
+  // grounded outer boundary; inactive nodes touch no contact and no conductor.
+  int Outer = 0;
+  std::vector<int> NodeCondition;
+  std::vector<char> NodeActive;
+  // Unknown and Dirichlet numbers per node (-1 none), the floating
+  // conditions' unknowns, the node of each Dirichlet number.
+  std::vector<int> Unknown, Dirichlet, FloatingUnknown, DirichletNode;
+  int NumberOfFree = 0;
+  int NumberOfDirichlet = 0;
+
+  // A = K_FF, B = K_FD, Bt = B^T, C = K_DD, and the solver prepared on A.
+  SparseMatrix A, B, Bt, C;
+  std::unique_ptr<dbs::field::LinearSolver> Solver;
+  Vector OuterValues; // outer-boundary potential per Dirichlet number
+
+  // The solution: each condition's potential (V) and current (A), the
+  // unknowns, the Dirichlet values and the value of every node.
+  std::vector<double> Values;
+  std::vector<double> Currents;
+  Vector UF, UD;
+  std::vector<double> NodeValue;
+
+  bool IsConducting(vtkIdType c) const
+  {
+    return this->CellSigma[c] > 0.0 && !this->CellDegenerate[c];
+  }
+
+  void CellCorners(vtkIdType c, double x[4][3]) const
+  {
+    for (int a = 0; a < 4; ++a)
+    {
+      const auto& v = this->Vertices[this->CellNodes[c * this->Local + a]];
+      std::copy(v.begin(), v.end(), x[a]);
+    }
+  }
+
+  void NodePosition(vtkIdType node, double x[3]) const
+  {
+    if (node < this->NumberOfPoints)
+    {
+      std::copy(this->Vertices[node].begin(), this->Vertices[node].end(), x);
+      return;
+    }
+    const uint64_t key = this->Edges[node - this->NumberOfPoints];
+    const auto& a = this->Vertices[key >> 32];
+    const auto& b = this->Vertices[key & 0xffffffffu];
+    for (int k = 0; k < 3; ++k)
+    {
+      x[k] = 0.5 * (a[k] + b[k]);
+    }
+  }
+
+  /// One solve with the Dirichlet data of a scenario: labelValue per
+  /// condition, the outer boundary's values when withOuter (else 0).
+  dbs::field::SolveReport Solve(
+    const std::vector<double>& labelValue, bool withOuter, Vector& uF, Vector& uD) const
+  {
+    uD.resize(this->NumberOfDirichlet);
+    for (int d = 0; d < this->NumberOfDirichlet; ++d)
+    {
+      const int cond = this->NodeCondition[this->DirichletNode[d]];
+      uD[d] = cond == this->Outer ? (withOuter ? this->OuterValues[d] : 0.0) : labelValue[cond];
+    }
+    Vector b = -(this->B * uD);
+    uF = Vector::Zero(this->NumberOfFree);
+    return this->Solver->Solve(b, uF);
+  }
+
+  /// Currents (A) of every condition and of the outer boundary for a
+  /// solution: the reactions at the Dirichlet nodes (S/m x mm = 1e-3 S).
+  void ContactCurrents(const Vector& uF, const Vector& uD, std::vector<double>& perCondition,
+    double& outerCurrent) const
+  {
+    const Vector r = this->Bt * uF + this->C * uD;
+    perCondition.assign(this->ConditionLabels.size(), 0.0);
+    outerCurrent = 0.0;
+    for (int d = 0; d < this->NumberOfDirichlet; ++d)
+    {
+      const int cond = this->NodeCondition[this->DirichletNode[d]];
+      (cond == this->Outer ? outerCurrent : perCondition[cond]) += 1e-3 * r[d];
+    }
+  }
 };
 
 vtkDBSFieldSolver::vtkDBSFieldSolver() = default;
@@ -262,12 +309,61 @@ int vtkDBSFieldSolver::FillInputPortInformation(int, vtkInformation* info)
   return 1;
 }
 
+//------------------------------------------------------------------------------
+// RequestData and its steps: validate, classify the cells, number the nodes,
+// element matrices, node roles (contacts, outer boundary), unknowns, global
+// system, solve (superposition for current-controlled contacts), results,
+// output mesh.
 int vtkDBSFieldSolver::RequestData(
   vtkInformation*, vtkInformationVector** inputVector, vtkInformationVector* outputVector)
 {
-  using namespace dbs::field;
   vtkUnstructuredGrid* input = vtkUnstructuredGrid::GetData(inputVector[0]);
   vtkUnstructuredGrid* output = vtkUnstructuredGrid::GetData(outputVector);
+  this->ClearResults();
+  Problem problem;
+  if (!this->ValidateInput(input, problem))
+  {
+    return 0;
+  }
+
+  const auto assemblyStart = std::chrono::steady_clock::now();
+  if (!this->ClassifyCells(problem))
+  {
+    return 0;
+  }
+  this->NumberNodes(problem);
+  this->ComputeElementMatrices(problem);
+  if (!this->MarkContactNodes(problem))
+  {
+    return 0;
+  }
+  if (this->GroundOuterBoundary)
+  {
+    this->MarkOuterBoundary(problem);
+  }
+  if (!this->NumberUnknowns(problem) || !this->AssembleSystem(problem) ||
+    !this->PrepareLinearSolver(problem))
+  {
+    return 0;
+  }
+  this->AssemblySeconds = Seconds(assemblyStart);
+
+  const auto solveStart = std::chrono::steady_clock::now();
+  if (!this->SolveContacts(problem))
+  {
+    return 0;
+  }
+  this->SolveSeconds = Seconds(solveStart);
+
+  this->CollectResults(problem);
+  this->WriteOutput(problem, output);
+  this->KeepSolution(problem);
+  this->UpdateProgress(1.0);
+  return 1;
+}
+
+void vtkDBSFieldSolver::ClearResults()
+{
   this->Results.clear();
   this->Last.reset();
   this->Iterations = 0;
@@ -277,8 +373,10 @@ int vtkDBSFieldSolver::RequestData(
   this->ActivatedVolume = 0.0;
   this->ConductingVolume = 0.0;
   this->OuterCurrent = 0.0;
+}
 
-  // ---- validation ---------------------------------------------------------
+int vtkDBSFieldSolver::ValidateInput(vtkUnstructuredGrid* input, Problem& p)
+{
   const vtkIdType ncells = input ? input->GetNumberOfCells() : 0;
   const vtkIdType npoints = input ? input->GetNumberOfPoints() : 0;
   if (ncells == 0 || npoints < 4)
@@ -325,58 +423,71 @@ int vtkDBSFieldSolver::RequestData(
                   "contact must be voltage-controlled");
     return 0;
   }
+  p.Input = input;
+  p.Labels = labelArray;
+  p.NumberOfCells = ncells;
+  p.NumberOfPoints = npoints;
+  p.Order = this->Order;
+  p.Local = tetra::NumberOfNodes(p.Order);
+  return 1;
+}
 
-  const auto assemblyStart = std::chrono::steady_clock::now();
-  const int order = this->Order;
-  const int nloc = order == 1 ? 4 : 10;
-  std::vector<int> cellLabel(ncells);
-  std::vector<double> cellSigma(ncells);
-  std::vector<int> cellCondition(ncells, -1); // index into conditionLabels
-  std::vector<int> conditionLabels;
+int vtkDBSFieldSolver::ClassifyCells(Problem& p)
+{
+  const vtkIdType ncells = p.NumberOfCells;
+  p.CellSigma.assign(ncells, 0.0);
+  p.CellCondition.assign(ncells, -1);
   std::map<int, int> conditionIndex;
   for (const auto& c : this->Conditions)
   {
-    conditionIndex[c.first] = static_cast<int>(conditionLabels.size());
-    conditionLabels.push_back(c.first);
+    conditionIndex[c.first] = static_cast<int>(p.ConditionLabels.size());
+    p.ConditionLabels.push_back(c.first);
+    p.ConditionType.push_back(c.second.Type);
   }
   for (vtkIdType c = 0; c < ncells; ++c)
   {
-    const double value = labelArray->GetComponent(c, 0);
+    const double value = p.Labels->GetComponent(c, 0);
     const int label = static_cast<int>(std::lround(value));
-    cellLabel[c] = label;
     const auto ci = conditionIndex.find(label);
-    cellCondition[c] = ci == conditionIndex.end() ? -1 : ci->second;
+    p.CellCondition[c] = ci == conditionIndex.end() ? -1 : ci->second;
     const auto it = this->Conductivities.find(label);
     if (it == this->Conductivities.end())
     {
-      if (cellCondition[c] < 0)
+      if (p.CellCondition[c] < 0)
       {
         vtkErrorMacro("label " << label << " (cell " << c
                                << ") has no conductivity (SetLabelConductivity)");
         return 0;
       }
-      cellSigma[c] = 0.0; // a contact without a conductivity: metal, all nodes constrained
+      p.CellSigma[c] = 0.0; // a contact without a conductivity: metal, all nodes constrained
     }
     else
     {
-      cellSigma[c] = it->second;
+      p.CellSigma[c] = it->second;
     }
   }
+  return 1;
+}
 
-  // ---- nodes: vertices, then (P2) the unique edges -------------------------
-  std::vector<vtkIdType> cellNodes(static_cast<size_t>(ncells) * nloc);
+void vtkDBSFieldSolver::NumberNodes(Problem& p)
+{
+  // The vertices, then (P2) the unique edges in the order of their keys.
+  const vtkIdType ncells = p.NumberOfCells, npoints = p.NumberOfPoints;
+  const int nloc = p.Local;
+  std::vector<vtkIdType>& cellNodes = p.CellNodes;
+  cellNodes.resize(static_cast<size_t>(ncells) * nloc);
   for (vtkIdType c = 0; c < ncells; ++c)
   {
     const vtkIdType* pts;
     vtkIdType n;
-    input->GetCellPoints(c, n, pts);
+    p.Input->GetCellPoints(c, n, pts);
     for (int a = 0; a < 4; ++a)
     {
       cellNodes[c * nloc + a] = pts[a];
     }
   }
-  std::vector<uint64_t> edges;
-  if (order == 2)
+  std::vector<uint64_t>& edges = p.Edges;
+  if (p.Order == 2)
   {
     edges.resize(static_cast<size_t>(ncells) * 6);
     vtkSMPTools::For(0, ncells, [&](vtkIdType begin, vtkIdType end) {
@@ -384,8 +495,8 @@ int vtkDBSFieldSolver::RequestData(
       {
         for (int e = 0; e < 6; ++e)
         {
-          edges[c * 6 + e] = EdgeKey(
-            cellNodes[c * nloc + EdgeVertices[e][0]], cellNodes[c * nloc + EdgeVertices[e][1]]);
+          edges[c * 6 + e] = EdgeKey(cellNodes[c * nloc + tetra::EdgeVertices[e][0]],
+            cellNodes[c * nloc + tetra::EdgeVertices[e][1]]);
         }
       }
     });
@@ -404,51 +515,39 @@ int vtkDBSFieldSolver::RequestData(
     });
     edges.swap(keys);
   }
-  const vtkIdType nnodes = npoints + static_cast<vtkIdType>(edges.size());
-  std::vector<std::array<double, 3>> vertices(npoints);
-  for (vtkIdType p = 0; p < npoints; ++p)
+  p.NumberOfNodes = npoints + static_cast<vtkIdType>(edges.size());
+  p.Vertices.resize(npoints);
+  for (vtkIdType v = 0; v < npoints; ++v)
   {
-    input->GetPoint(p, vertices[p].data());
+    p.Input->GetPoint(v, p.Vertices[v].data());
   }
-  auto nodePosition = [&](vtkIdType node, double x[3]) {
-    if (node < npoints)
-    {
-      std::copy(vertices[node].begin(), vertices[node].end(), x);
-      return;
-    }
-    const uint64_t key = edges[node - npoints];
-    const auto& a = vertices[key >> 32];
-    const auto& b = vertices[key & 0xffffffffu];
-    for (int k = 0; k < 3; ++k)
-    {
-      x[k] = 0.5 * (a[k] + b[k]);
-    }
-  };
+}
 
-  // ---- element matrices (parallel) ----------------------------------------
+void vtkDBSFieldSolver::ComputeElementMatrices(Problem& p)
+{
+  // Exact stiffness matrices, in parallel: P1 one point (constant
+  // gradients), P2 the 4-point degree-2 rule.
+  const vtkIdType ncells = p.NumberOfCells;
+  const int order = p.Order, nloc = p.Local;
   const int nq = order == 1 ? 1 : 4;
   const double qa = 0.5854101966249685, qb = 0.1381966011250105;
   const double ql[4][4] = { { qa, qb, qb, qb }, { qb, qa, qb, qb }, { qb, qb, qa, qb },
     { qb, qb, qb, qa } };
   const size_t nk = static_cast<size_t>(nloc) * nloc;
-  std::vector<double> local(static_cast<size_t>(ncells) * nk, 0.0);
-  std::vector<double> cellVolume(ncells, 0.0);
-  std::vector<char> cellDegenerate(ncells, 0);
+  p.ElementMatrices.assign(static_cast<size_t>(ncells) * nk, 0.0);
+  p.CellVolume.assign(ncells, 0.0);
+  p.CellDegenerate.assign(ncells, 0);
   vtkSMPTools::For(0, ncells, [&](vtkIdType begin, vtkIdType end) {
     double x[4][3], g[4][3], phi[10], dphi[10][3];
     for (vtkIdType c = begin; c < end; ++c)
     {
-      if (cellSigma[c] <= 0.0)
+      if (p.CellSigma[c] <= 0.0)
       {
         continue;
       }
       double longest = 0.0;
-      for (int a = 0; a < 4; ++a)
-      {
-        std::copy(vertices[cellNodes[c * nloc + a]].begin(), vertices[cellNodes[c * nloc + a]].end(),
-          x[a]);
-      }
-      for (const auto& e : EdgeVertices)
+      p.CellCorners(c, x);
+      for (const auto& e : tetra::EdgeVertices)
       {
         double d2 = 0.0;
         for (int k = 0; k < 3; ++k)
@@ -457,23 +556,23 @@ int vtkDBSFieldSolver::RequestData(
         }
         longest = std::max(longest, d2);
       }
-      const double det = BarycentricGradients(x, g);
+      const double det = tetra::BarycentricGradients(x, g);
       // Zero volume (coplanar corners): no gradient exists. Slivers with a
       // tiny but positive volume are kept: their matrices stay positive
       // semi-definite.
       if (!(std::abs(det) > 1e-13 * longest * std::sqrt(longest)) || !std::isfinite(det))
       {
-        cellDegenerate[c] = 1;
+        p.CellDegenerate[c] = 1;
         continue;
       }
       const double volume = std::abs(det) / 6.0;
-      cellVolume[c] = volume;
-      double* k = &local[c * nk];
+      p.CellVolume[c] = volume;
+      double* k = &p.ElementMatrices[c * nk];
       for (int q = 0; q < nq; ++q)
       {
         const double* l = order == 1 ? ql[0] : ql[q];
-        Basis(order, l, g, phi, dphi);
-        const double w = cellSigma[c] * volume / nq;
+        tetra::Basis(order, l, g, phi, dphi);
+        const double w = p.CellSigma[c] * volume / nq;
         for (int a = 0; a < nloc; ++a)
         {
           for (int b = 0; b < nloc; ++b)
@@ -488,144 +587,155 @@ int vtkDBSFieldSolver::RequestData(
   int degenerate = 0;
   for (vtkIdType c = 0; c < ncells; ++c)
   {
-    degenerate += cellDegenerate[c];
+    degenerate += p.CellDegenerate[c];
   }
   if (degenerate > 0)
   {
     vtkWarningMacro(<< degenerate << " tetrahedra of zero volume were left out of the assembly");
   }
+}
 
-  // ---- node roles -----------------------------------------------------------
-  // condition[node]: -1 none, >= 0 index of the label condition, outer = size.
-  const int outer = static_cast<int>(conditionLabels.size());
-  std::vector<int> nodeCondition(nnodes, -1);
-  std::vector<char> nodeActive(nnodes, 0);
+int vtkDBSFieldSolver::MarkContactNodes(Problem& p)
+{
+  // Every node of a contact cell takes its condition; a node is active when
+  // a contact or a conducting cell touches it.
+  const vtkIdType ncells = p.NumberOfCells;
+  const int nloc = p.Local;
+  p.Outer = static_cast<int>(p.ConditionLabels.size());
+  p.NodeCondition.assign(p.NumberOfNodes, -1);
+  p.NodeActive.assign(p.NumberOfNodes, 0);
   for (vtkIdType c = 0; c < ncells; ++c)
   {
-    const bool conducting = cellSigma[c] > 0.0 && !cellDegenerate[c];
+    const bool conducting = p.IsConducting(c);
     for (int a = 0; a < nloc; ++a)
     {
-      const vtkIdType node = cellNodes[c * nloc + a];
-      if (cellCondition[c] >= 0)
+      const vtkIdType node = p.CellNodes[c * nloc + a];
+      if (p.CellCondition[c] >= 0)
       {
-        if (nodeCondition[node] >= 0 && nodeCondition[node] != cellCondition[c])
+        if (p.NodeCondition[node] >= 0 && p.NodeCondition[node] != p.CellCondition[c])
         {
-          vtkErrorMacro("contact labels " << conditionLabels[nodeCondition[node]] << " and "
-                                          << conditionLabels[cellCondition[c]]
+          vtkErrorMacro("contact labels " << p.ConditionLabels[p.NodeCondition[node]] << " and "
+                                          << p.ConditionLabels[p.CellCondition[c]]
                                           << " share node " << node << " (they touch)");
           return 0;
         }
-        nodeCondition[node] = cellCondition[c];
-        nodeActive[node] = 1;
+        p.NodeCondition[node] = p.CellCondition[c];
+        p.NodeActive[node] = 1;
       }
       if (conducting)
       {
-        nodeActive[node] = 1;
+        p.NodeActive[node] = 1;
       }
     }
   }
-  if (this->GroundOuterBoundary)
-  {
-    // Boundary faces: sorted vertex triples that occur once over all cells.
-    struct Face
-    {
-      vtkIdType v[3];
-      vtkIdType cell;
-      int opposite;
-      bool operator<(const Face& o) const
-      {
-        return std::lexicographical_compare(v, v + 3, o.v, o.v + 3);
-      }
-    };
-    std::vector<Face> faces(static_cast<size_t>(ncells) * 4);
-    vtkSMPTools::For(0, ncells, [&](vtkIdType begin, vtkIdType end) {
-      for (vtkIdType c = begin; c < end; ++c)
-      {
-        for (int o = 0; o < 4; ++o)
-        {
-          Face& f = faces[c * 4 + o];
-          int k = 0;
-          for (int a = 0; a < 4; ++a)
-          {
-            if (a != o)
-            {
-              f.v[k++] = cellNodes[c * nloc + a];
-            }
-          }
-          std::sort(f.v, f.v + 3);
-          f.cell = c;
-          f.opposite = o;
-        }
-      }
-    });
-    vtkSMPTools::Sort(faces.begin(), faces.end());
-    for (size_t i = 0; i < faces.size();)
-    {
-      size_t j = i + 1;
-      while (j < faces.size() && std::equal(faces[i].v, faces[i].v + 3, faces[j].v))
-      {
-        ++j;
-      }
-      if (j == i + 1 && cellSigma[faces[i].cell] > 0.0 && !cellDegenerate[faces[i].cell])
-      {
-        const vtkIdType c = faces[i].cell;
-        for (int a = 0; a < nloc; ++a)
-        {
-          // Face nodes: the vertices other than the opposite one, and the
-          // edges not touching it.
-          const bool onFace = a < 4 ? a != faces[i].opposite
-                                    : EdgeVertices[a - 4][0] != faces[i].opposite &&
-              EdgeVertices[a - 4][1] != faces[i].opposite;
-          const vtkIdType node = cellNodes[c * nloc + a];
-          if (onFace && nodeCondition[node] < 0)
-          {
-            nodeCondition[node] = outer;
-          }
-        }
-      }
-      i = j;
-    }
-  }
+  return 1;
+}
 
-  // Unknown numbering: free nodes, then one unknown per floating label;
-  // Dirichlet nodes (potential, current, outer) numbered separately.
-  std::vector<int> conditionType(conditionLabels.size());
-  for (size_t k = 0; k < conditionLabels.size(); ++k)
+void vtkDBSFieldSolver::MarkOuterBoundary(Problem& p)
+{
+  // Boundary faces: sorted vertex triples that occur once over all cells.
+  // Their nodes not already in a contact take the outer condition.
+  struct Face
   {
-    conditionType[k] = this->Conditions[conditionLabels[k]].Type;
+    vtkIdType v[3];
+    vtkIdType cell;
+    int opposite;
+    bool operator<(const Face& o) const
+    {
+      return std::lexicographical_compare(v, v + 3, o.v, o.v + 3);
+    }
+  };
+  const vtkIdType ncells = p.NumberOfCells;
+  const int nloc = p.Local;
+  std::vector<Face> faces(static_cast<size_t>(ncells) * 4);
+  vtkSMPTools::For(0, ncells, [&](vtkIdType begin, vtkIdType end) {
+    for (vtkIdType c = begin; c < end; ++c)
+    {
+      for (int o = 0; o < 4; ++o)
+      {
+        Face& f = faces[c * 4 + o];
+        int k = 0;
+        for (int a = 0; a < 4; ++a)
+        {
+          if (a != o)
+          {
+            f.v[k++] = p.CellNodes[c * nloc + a];
+          }
+        }
+        std::sort(f.v, f.v + 3);
+        f.cell = c;
+        f.opposite = o;
+      }
+    }
+  });
+  vtkSMPTools::Sort(faces.begin(), faces.end());
+  for (size_t i = 0; i < faces.size();)
+  {
+    size_t j = i + 1;
+    while (j < faces.size() && std::equal(faces[i].v, faces[i].v + 3, faces[j].v))
+    {
+      ++j;
+    }
+    if (j == i + 1 && p.IsConducting(faces[i].cell))
+    {
+      const vtkIdType c = faces[i].cell;
+      for (int a = 0; a < nloc; ++a)
+      {
+        // Face nodes: the vertices other than the opposite one, and the
+        // edges not touching it.
+        const bool onFace = a < 4 ? a != faces[i].opposite
+                                  : tetra::EdgeVertices[a - 4][0] != faces[i].opposite &&
+            tetra::EdgeVertices[a - 4][1] != faces[i].opposite;
+        const vtkIdType node = p.CellNodes[c * nloc + a];
+        if (onFace && p.NodeCondition[node] < 0)
+        {
+          p.NodeCondition[node] = p.Outer;
+        }
+      }
+    }
+    i = j;
   }
-  std::vector<int> unknown(nnodes, -1), dirichlet(nnodes, -1);
+}
+
+int vtkDBSFieldSolver::NumberUnknowns(Problem& p)
+{
+  // Free nodes, then one unknown per floating label; Dirichlet nodes
+  // (potential, current, outer) numbered separately.
+  const vtkIdType nnodes = p.NumberOfNodes;
+  const std::vector<int>& conditionType = p.ConditionType;
+  p.Unknown.assign(nnodes, -1);
+  p.Dirichlet.assign(nnodes, -1);
   int nfree = 0, ndir = 0;
   for (vtkIdType node = 0; node < nnodes; ++node)
   {
-    if (!nodeActive[node])
+    if (!p.NodeActive[node])
     {
       continue;
     }
-    const int cond = nodeCondition[node];
+    const int cond = p.NodeCondition[node];
     if (cond < 0)
     {
-      unknown[node] = nfree++;
+      p.Unknown[node] = nfree++;
     }
-    else if (cond == outer || conditionType[cond] != 2)
+    else if (cond == p.Outer || conditionType[cond] != 2)
     {
-      dirichlet[node] = ndir++;
+      p.Dirichlet[node] = ndir++;
     }
   }
-  std::vector<int> floatingUnknown(conditionLabels.size(), -1);
-  for (size_t k = 0; k < conditionLabels.size(); ++k)
+  p.FloatingUnknown.assign(p.ConditionLabels.size(), -1);
+  for (size_t k = 0; k < p.ConditionLabels.size(); ++k)
   {
     if (conditionType[k] == 2)
     {
-      floatingUnknown[k] = nfree++;
+      p.FloatingUnknown[k] = nfree++;
     }
   }
   for (vtkIdType node = 0; node < nnodes; ++node)
   {
-    const int cond = nodeCondition[node];
-    if (nodeActive[node] && cond >= 0 && cond != outer && conditionType[cond] == 2)
+    const int cond = p.NodeCondition[node];
+    if (p.NodeActive[node] && cond >= 0 && cond != p.Outer && conditionType[cond] == 2)
     {
-      unknown[node] = floatingUnknown[cond];
+      p.Unknown[node] = p.FloatingUnknown[cond];
     }
   }
   if (nfree == 0)
@@ -633,12 +743,12 @@ int vtkDBSFieldSolver::RequestData(
     vtkErrorMacro("every node of the mesh is constrained: there is no unknown to solve for");
     return 0;
   }
-  std::vector<int> dirichletNode(ndir);
+  p.DirichletNode.assign(ndir, 0);
   for (vtkIdType node = 0; node < nnodes; ++node)
   {
-    if (dirichlet[node] >= 0)
+    if (p.Dirichlet[node] >= 0)
     {
-      dirichletNode[dirichlet[node]] = static_cast<int>(node);
+      p.DirichletNode[p.Dirichlet[node]] = static_cast<int>(node);
     }
   }
   if (ndir == 0)
@@ -647,25 +757,35 @@ int vtkDBSFieldSolver::RequestData(
                   " and the outer boundary is not grounded)");
     return 0;
   }
+  p.NumberOfFree = nfree;
+  p.NumberOfDirichlet = ndir;
+  return 1;
+}
 
-  // ---- global matrices --------------------------------------------------------
+int vtkDBSFieldSolver::AssembleSystem(Problem& p)
+{
+  // K_FF (A), K_FD (B) and K_DD (C) from the element matrices, which are
+  // freed afterwards.
   using Triplet = Eigen::Triplet<double, int>;
+  const vtkIdType ncells = p.NumberOfCells;
+  const int nloc = p.Local, nfree = p.NumberOfFree, ndir = p.NumberOfDirichlet;
+  const size_t nk = static_cast<size_t>(nloc) * nloc;
   std::vector<Triplet> tA, tB, tC;
   tA.reserve(static_cast<size_t>(ncells) * nk);
   for (vtkIdType c = 0; c < ncells; ++c)
   {
-    if (cellSigma[c] <= 0.0 || cellDegenerate[c])
+    if (!p.IsConducting(c))
     {
       continue;
     }
-    const double* k = &local[c * nk];
-    const vtkIdType* nodes = &cellNodes[c * nloc];
+    const double* k = &p.ElementMatrices[c * nk];
+    const vtkIdType* nodes = &p.CellNodes[c * nloc];
     for (int a = 0; a < nloc; ++a)
     {
-      const int ua = unknown[nodes[a]], da = dirichlet[nodes[a]];
+      const int ua = p.Unknown[nodes[a]], da = p.Dirichlet[nodes[a]];
       for (int b = 0; b < nloc; ++b)
       {
-        const int ub = unknown[nodes[b]], db = dirichlet[nodes[b]];
+        const int ub = p.Unknown[nodes[b]], db = p.Dirichlet[nodes[b]];
         const double v = k[a * nloc + b];
         if (ua >= 0 && ub >= 0)
         {
@@ -682,116 +802,106 @@ int vtkDBSFieldSolver::RequestData(
       }
     }
   }
-  std::vector<double>().swap(local);
-  SparseMatrix A(nfree, nfree), B(nfree, ndir), C(ndir, ndir);
-  A.setFromTriplets(tA.begin(), tA.end());
+  std::vector<double>().swap(p.ElementMatrices);
+  p.A.resize(nfree, nfree);
+  p.B.resize(nfree, ndir);
+  p.C.resize(ndir, ndir);
+  p.A.setFromTriplets(tA.begin(), tA.end());
   std::vector<Triplet>().swap(tA);
-  B.setFromTriplets(tB.begin(), tB.end());
-  C.setFromTriplets(tC.begin(), tC.end());
+  p.B.setFromTriplets(tB.begin(), tB.end());
+  p.C.setFromTriplets(tC.begin(), tC.end());
   // A free node without any conducting neighbour (e.g. a floating label of
   // metal only surrounded by insulation) would make A singular.
   for (int i = 0; i < nfree; ++i)
   {
-    if (!(A.coeff(i, i) > 0.0))
+    if (!(p.A.coeff(i, i) > 0.0))
     {
       vtkErrorMacro("unknown " << i << " has no conducting cell around it (a floating contact "
                                   "enclosed in insulation?): the system is singular");
       return 0;
     }
   }
-  SparseMatrix Bt = B.transpose();
+  p.Bt = p.B.transpose();
   this->Unknowns = nfree;
   this->UpdateProgress(0.3);
+  return 1;
+}
 
-  std::unique_ptr<LinearSolver> solver = NewEigenPCGSolver();
-  solver->SetTolerance(this->Tolerance);
-  solver->SetMaximumIterations(this->MaximumIterations);
+int vtkDBSFieldSolver::PrepareLinearSolver(Problem& p)
+{
+  p.Solver = dbs::field::NewEigenPCGSolver();
+  p.Solver->SetTolerance(this->Tolerance);
+  p.Solver->SetMaximumIterations(this->MaximumIterations);
   std::string message;
-  if (!solver->Factorize(A, message))
+  if (!p.Solver->Factorize(p.A, message))
   {
     vtkErrorMacro("the linear solver failed: " << message);
     return 0;
   }
-  this->AssemblySeconds = Seconds(assemblyStart);
-  const auto solveStart = std::chrono::steady_clock::now();
+  return 1;
+}
 
-  // ---- solves ------------------------------------------------------------------
-  // Dirichlet data of a scenario: label values per condition index, the outer
-  // boundary's values per node when `withOuter`.
-  Vector outerValues = Vector::Zero(ndir);
+int vtkDBSFieldSolver::SolveContacts(Problem& p)
+{
+  const int ndir = p.NumberOfDirichlet;
+  p.OuterValues = Vector::Zero(ndir);
   for (int d = 0; d < ndir; ++d)
   {
-    if (nodeCondition[dirichletNode[d]] == outer)
+    if (p.NodeCondition[p.DirichletNode[d]] == p.Outer)
     {
       double x[3];
-      nodePosition(dirichletNode[d], x);
-      outerValues[d] = this->BoundaryPotentialFunction
+      p.NodePosition(p.DirichletNode[d], x);
+      p.OuterValues[d] = this->BoundaryPotentialFunction
         ? this->BoundaryPotentialFunction->EvaluateFunction(x)
         : this->OuterBoundaryPotential;
     }
   }
-  std::string failure;
-  auto solveFor = [&](const std::vector<double>& labelValue, bool withOuter, Vector& uF,
-                    Vector& uD) -> bool {
-    uD.resize(ndir);
-    for (int d = 0; d < ndir; ++d)
+
+  // The base solve: voltage-controlled contacts at their potentials,
+  // current-controlled ones at 0 V.
+  const size_t nconditions = p.ConditionLabels.size();
+  std::vector<double>& values = p.Values;
+  values.assign(nconditions, 0.0);
+  std::vector<int> currentControlled;
+  for (size_t k = 0; k < nconditions; ++k)
+  {
+    if (p.ConditionType[k] == 0)
     {
-      const int cond = nodeCondition[dirichletNode[d]];
-      uD[d] = cond == outer ? (withOuter ? outerValues[d] : 0.0) : labelValue[cond];
+      values[k] = this->Conditions[p.ConditionLabels[k]].Value;
     }
-    Vector b = -(B * uD);
-    uF = Vector::Zero(nfree);
-    const SolveReport report = solver->Solve(b, uF);
+    else if (p.ConditionType[k] == 1)
+    {
+      currentControlled.push_back(static_cast<int>(k));
+    }
+  }
+  // One solve of K_FF u_F = -K_FD u_D, counted; a solve that does not
+  // converge is an error.
+  auto solve = [&](const std::vector<double>& labelValue, bool withOuter, Vector& uF,
+                 Vector& uD) -> bool {
+    const dbs::field::SolveReport report = p.Solve(labelValue, withOuter, uF, uD);
     ++this->Solves;
     this->Iterations += report.Iterations;
     this->Residual = std::max(this->Residual, report.RelativeResidual);
     if (!report.Converged)
     {
-      std::ostringstream s;
-      s << "the conjugate gradients (" << report.Preconditioner << ") did not converge: relative "
-        << "residual " << report.RelativeResidual << " after " << report.Iterations
-        << " iterations (tolerance " << this->Tolerance << ", limit " << this->MaximumIterations
-        << "); no field is returned";
-      failure = s.str();
+      vtkErrorMacro(<< "the conjugate gradients (" << report.Preconditioner
+                    << ") did not converge: relative residual " << report.RelativeResidual
+                    << " after " << report.Iterations << " iterations (tolerance "
+                    << this->Tolerance << ", limit " << this->MaximumIterations
+                    << "); no field is returned");
       return false;
     }
     return true;
   };
-  // Currents (A) of every condition and of the outer boundary for a solution.
-  auto currents = [&](const Vector& uF, const Vector& uD, std::vector<double>& perCondition,
-                    double& outerCurrent) {
-    const Vector r = Bt * uF + C * uD;
-    perCondition.assign(conditionLabels.size(), 0.0);
-    outerCurrent = 0.0;
-    for (int d = 0; d < ndir; ++d)
-    {
-      const int cond = nodeCondition[dirichletNode[d]];
-      (cond == outer ? outerCurrent : perCondition[cond]) += 1e-3 * r[d];
-    }
-  };
-
-  std::vector<double> values(conditionLabels.size(), 0.0);
-  std::vector<int> currentControlled;
-  for (size_t k = 0; k < conditionLabels.size(); ++k)
+  Vector& uF = p.UF;
+  Vector& uD = p.UD;
+  if (!solve(values, true, uF, uD))
   {
-    if (conditionType[k] == 0)
-    {
-      values[k] = this->Conditions[conditionLabels[k]].Value;
-    }
-    else if (conditionType[k] == 1)
-    {
-      currentControlled.push_back(static_cast<int>(k));
-    }
-  }
-  Vector uF, uD;
-  if (!solveFor(values, true, uF, uD))
-  {
-    vtkErrorMacro(<< failure);
     return 0;
   }
-  std::vector<double> baseCurrents;
+  std::vector<double>& baseCurrents = p.Currents;
   double baseOuter;
-  currents(uF, uD, baseCurrents, baseOuter);
+  p.ContactCurrents(uF, uD, baseCurrents, baseOuter);
   const int m = static_cast<int>(currentControlled.size());
   if (m > 0)
   {
@@ -801,16 +911,15 @@ int vtkDBSFieldSolver::RequestData(
     Eigen::VectorXd rhs(m);
     for (int j = 0; j < m; ++j)
     {
-      std::vector<double> unit(conditionLabels.size(), 0.0);
+      std::vector<double> unit(nconditions, 0.0);
       unit[currentControlled[j]] = 1.0;
-      if (!solveFor(unit, false, unitF[j], unitD[j]))
+      if (!solve(unit, false, unitF[j], unitD[j]))
       {
-        vtkErrorMacro(<< failure);
         return 0;
       }
       std::vector<double> unitCurrents;
       double unitOuter;
-      currents(unitF[j], unitD[j], unitCurrents, unitOuter);
+      p.ContactCurrents(unitF[j], unitD[j], unitCurrents, unitOuter);
       for (int i = 0; i < m; ++i)
       {
         G(i, j) = unitCurrents[currentControlled[i]];
@@ -819,7 +928,7 @@ int vtkDBSFieldSolver::RequestData(
     }
     for (int i = 0; i < m; ++i)
     {
-      rhs[i] = this->Conditions[conditionLabels[currentControlled[i]]].Value -
+      rhs[i] = this->Conditions[p.ConditionLabels[currentControlled[i]]].Value -
         baseCurrents[currentControlled[i]];
     }
     const Eigen::VectorXd weights = G.fullPivLu().solve(rhs);
@@ -835,36 +944,40 @@ int vtkDBSFieldSolver::RequestData(
       uD += weights[j] * unitD[j];
       values[currentControlled[j]] = weights[j];
     }
-    currents(uF, uD, baseCurrents, baseOuter);
+    p.ContactCurrents(uF, uD, baseCurrents, baseOuter);
   }
-  this->SolveSeconds = Seconds(solveStart);
   this->OuterCurrent = baseOuter;
+  return 1;
+}
 
-  // ---- results -----------------------------------------------------------------
-  std::vector<double> nodeValue(nnodes, NaN);
+void vtkDBSFieldSolver::CollectResults(Problem& p)
+{
+  // Node values, each contact's current and potential, the potential range.
+  const vtkIdType nnodes = p.NumberOfNodes;
+  p.NodeValue.assign(nnodes, NaN);
   for (vtkIdType node = 0; node < nnodes; ++node)
   {
-    if (unknown[node] >= 0)
+    if (p.Unknown[node] >= 0)
     {
-      nodeValue[node] = uF[unknown[node]];
+      p.NodeValue[node] = p.UF[p.Unknown[node]];
     }
-    else if (dirichlet[node] >= 0)
+    else if (p.Dirichlet[node] >= 0)
     {
-      nodeValue[node] = uD[dirichlet[node]];
+      p.NodeValue[node] = p.UD[p.Dirichlet[node]];
     }
   }
-  for (size_t k = 0; k < conditionLabels.size(); ++k)
+  for (size_t k = 0; k < p.ConditionLabels.size(); ++k)
   {
-    double potential = values[k];
-    if (conditionType[k] == 2)
+    double potential = p.Values[k];
+    if (p.ConditionType[k] == 2)
     {
-      potential = uF[floatingUnknown[k]];
+      potential = p.UF[p.FloatingUnknown[k]];
     }
-    this->Results[conditionLabels[k]] = ContactResult{ baseCurrents[k], potential };
+    this->Results[p.ConditionLabels[k]] = ContactResult{ p.Currents[k], potential };
   }
   this->PotentialRange[0] = std::numeric_limits<double>::infinity();
   this->PotentialRange[1] = -std::numeric_limits<double>::infinity();
-  for (double v : nodeValue)
+  for (double v : p.NodeValue)
   {
     if (std::isfinite(v))
     {
@@ -872,11 +985,17 @@ int vtkDBSFieldSolver::RequestData(
       this->PotentialRange[1] = std::max(this->PotentialRange[1], v);
     }
   }
+}
 
-  // ---- output mesh -------------------------------------------------------------
-  output->CopyStructure(input);
-  output->GetFieldData()->ShallowCopy(input->GetFieldData());
-  output->GetCellData()->AddArray(labelArray);
+void vtkDBSFieldSolver::WriteOutput(const Problem& p, vtkUnstructuredGrid* output)
+{
+  // The mesh (P2: with the edge nodes, as VTK_QUADRATIC_TETRA), "potential"
+  // at the nodes, "E", "|E|" and "conductivity" per cell, the volumes.
+  const vtkIdType ncells = p.NumberOfCells, nnodes = p.NumberOfNodes;
+  const int order = p.Order, nloc = p.Local;
+  output->CopyStructure(p.Input);
+  output->GetFieldData()->ShallowCopy(p.Input->GetFieldData());
+  output->GetCellData()->AddArray(p.Labels);
   if (order == 2)
   {
     vtkNew<vtkPoints> points;
@@ -885,14 +1004,14 @@ int vtkDBSFieldSolver::RequestData(
     for (vtkIdType node = 0; node < nnodes; ++node)
     {
       double x[3];
-      nodePosition(node, x);
+      p.NodePosition(node, x);
       points->SetPoint(node, x);
     }
     vtkNew<vtkCellArray> cells;
     cells->AllocateExact(ncells, ncells * 10);
     for (vtkIdType c = 0; c < ncells; ++c)
     {
-      cells->InsertNextCell(10, &cellNodes[c * 10]);
+      cells->InsertNextCell(10, &p.CellNodes[c * 10]);
     }
     output->SetPoints(points);
     output->SetCells(VTK_QUADRATIC_TETRA, cells);
@@ -902,7 +1021,7 @@ int vtkDBSFieldSolver::RequestData(
   potential->SetNumberOfValues(nnodes);
   for (vtkIdType node = 0; node < nnodes; ++node)
   {
-    potential->SetValue(node, nodeValue[node]);
+    potential->SetValue(node, p.NodeValue[node]);
   }
   output->GetPointData()->AddArray(potential);
   output->GetPointData()->SetActiveScalars("potential");
@@ -923,19 +1042,15 @@ int vtkDBSFieldSolver::RequestData(
     for (vtkIdType c = begin; c < end; ++c)
     {
       double e[3] = { 0.0, 0.0, 0.0 };
-      conductivity->SetValue(c, cellSigma[c]);
-      if (cellSigma[c] > 0.0 && !cellDegenerate[c])
+      conductivity->SetValue(c, p.CellSigma[c]);
+      if (p.IsConducting(c))
       {
-        for (int a = 0; a < 4; ++a)
-        {
-          std::copy(vertices[cellNodes[c * nloc + a]].begin(),
-            vertices[cellNodes[c * nloc + a]].end(), x[a]);
-        }
-        BarycentricGradients(x, g);
-        Basis(order, centre, g, phi, dphi);
+        p.CellCorners(c, x);
+        tetra::BarycentricGradients(x, g);
+        tetra::Basis(order, centre, g, phi, dphi);
         for (int a = 0; a < nloc; ++a)
         {
-          const double v = nodeValue[cellNodes[c * nloc + a]];
+          const double v = p.NodeValue[p.CellNodes[c * nloc + a]];
           for (int k = 0; k < 3; ++k)
           {
             e[k] -= v * dphi[a][k];
@@ -952,22 +1067,23 @@ int vtkDBSFieldSolver::RequestData(
   output->GetCellData()->SetActiveScalars("|E|");
   for (vtkIdType c = 0; c < ncells; ++c)
   {
-    this->ConductingVolume += cellVolume[c];
-    if (cellVolume[c] > 0.0 && magnitude->GetValue(c) >= this->VTAThreshold)
+    this->ConductingVolume += p.CellVolume[c];
+    if (p.CellVolume[c] > 0.0 && magnitude->GetValue(c) >= this->VTAThreshold)
     {
-      this->ActivatedVolume += cellVolume[c];
+      this->ActivatedVolume += p.CellVolume[c];
     }
   }
+}
 
+void vtkDBSFieldSolver::KeepSolution(Problem& p)
+{
   this->Last.reset(new Solution);
-  this->Last->Order = order;
-  this->Last->Local = nloc;
-  this->Last->Vertices.swap(vertices);
-  this->Last->CellNodes.swap(cellNodes);
-  this->Last->CellSigma.swap(cellSigma);
-  this->Last->NodeValue.swap(nodeValue);
-  this->UpdateProgress(1.0);
-  return 1;
+  this->Last->Order = p.Order;
+  this->Last->Local = p.Local;
+  this->Last->Vertices.swap(p.Vertices);
+  this->Last->CellNodes.swap(p.CellNodes);
+  this->Last->CellSigma.swap(p.CellSigma);
+  this->Last->NodeValue.swap(p.NodeValue);
 }
 
 bool vtkDBSFieldSolver::ComputeErrorNorms(vtkImplicitFunction* exact, double norms[4])
@@ -998,7 +1114,7 @@ bool vtkDBSFieldSolver::ComputeErrorNorms(vtkImplicitFunction* exact, double nor
       std::copy(s.Vertices[s.CellNodes[c * s.Local + a]].begin(),
         s.Vertices[s.CellNodes[c * s.Local + a]].end(), x[a]);
     }
-    const double det = BarycentricGradients(x, g);
+    const double det = tetra::BarycentricGradients(x, g);
     if (det == 0.0)
     {
       continue;
@@ -1019,7 +1135,7 @@ bool vtkDBSFieldSolver::ComputeErrorNorms(vtkImplicitFunction* exact, double nor
           {
             p[d] = l[0] * x[0][d] + l[1] * x[1][d] + l[2] * x[2][d] + l[3] * x[3][d];
           }
-          Basis(s.Order, l, g, phi, dphi);
+          tetra::Basis(s.Order, l, g, phi, dphi);
           double uh = 0.0, guh[3] = { 0.0, 0.0, 0.0 };
           for (int a = 0; a < s.Local; ++a)
           {

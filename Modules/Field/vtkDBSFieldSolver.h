@@ -77,6 +77,7 @@
 #include <vector> // For the solution state
 
 class vtkImplicitFunction;
+class vtkUnstructuredGrid;
 
 class VTKDBSFIELD_EXPORT vtkDBSFieldSolver : public vtkUnstructuredGridAlgorithm
 {
@@ -194,6 +195,39 @@ private:
     double Potential;
   };
   struct Solution;
+  struct Problem; // the state of one update, passed from step to step
+
+  ///@{
+  /// The steps of RequestData, in order; those returning int give 0 after
+  /// a vtkErrorMacro.
+  void ClearResults();
+  /// Mesh, label array, cell types, and that some contact drives a current.
+  int ValidateInput(vtkUnstructuredGrid* input, Problem& p);
+  /// Per cell: conductivity and contact condition (a label needs one of them).
+  int ClassifyCells(Problem& p);
+  /// Node numbers: the mesh points, then (P2) the unique edges.
+  void NumberNodes(Problem& p);
+  /// Element stiffness matrices and volumes (parallel); degenerate cells left out.
+  void ComputeElementMatrices(Problem& p);
+  /// Contact nodes and active nodes; touching contact labels are an error.
+  int MarkContactNodes(Problem& p);
+  /// Nodes on the outer boundary faces (with GroundOuterBoundary).
+  void MarkOuterBoundary(Problem& p);
+  /// Free, floating and Dirichlet numbering.
+  int NumberUnknowns(Problem& p);
+  /// The global matrices K_FF, K_FD, K_DD; a free node without conductor is an error.
+  int AssembleSystem(Problem& p);
+  /// The preconditioned conjugate-gradient solver on K_FF.
+  int PrepareLinearSolver(Problem& p);
+  /// The base solve and, for current-controlled contacts, the superposition.
+  int SolveContacts(Problem& p);
+  /// Node values, contact currents and potentials, potential range.
+  void CollectResults(Problem& p);
+  /// The output mesh and its arrays; activated and conducting volumes.
+  void WriteOutput(const Problem& p, vtkUnstructuredGrid* output);
+  /// What ComputeErrorNorms needs.
+  void KeepSolution(Problem& p);
+  ///@}
 
   int Order = 1;
   double Tolerance = 1e-10;

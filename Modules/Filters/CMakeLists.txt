@@ -6,9 +6,10 @@ set(classes
   vtkDBSPowerLawContrast
   vtkDBSSkullStrip)
 
-# Skull stripping's binary morphology (not a VTK class).
+# Skull stripping's binary morphology and tissue statistics (not VTK classes).
 set(private_classes
-  dbsBinaryMorphology)
+  dbsBinaryMorphology
+  dbsTissueStatistics)
 
 vtk_module_add_module(DBS::Filters
   CLASSES ${classes}

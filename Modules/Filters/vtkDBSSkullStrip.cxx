@@ -2,6 +2,7 @@
 #include "vtkDBSSkullStrip.h"
 
 #include "dbsBinaryMorphology.h"
+#include "dbsTissueStatistics.h"
 
 #include "vtkDataArray.h"
 #include "vtkImageConnectivityFilter.h"
@@ -9,7 +10,6 @@
 #include "vtkInformation.h"
 #include "vtkInformationVector.h"
 #include "vtkIdTypeArray.h"
-#include "vtkMath.h"
 #include "vtkMatrix3x3.h"
 #include "vtkNew.h"
 #include "vtkObjectFactory.h"
@@ -20,14 +20,13 @@
 #include "vtkUnsignedCharArray.h"
 
 #include <algorithm>
-#include <array>
 #include <chrono>
 #include <cmath>
 #include <cstdint>
 #include <limits>
-#include <numeric>
 #include <set>
 #include <sstream>
+#include <string>
 #include <vector>
 
 vtkStandardNewMacro(vtkDBSSkullStrip);
@@ -35,6 +34,7 @@ vtkStandardNewMacro(vtkDBSSkullStrip);
 namespace
 {
 namespace morph = dbs::morphology;
+namespace tissue = dbs::tissue;
 
 const char* const StepNames[vtkDBSSkullStrip::NumberOfSteps + 1] = { "", "threshold",
   "bridge erosion", "slice hole filling", "connection erosion", "largest component (marker)",
@@ -97,355 +97,8 @@ void ScanInput(const T* data, vtkIdType n, int distinctCap, InputScan& scan)
   }
 }
 
-// A histogram of `bins` bins over [lo, hi].
-struct Histogram
-{
-  double Lo = 0.0;
-  double Width = 1.0;
-  std::vector<double> Counts;
-  double Centre(int b) const { return this->Lo + (b + 0.5) * this->Width; }
-  int Bin(double v) const
-  {
-    const int b = static_cast<int>((v - this->Lo) / this->Width);
-    return std::clamp(b, 0, static_cast<int>(this->Counts.size()) - 1);
-  }
-};
-
-// Otsu's threshold (N. Otsu, IEEE Trans. SMC 9(1):62-66, 1979, eq. 18): the
-// bin edge maximising the between-class variance.
-double OtsuThreshold(const Histogram& h)
-{
-  const int n = static_cast<int>(h.Counts.size());
-  double total = 0.0, sum = 0.0;
-  for (int b = 0; b < n; ++b)
-  {
-    total += h.Counts[b];
-    sum += h.Counts[b] * h.Centre(b);
-  }
-  double w0 = 0.0, s0 = 0.0, best = -1.0;
-  int bestBin = 0;
-  for (int b = 0; b < n - 1; ++b)
-  {
-    w0 += h.Counts[b];
-    s0 += h.Counts[b] * h.Centre(b);
-    const double w1 = total - w0;
-    if (w0 <= 0.0 || w1 <= 0.0)
-    {
-      continue;
-    }
-    const double d = s0 / w0 - (sum - s0) / w1;
-    const double between = w0 * w1 * d * d;
-    if (between > best)
-    {
-      best = between;
-      bestBin = b;
-    }
-  }
-  return h.Lo + (bestBin + 1) * h.Width;
-}
-
-struct Gaussian
-{
-  double Weight, Mean, Sigma;
-};
-
-// Three classes of a histogram: two-threshold Otsu (exhaustive search of the
-// between-class variance, Otsu 1979 eq. 29 for M = 3) as the start, refined by
-// EM for a 1-D Gaussian mixture (Dempster, Laird, Rubin 1977; the usual
-// E-step responsibilities and M-step weighted moments). EM is kept only
-// while every class keeps a weight above 0.5 %; otherwise the Otsu classes'
-// own moments are used.
-std::array<Gaussian, 3> ThreeClasses(const Histogram& h)
-{
-  const int n = static_cast<int>(h.Counts.size());
-  std::vector<double> w(n + 1, 0.0), s(n + 1, 0.0), q(n + 1, 0.0);
-  for (int b = 0; b < n; ++b)
-  {
-    const double x = h.Centre(b);
-    w[b + 1] = w[b] + h.Counts[b];
-    s[b + 1] = s[b] + h.Counts[b] * x;
-    q[b + 1] = q[b] + h.Counts[b] * x * x;
-  }
-  auto part = [&](int a, int b, double& weight, double& mean, double& var) {
-    weight = w[b] - w[a];
-    mean = weight > 0 ? (s[b] - s[a]) / weight : 0.0;
-    var = weight > 0 ? std::max(0.0, (q[b] - q[a]) / weight - mean * mean) : 0.0;
-  };
-  double best = -1.0;
-  int t1 = 1, t2 = 2;
-  for (int a = 1; a < n - 1; ++a)
-  {
-    for (int b = a + 1; b < n; ++b)
-    {
-      double score = 0.0;
-      bool ok = true;
-      for (auto [lo, hi] : { std::pair<int, int>{ 0, a }, { a, b }, { b, n } })
-      {
-        const double weight = w[hi] - w[lo];
-        if (weight <= 0)
-        {
-          ok = false;
-          break;
-        }
-        const double sum = s[hi] - s[lo];
-        score += sum * sum / weight; // between-class variance up to constants
-      }
-      if (ok && score > best)
-      {
-        best = score;
-        t1 = a;
-        t2 = b;
-      }
-    }
-  }
-  std::array<Gaussian, 3> g;
-  const int edges[4] = { 0, t1, t2, n };
-  for (int c = 0; c < 3; ++c)
-  {
-    double weight, mean, var;
-    part(edges[c], edges[c + 1], weight, mean, var);
-    g[c] = { weight / std::max(w[n], 1.0), mean, std::max(std::sqrt(var), h.Width) };
-  }
-  const std::array<Gaussian, 3> otsu = g;
-  const double pi2 = std::sqrt(2.0 * vtkMath::Pi());
-  for (int iteration = 0; iteration < 100; ++iteration)
-  {
-    std::array<double, 3> sw{}, sx{}, sxx{};
-    for (int b = 0; b < n; ++b)
-    {
-      if (h.Counts[b] <= 0)
-      {
-        continue;
-      }
-      const double x = h.Centre(b);
-      double p[3], total = 0.0;
-      for (int c = 0; c < 3; ++c)
-      {
-        const double z = (x - g[c].Mean) / g[c].Sigma;
-        p[c] = g[c].Weight / (g[c].Sigma * pi2) * std::exp(-0.5 * z * z);
-        total += p[c];
-      }
-      if (total <= 0)
-      {
-        continue;
-      }
-      for (int c = 0; c < 3; ++c)
-      {
-        const double r = h.Counts[b] * p[c] / total;
-        sw[c] += r;
-        sx[c] += r * x;
-        sxx[c] += r * x * x;
-      }
-    }
-    bool degenerate = false;
-    std::array<Gaussian, 3> next;
-    for (int c = 0; c < 3; ++c)
-    {
-      if (sw[c] < 0.005 * w[n])
-      {
-        degenerate = true;
-        break;
-      }
-      const double mean = sx[c] / sw[c];
-      const double var = std::max(0.0, sxx[c] / sw[c] - mean * mean);
-      next[c] = { sw[c] / w[n], mean, std::max(std::sqrt(var), h.Width) };
-    }
-    if (degenerate)
-    {
-      return otsu;
-    }
-    const double change = std::abs(next[0].Mean - g[0].Mean) + std::abs(next[2].Mean - g[2].Mean);
-    g = next;
-    if (change < 1e-3 * h.Width)
-    {
-      break;
-    }
-  }
-  std::sort(g.begin(), g.end(), [](const Gaussian& a, const Gaussian& b) { return a.Mean < b.Mean; });
-  return g;
-}
-
-struct Statistics
-{
-  double Ventricle = 0, VentricleSigma = 0, Grey = 0, White = 0, WhiteSigma = 0;
-  double HeadThreshold = 0;
-  long long CentralVoxels = 0;
-};
-
-// The automatic tissue statistics (class documentation): Otsu head
-// threshold, robust head box, central ellipsoid, three classes.
 template <class T>
-bool EstimateStatistics(const T* data, const int dims[3], double lo, double hi, Statistics& st)
-{
-  const vtkIdType n = static_cast<vtkIdType>(dims[0]) * dims[1] * dims[2];
-  Histogram all;
-  all.Counts.assign(1024, 0.0);
-  all.Lo = lo;
-  all.Width = (hi - lo) / 1024.0;
-  std::array<std::vector<long long>, 3> marginal;
-  for (int a = 0; a < 3; ++a)
-  {
-    marginal[a].assign(dims[a], 0);
-  }
-  for (vtkIdType i = 0; i < n; ++i)
-  {
-    const double v = static_cast<double>(data[i]);
-    if (std::isfinite(v))
-    {
-      all.Counts[all.Bin(v)] += 1.0;
-    }
-  }
-  st.HeadThreshold = OtsuThreshold(all);
-  long long head = 0;
-  for (int k = 0; k < dims[2]; ++k)
-  {
-    for (int j = 0; j < dims[1]; ++j)
-    {
-      const T* row = data + (static_cast<vtkIdType>(k) * dims[1] + j) * dims[0];
-      for (int i = 0; i < dims[0]; ++i)
-      {
-        if (static_cast<double>(row[i]) > st.HeadThreshold)
-        {
-          ++marginal[0][i];
-          ++marginal[1][j];
-          ++marginal[2][k];
-          ++head;
-        }
-      }
-    }
-  }
-  if (head == 0)
-  {
-    return false;
-  }
-  double centre[3], half[3];
-  for (int a = 0; a < 3; ++a)
-  {
-    long long cumulative = 0;
-    int first = 0, last = dims[a] - 1;
-    bool firstSet = false;
-    for (int x = 0; x < dims[a]; ++x)
-    {
-      cumulative += marginal[a][x];
-      if (!firstSet && cumulative > 0.01 * head)
-      {
-        first = x;
-        firstSet = true;
-      }
-      if (cumulative <= 0.99 * head)
-      {
-        last = x + 1;
-      }
-    }
-    last = std::min(last, dims[a] - 1);
-    centre[a] = 0.5 * (first + last);
-    // Half of the box's half-extent, at least half a voxel.
-    half[a] = std::max(0.25 * (last - first), 0.5);
-  }
-  std::vector<double> values;
-  for (int k = 0; k < dims[2]; ++k)
-  {
-    const double z = (k - centre[2]) / half[2];
-    if (std::abs(z) > 1.0)
-    {
-      continue;
-    }
-    for (int j = 0; j < dims[1]; ++j)
-    {
-      const double y = (j - centre[1]) / half[1];
-      if (y * y + z * z > 1.0)
-      {
-        continue;
-      }
-      const T* row = data + (static_cast<vtkIdType>(k) * dims[1] + j) * dims[0];
-      for (int i = 0; i < dims[0]; ++i)
-      {
-        const double x = (i - centre[0]) / half[0];
-        const double v = static_cast<double>(row[i]);
-        if (x * x + y * y + z * z <= 1.0 && std::isfinite(v))
-        {
-          values.push_back(v);
-        }
-      }
-    }
-  }
-  st.CentralVoxels = static_cast<long long>(values.size());
-  if (values.size() < 27)
-  {
-    return false;
-  }
-  // 256 bins between the 0.5th and 99.5th percentiles: hot voxels and the
-  // odd air pocket do not stretch the bins.
-  const size_t a = values.size() / 200, b = values.size() - 1 - values.size() / 200;
-  std::nth_element(values.begin(), values.begin() + a, values.end());
-  const double vlo = values[a];
-  std::nth_element(values.begin(), values.begin() + b, values.end());
-  const double vhi = values[b];
-  if (!(vhi > vlo))
-  {
-    return false;
-  }
-  Histogram central;
-  central.Counts.assign(256, 0.0);
-  central.Lo = vlo;
-  central.Width = (vhi - vlo) / 256.0;
-  for (double v : values)
-  {
-    if (v >= vlo && v <= vhi)
-    {
-      central.Counts[central.Bin(v)] += 1.0;
-    }
-  }
-  const std::array<Gaussian, 3> g = ThreeClasses(central);
-  st.Ventricle = g[0].Mean;
-  st.VentricleSigma = g[0].Sigma;
-  st.Grey = g[1].Mean;
-  // White matter fills most of the central region, so a mixture tends to
-  // split its one peak into two classes and to underestimate its spread.
-  // The peak itself is sharper evidence: the local maximum of the smoothed
-  // histogram nearest the brightest class, and the width of its upper flank
-  // (grey matter lies below it), sigma = HWHM / sqrt(2 ln 2).
-  std::vector<double> smooth(central.Counts.size(), 0.0);
-  const int nb = static_cast<int>(central.Counts.size());
-  for (int b = 0; b < nb; ++b)
-  {
-    double sum = 0.0, weight = 0.0;
-    for (int d = -3; d <= 3; ++d)
-    {
-      if (b + d >= 0 && b + d < nb)
-      {
-        const double w = 4.0 - std::abs(d);
-        sum += w * central.Counts[b + d];
-        weight += w;
-      }
-    }
-    smooth[b] = sum / weight;
-  }
-  int peak = central.Bin(g[2].Mean);
-  for (bool moved = true; moved;)
-  {
-    moved = false;
-    for (int step : { -1, 1 })
-    {
-      if (peak + step >= 0 && peak + step < nb && smooth[peak + step] > smooth[peak])
-      {
-        peak += step;
-        moved = true;
-      }
-    }
-  }
-  int upper = peak;
-  while (upper + 1 < nb && smooth[upper] > 0.5 * smooth[peak])
-  {
-    ++upper;
-  }
-  st.White = central.Centre(peak);
-  st.WhiteSigma = std::max((upper - peak) * central.Width / std::sqrt(2.0 * std::log(2.0)), central.Width);
-  return true;
-}
-
-template <class T>
-void Threshold(const T* data, vtkIdType n, double lo, double hi, morph::Mask& out)
+void ThresholdImage(const T* data, vtkIdType n, double lo, double hi, morph::Mask& out)
 {
   vtkSMPTools::For(0, n, [&](vtkIdType begin, vtkIdType end) {
     for (vtkIdType i = begin; i < end; ++i)
@@ -609,10 +262,52 @@ int vtkDBSSkullStrip::RequestUpdateExtent(
 }
 
 //------------------------------------------------------------------------------
+/// The state of one update, handed from step to step.
+struct vtkDBSSkullStrip::Context
+{
+  using Clock = std::chrono::steady_clock;
+
+  vtkImageData* Input = nullptr;
+  vtkDataArray* Scalars = nullptr;
+  int Dims[3] = { 0, 0, 0 };
+  double Spacing[3] = { 0.0, 0.0, 0.0 };
+  vtkIdType N = 0;         // voxels
+  void* InPtr = nullptr;   // the input scalars
+  InputScan Scan;
+  tissue::Statistics Tissue;
+  // Every error after the thresholds says which thresholds and statistics
+  // it used, and what to try.
+  std::string Used;
+  std::string Hint;
+  // Half-widths in voxels of the cubes of steps 2, 4 and 6.
+  int Bridge[3] = { 0, 0, 0 };
+  int Connection[3] = { 0, 0, 0 };
+  int Reconstruction[3] = { 0, 0, 0 };
+  double VoxelML = 0.0;
+  morph::Mask Threshold; // step 1's T
+  morph::Mask Work;      // the mask of steps 2-7
+  Clock::time_point Started;
+
+  /// Seconds since the last lap (or the start) into `seconds`.
+  void Lap(double& seconds)
+  {
+    const auto now = Clock::now();
+    seconds = std::chrono::duration<double>(now - this->Started).count();
+    this->Started = now;
+  }
+  /// The binary result of `step`.
+  const morph::Mask& MaskOf(int step) const
+  {
+    return step == vtkDBSSkullStrip::ThresholdStep ? this->Threshold : this->Work;
+  }
+};
+
+//------------------------------------------------------------------------------
+// RequestData: validate, thresholds from the tissue statistics, then the
+// eight steps of the method (class documentation, equations (1)-(8)).
 int vtkDBSSkullStrip::RequestData(
   vtkInformation*, vtkInformationVector** inputVector, vtkInformationVector* outputVector)
 {
-  using Clock = std::chrono::steady_clock;
   vtkImageData* input = vtkImageData::GetData(inputVector[0]);
   vtkImageData* maskOut = vtkImageData::GetData(outputVector, MaskPort);
   vtkImageData* brainOut = vtkImageData::GetData(outputVector, BrainPort);
@@ -627,13 +322,36 @@ int vtkDBSSkullStrip::RequestData(
     vtkErrorMacro("Input or outputs are not vtkImageData.");
     return 0;
   }
-  vtkDataArray* scalars = input->GetPointData()->GetScalars();
-  int dims[3];
-  input->GetDimensions(dims);
-  double spacing[3];
-  input->GetSpacing(spacing);
+  Context c;
+  c.Input = input;
+  if (!this->ValidateInput(c) || !this->ComputeThresholds(c))
+  {
+    return 0;
+  }
+  this->ComputeStructuringElements(c);
+  if (!this->ThresholdIntensities(c) || !this->ErodeBridges(c)) // (1), (2)
+  {
+    return 0;
+  }
+  this->FillSmallSliceHoles(c); // (3)
+  if (!this->ErodeConnections(c) || !this->ExtractMarker(c) || // (4), (5)
+    !this->ReconstructBrain(c) || !this->FillAllHoles(c) ||   // (6), (7)
+    !this->WriteOutputs(c, maskOut, brainOut))                 // (8)
+  {
+    return 0;
+  }
+  return 1;
+}
 
-  // --- validation -----------------------------------------------------------
+//------------------------------------------------------------------------------
+int vtkDBSSkullStrip::ValidateInput(Context& c)
+{
+  vtkImageData* input = c.Input;
+  vtkDataArray* scalars = input->GetPointData()->GetScalars();
+  int* dims = c.Dims;
+  input->GetDimensions(dims);
+  double* spacing = c.Spacing;
+  input->GetSpacing(spacing);
   if (!scalars)
   {
     vtkErrorMacro("The input has no point scalars; expected a T1 MRI.");
@@ -661,19 +379,16 @@ int vtkDBSSkullStrip::RequestData(
       return 0;
     }
   }
-  const vtkIdType n = static_cast<vtkIdType>(dims[0]) * dims[1] * dims[2];
-  void* inPtr = scalars->GetVoidPointer(0);
-  auto started = Clock::now();
-  auto lap = [&started](double& seconds) {
-    const auto now = Clock::now();
-    seconds = std::chrono::duration<double>(now - started).count();
-    started = now;
-  };
+  c.Scalars = scalars;
+  c.N = static_cast<vtkIdType>(dims[0]) * dims[1] * dims[2];
+  c.InPtr = scalars->GetVoidPointer(0);
+  c.Started = Context::Clock::now();
 
-  InputScan scan;
+  InputScan& scan = c.Scan;
   switch (scalars->GetDataType())
   {
-    vtkTemplateMacro(ScanInput(static_cast<const VTK_TT*>(inPtr), n, this->MaximumLabelValues, scan));
+    vtkTemplateMacro(
+      ScanInput(static_cast<const VTK_TT*>(c.InPtr), c.N, this->MaximumLabelValues, scan));
     default:
       vtkErrorMacro("Unsupported scalar type " << scalars->GetDataTypeAsString() << ".");
       return 0;
@@ -702,16 +417,22 @@ int vtkDBSSkullStrip::RequestData(
                         "pass the MRI of the case.");
     return 0;
   }
+  return 1;
+}
 
-  // --- tissue statistics ----------------------------------------------------
-  Statistics st;
+//------------------------------------------------------------------------------
+int vtkDBSSkullStrip::ComputeThresholds(Context& c)
+{
+  // Tissue statistics (estimated or given), then the thresholds of (1).
+  tissue::Statistics& st = c.Tissue;
+  const InputScan& scan = c.Scan;
   if (this->AutomaticStatistics)
   {
     bool ok = false;
-    switch (scalars->GetDataType())
+    switch (c.Scalars->GetDataType())
     {
-      vtkTemplateMacro(
-        ok = EstimateStatistics(static_cast<const VTK_TT*>(inPtr), dims, scan.Min, scan.Max, st));
+      vtkTemplateMacro(ok = tissue::EstimateStatistics(
+                         static_cast<const VTK_TT*>(c.InPtr), c.Dims, scan.Min, scan.Max, st));
     }
     if (!ok)
     {
@@ -753,90 +474,106 @@ int vtkDBSSkullStrip::RequestData(
   this->EstimatedWhiteMatterSigma = st.WhiteSigma;
   this->LowThreshold = st.Ventricle - this->LowSigmas * st.VentricleSigma;
   this->HighThreshold = st.White + this->HighSigmas * st.WhiteSigma;
-  lap(this->Internal->Seconds[0]);
+  c.Lap(this->Internal->Seconds[0]);
 
-  // Every error from here on says which thresholds and statistics it used.
   std::ostringstream used;
   used << "thresholds [" << this->LowThreshold << ", " << this->HighThreshold << "] from ventricles "
        << st.Ventricle << " +- " << st.VentricleSigma << " and white matter " << st.White << " +- "
        << st.WhiteSigma << (this->AutomaticStatistics ? " (estimated from the histogram)" : " (given)");
-  const std::string hint = this->AutomaticStatistics
+  c.Used = used.str();
+  c.Hint = this->AutomaticStatistics
     ? "; check that the input is a T1 MRI of a head, or give the statistics "
       "(AutomaticStatistics off)"
     : "; check the given statistics against the image's grey values";
   if (!(this->HighThreshold > this->LowThreshold))
   {
-    vtkErrorMacro("Step 1 (threshold): empty intensity range, " << used.str() << hint << ".");
+    vtkErrorMacro("Step 1 (threshold): empty intensity range, " << c.Used << c.Hint << ".");
     return 0;
   }
+  return 1;
+}
 
-  // --- the steps --------------------------------------------------------------
-  int bridge[3], connection[3], reconstruction[3];
+//------------------------------------------------------------------------------
+void vtkDBSSkullStrip::ComputeStructuringElements(Context& c)
+{
   for (int a = 0; a < 3; ++a)
   {
     // A bridge is at least one voxel thick, so an erosion meant to cut one
     // must take at least MinimumErosionRadius voxels whatever the spacing.
     const int least = this->MinimumErosionRadius;
-    bridge[a] = this->BridgeErosionSize > 0
-      ? std::max(least, morph::CubeRadius(this->BridgeErosionSize, spacing[a]))
+    c.Bridge[a] = this->BridgeErosionSize > 0
+      ? std::max(least, morph::CubeRadius(this->BridgeErosionSize, c.Spacing[a]))
       : 0;
-    connection[a] = this->ConnectionErosionSize > 0
-      ? std::max(least, morph::CubeRadius(this->ConnectionErosionSize, spacing[a]))
+    c.Connection[a] = this->ConnectionErosionSize > 0
+      ? std::max(least, morph::CubeRadius(this->ConnectionErosionSize, c.Spacing[a]))
       : 0;
-    const int margin = std::max(1, morph::CubeRadius(2.0 * this->ReconstructionMargin, spacing[a]));
-    reconstruction[a] = bridge[a] + connection[a] + margin;
+    const int margin =
+      std::max(1, morph::CubeRadius(2.0 * this->ReconstructionMargin, c.Spacing[a]));
+    c.Reconstruction[a] = c.Bridge[a] + c.Connection[a] + margin;
   }
-  const double voxelML = spacing[0] * spacing[1] * spacing[2] / 1000.0;
-  auto keep = [&](int step, const morph::Mask& m) {
-    if (!this->KeepSteps)
-    {
-      return;
-    }
+  c.VoxelML = c.Spacing[0] * c.Spacing[1] * c.Spacing[2] / 1000.0;
+}
+
+//------------------------------------------------------------------------------
+void vtkDBSSkullStrip::FinishStep(Context& c, int step, double progress)
+{
+  if (this->KeepSteps)
+  {
+    const morph::Mask& m = c.MaskOf(step);
     vtkNew<vtkImageData> image;
-    image->CopyStructure(input);
-    image->SetDirectionMatrix(input->GetDirectionMatrix());
+    image->CopyStructure(c.Input);
+    image->SetDirectionMatrix(c.Input->GetDirectionMatrix());
     vtkNew<vtkUnsignedCharArray> array;
     array->SetName(StepNames[step]);
-    array->SetNumberOfValues(n);
+    array->SetNumberOfValues(c.N);
     std::copy(m.begin(), m.end(), array->GetPointer(0));
     image->GetPointData()->SetScalars(array);
     this->Internal->Steps[step] = image;
-  };
-  auto failIfEmpty = [&](int step, const morph::Mask& m, const char* why) {
-    if (morph::Count(m) > 0)
-    {
-      return false;
-    }
-    vtkErrorMacro("Step " << step << " (" << StepNames[step] << ") left no voxel: " << why << "; "
-                          << used.str() << hint << ".");
-    return true;
-  };
-
-  morph::Mask threshold(n);
-  switch (scalars->GetDataType())
-  {
-    vtkTemplateMacro(Threshold(static_cast<const VTK_TT*>(inPtr), n, this->LowThreshold,
-      this->HighThreshold, threshold));
   }
-  keep(ThresholdStep, threshold);
-  lap(this->Internal->Seconds[1]);
-  this->UpdateProgress(0.1);
-  if (failIfEmpty(ThresholdStep, threshold, "no voxel lies between the thresholds"))
-  {
-    return 0;
-  }
+  c.Lap(this->Internal->Seconds[step]);
+  this->UpdateProgress(progress);
+}
 
-  morph::Mask work = threshold;
-  morph::Box(work, dims, bridge, false);
-  keep(BridgeErosionStep, work);
-  lap(this->Internal->Seconds[2]);
-  this->UpdateProgress(0.2);
-  if (failIfEmpty(BridgeErosionStep, work, "the erosion removed the whole thresholded image"))
+int vtkDBSSkullStrip::CheckNotEmpty(const Context& c, int step, const char* why)
+{
+  if (morph::Count(c.MaskOf(step)) > 0)
   {
-    return 0;
+    return 1;
   }
+  vtkErrorMacro("Step " << step << " (" << StepNames[step] << ") left no voxel: " << why << "; "
+                        << c.Used << c.Hint << ".");
+  return 0;
+}
 
+//------------------------------------------------------------------------------
+// (1) T = { low <= I <= high }
+int vtkDBSSkullStrip::ThresholdIntensities(Context& c)
+{
+  c.Threshold.assign(c.N, 0);
+  switch (c.Scalars->GetDataType())
+  {
+    vtkTemplateMacro(ThresholdImage(static_cast<const VTK_TT*>(c.InPtr), c.N, this->LowThreshold,
+      this->HighThreshold, c.Threshold));
+  }
+  this->FinishStep(c, ThresholdStep, 0.1);
+  return this->CheckNotEmpty(c, ThresholdStep, "no voxel lies between the thresholds");
+}
+
+// (2) E1 = T eroded by the bridge cube
+int vtkDBSSkullStrip::ErodeBridges(Context& c)
+{
+  c.Work = c.Threshold;
+  morph::Box(c.Work, c.Dims, c.Bridge, false);
+  this->FinishStep(c, BridgeErosionStep, 0.2);
+  return this->CheckNotEmpty(
+    c, BridgeErosionStep, "the erosion removed the whole thresholded image");
+}
+
+// (3) F = E1 with the small holes of the acquisition's slices filled
+void vtkDBSSkullStrip::FillSmallSliceHoles(Context& c)
+{
   // Slices normal to the axis of largest spacing: the acquisition's slices.
+  const double* spacing = c.Spacing;
   int sliceAxis = 2;
   for (int a = 1; a >= 0; --a)
   {
@@ -849,60 +586,61 @@ int vtkDBSSkullStrip::RequestData(
   const long long maxHole = this->MaximumSliceHoleArea > 0
     ? std::max<long long>(1, static_cast<long long>(this->MaximumSliceHoleArea / pixelArea))
     : 0;
-  morph::FillSliceHoles(work, dims, sliceAxis, maxHole);
-  keep(SliceFillStep, work);
-  lap(this->Internal->Seconds[3]);
-  this->UpdateProgress(0.3);
+  morph::FillSliceHoles(c.Work, c.Dims, sliceAxis, maxHole);
+  this->FinishStep(c, SliceFillStep, 0.3);
+}
 
-  morph::Box(work, dims, connection, false);
-  keep(ConnectionErosionStep, work);
-  lap(this->Internal->Seconds[4]);
-  this->UpdateProgress(0.4);
-  if (failIfEmpty(ConnectionErosionStep, work,
-        "the brain region is thinner than the erosion cubes (or the thresholds miss it)"))
-  {
-    return 0;
-  }
+// (4) E2 = F eroded by the connection cube
+int vtkDBSSkullStrip::ErodeConnections(Context& c)
+{
+  morph::Box(c.Work, c.Dims, c.Connection, false);
+  this->FinishStep(c, ConnectionErosionStep, 0.4);
+  return this->CheckNotEmpty(c, ConnectionErosionStep,
+    "the brain region is thinner than the erosion cubes (or the thresholds miss it)");
+}
 
-  KeepLargestComponent(work, dims);
-  keep(MarkerStep, work);
-  lap(this->Internal->Seconds[5]);
-  this->UpdateProgress(0.55);
-  if (failIfEmpty(MarkerStep, work, "no connected component"))
-  {
-    return 0;
-  }
+// (5) M = the largest component of E2
+int vtkDBSSkullStrip::ExtractMarker(Context& c)
+{
+  KeepLargestComponent(c.Work, c.Dims);
+  this->FinishStep(c, MarkerStep, 0.55);
+  return this->CheckNotEmpty(c, MarkerStep, "no connected component");
+}
 
-  morph::Box(work, dims, reconstruction, true);
-  vtkSMPTools::For(0, n, [&](vtkIdType begin, vtkIdType end) {
+// (6) R = the largest component of (M dilated by the reconstruction cube) and T
+int vtkDBSSkullStrip::ReconstructBrain(Context& c)
+{
+  morph::Mask& work = c.Work;
+  const morph::Mask& threshold = c.Threshold;
+  morph::Box(work, c.Dims, c.Reconstruction, true);
+  vtkSMPTools::For(0, c.N, [&](vtkIdType begin, vtkIdType end) {
     for (vtkIdType i = begin; i < end; ++i)
     {
       work[i] = work[i] & threshold[i];
     }
   });
-  KeepLargestComponent(work, dims);
-  keep(ReconstructionStep, work);
-  lap(this->Internal->Seconds[6]);
-  this->UpdateProgress(0.75);
-  if (failIfEmpty(ReconstructionStep, work, "the dilated marker does not meet the threshold image"))
-  {
-    return 0;
-  }
+  KeepLargestComponent(work, c.Dims);
+  this->FinishStep(c, ReconstructionStep, 0.75);
+  return this->CheckNotEmpty(
+    c, ReconstructionStep, "the dilated marker does not meet the threshold image");
+}
 
+// (7) R' = R with the holes of every slice along all three axes filled;
+// the brain volume must be plausible
+int vtkDBSSkullStrip::FillAllHoles(Context& c)
+{
   for (int axis = 0; axis < 3; ++axis)
   {
-    morph::FillSliceHoles(work, dims, axis);
+    morph::FillSliceHoles(c.Work, c.Dims, axis);
   }
-  keep(FinalFillStep, work);
-  lap(this->Internal->Seconds[7]);
-  this->UpdateProgress(0.9);
+  this->FinishStep(c, FinalFillStep, 0.9);
 
-  this->BrainVolume = morph::Count(work) * voxelML;
+  this->BrainVolume = morph::Count(c.Work) * c.VoxelML;
   if (this->BrainVolume < this->MinimumBrainVolume)
   {
     vtkErrorMacro("Step 7 (" << StepNames[FinalFillStep] << "): the brain found is only "
                              << this->BrainVolume << " ml, less than MinimumBrainVolume "
-                             << this->MinimumBrainVolume << " ml; " << used.str() << hint << ".");
+                             << this->MinimumBrainVolume << " ml; " << c.Used << c.Hint << ".");
     return 0;
   }
   if (this->BrainVolume > this->MaximumBrainVolume)
@@ -911,14 +649,21 @@ int vtkDBSSkullStrip::RequestData(
                              << this->BrainVolume << " ml, more than MaximumBrainVolume "
                              << this->MaximumBrainVolume
                              << " ml: the erosions did not separate brain from scalp; "
-                             << used.str() << "; try larger erosion sizes, or check the input"
+                             << c.Used << "; try larger erosion sizes, or check the input"
                              << ".");
     return 0;
   }
+  return 1;
+}
 
-  // --- step 8: outputs ----------------------------------------------------------
+// (8) the mask R' and the input inside it
+int vtkDBSSkullStrip::WriteOutputs(Context& c, vtkImageData* maskOut, vtkImageData* brainOut)
+{
   // The whole input grid, whatever extent downstream asked for: the mask is
   // only meaningful as a whole.
+  vtkImageData* input = c.Input;
+  vtkDataArray* scalars = c.Scalars;
+  const vtkIdType n = c.N;
   for (vtkImageData* out : { maskOut, brainOut })
   {
     out->SetExtent(input->GetExtent());
@@ -937,13 +682,13 @@ int vtkDBSSkullStrip::RequestData(
   maskOut->GetPointData()->GetScalars()->SetName("BrainMask");
   brainOut->GetPointData()->GetScalars()->SetName(
     scalars->GetName() ? scalars->GetName() : "Brain");
-  std::copy(work.begin(), work.end(), static_cast<std::uint8_t*>(maskOut->GetScalarPointer()));
+  std::copy(c.Work.begin(), c.Work.end(), static_cast<std::uint8_t*>(maskOut->GetScalarPointer()));
   switch (scalars->GetDataType())
   {
-    vtkTemplateMacro(ApplyMask(static_cast<const VTK_TT*>(inPtr), work.data(), n,
+    vtkTemplateMacro(ApplyMask(static_cast<const VTK_TT*>(c.InPtr), c.Work.data(), n,
       static_cast<VTK_TT*>(brainOut->GetScalarPointer())));
   }
-  lap(this->Internal->Seconds[8]);
+  c.Lap(this->Internal->Seconds[8]);
   this->UpdateProgress(1.0);
   return 1;
 }

@@ -279,6 +279,32 @@ private:
 
   struct Internals;
   Internals* Internal;
+
+  struct Context; // the state of one update, passed from step to step
+
+  ///@{
+  /// The steps of RequestData in the order of the method; those returning
+  /// int give 0 after a vtkErrorMacro.
+  /// Scalars, dimensions, spacing; a constant, label or CT image is refused.
+  int ValidateInput(Context& c);
+  /// Tissue statistics (estimated or given) and the thresholds of (1).
+  int ComputeThresholds(Context& c);
+  /// The cube half-widths of steps 2, 4 and 6 in voxels, from mm and the spacing.
+  void ComputeStructuringElements(Context& c);
+  int ThresholdIntensities(Context& c);  ///< (1)
+  int ErodeBridges(Context& c);          ///< (2)
+  void FillSmallSliceHoles(Context& c);  ///< (3)
+  int ErodeConnections(Context& c);      ///< (4)
+  int ExtractMarker(Context& c);         ///< (5)
+  int ReconstructBrain(Context& c);      ///< (6), the conditional dilation
+  int FillAllHoles(Context& c);          ///< (7), and the brain volume's bounds
+  int WriteOutputs(Context& c, vtkImageData* maskOut, vtkImageData* brainOut); ///< (8)
+  ///@}
+
+  /// After a step: keeps its mask (KeepSteps), its time and the progress.
+  void FinishStep(Context& c, int step, double progress);
+  /// 1 when the step's mask has a voxel; else an error naming the step and `why`.
+  int CheckNotEmpty(const Context& c, int step, const char* why);
 };
 
 #endif
