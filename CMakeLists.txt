@@ -31,6 +31,21 @@ find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 # Where the wrapped package lands in the build tree: build/lib/python3/dist-packages/dbsplan
 set(DBSPLAN_PYTHON_DESTINATION "${CMAKE_INSTALL_LIBDIR}/python3/dist-packages")
 
+set(DBSPLAN_CMAKE_DESTINATION "${CMAKE_INSTALL_LIBDIR}/cmake/dbsplan")
+
+# Resources are found relative to the vtkDBSCore library (vtkDBSResources):
+# <libdir>/<this relative path> is <datadir>/dbsplan/Resources once installed.
+# The build tree mirrors that layout with a link to the source Resources, so
+# the same rule serves the build tree, an installed prefix and a moved one.
+set(DBSPLAN_RESOURCE_DESTINATION "${CMAKE_INSTALL_DATADIR}/dbsplan/Resources")
+file(RELATIVE_PATH DBSPLAN_RESOURCES_FROM_LIBDIR
+  "/${CMAKE_INSTALL_LIBDIR}" "/${DBSPLAN_RESOURCE_DESTINATION}")
+get_filename_component(dbs_build_resource_parent
+  "${CMAKE_BINARY_DIR}/${DBSPLAN_RESOURCE_DESTINATION}" DIRECTORY)
+file(MAKE_DIRECTORY "${dbs_build_resource_parent}")
+file(CREATE_LINK "${CMAKE_SOURCE_DIR}/Resources" "${CMAKE_BINARY_DIR}/${DBSPLAN_RESOURCE_DESTINATION}"
+  SYMBOLIC)
+
 # The installed modules: Modules/* (Core, IO, Filters, Meshing, Field,
 # Rendering) and Widgets. Test-only classes are a module of their own in
 # Testing/Support, built with the tests and never installed.
@@ -44,19 +59,27 @@ vtk_module_scan(
   WANT_BY_DEFAULT   ON
   ENABLE_TESTS      OFF)
 
+# Installed libraries find each other in their own folder, wherever the
+# prefix is moved ($ORIGIN); the Python extension modules get theirs below.
+set(CMAKE_INSTALL_RPATH "$ORIGIN")
+
 # Debian's VTK insists on relative destinations here.
 vtk_module_build(
   MODULES             ${dbs_modules}
   INSTALL_EXPORT      DBSPlan
   PACKAGE             DBSPlan
   VERSION             "${PROJECT_VERSION}"
-  SOVERSION           "0"
-  CMAKE_DESTINATION   "${CMAKE_INSTALL_LIBDIR}/cmake/dbsplan"
+  CMAKE_DESTINATION   "${DBSPLAN_CMAKE_DESTINATION}"
   LIBRARY_DESTINATION "${CMAKE_INSTALL_LIBDIR}"
   RUNTIME_DESTINATION "${CMAKE_INSTALL_BINDIR}"
   ARCHIVE_DESTINATION "${CMAKE_INSTALL_LIBDIR}"
   HEADERS_DESTINATION "${CMAKE_INSTALL_INCLUDEDIR}/dbsplan"
   ENABLE_WRAPPING     ON)
+# vtk_module_build ignores SOVERSION "0" (a false value in CMake), which left
+# the full version as SONAME: libvtkDBSCore.so.0 is the SONAME, with its link.
+foreach (module IN LISTS dbs_modules)
+  vtk_module_set_properties(${module} SOVERSION "${PROJECT_VERSION_MAJOR}")
+endforeach ()
 
 vtk_module_wrap_python(
   MODULES             ${dbs_modules}
@@ -65,9 +88,62 @@ vtk_module_wrap_python(
   INSTALL_EXPORT      DBSPlanPython
   PYTHON_PACKAGE      "dbsplan"
   MODULE_DESTINATION  "${DBSPLAN_PYTHON_DESTINATION}"
-  CMAKE_DESTINATION   "${CMAKE_INSTALL_LIBDIR}/cmake/dbsplan"
+  CMAKE_DESTINATION   "${DBSPLAN_CMAKE_DESTINATION}"
   LIBRARY_DESTINATION "${CMAKE_INSTALL_LIBDIR}"
   BUILD_STATIC        OFF)
+
+# The extension modules (lib/python3/dist-packages/dbsplan/vtkDBS*.so) load
+# the libraries from lib/, relative to themselves.
+file(RELATIVE_PATH dbs_libdir_from_python
+  "/${DBSPLAN_PYTHON_DESTINATION}/dbsplan" "/${CMAKE_INSTALL_LIBDIR}")
+foreach (module IN LISTS dbs_wrapped_modules)
+  get_property(library_name TARGET "${module}" PROPERTY "INTERFACE_vtk_module_library_name")
+  set_target_properties("${library_name}Python" PROPERTIES
+    INSTALL_RPATH "$ORIGIN/${dbs_libdir_from_python}")
+endforeach ()
+
+# find_package(DBSPlan) for host applications (Documentation/HostApplications.md):
+# DBSPlanConfig.cmake finds the VTK components our public headers use and
+# includes the module targets (DBS::Core, DBS::IO, …) and their VTK module
+# properties; no third-party type appears in a public header, so nothing else
+# is needed.
+include(CMakePackageConfigHelpers)
+set(dbs_public_vtk_components
+  CommonCore CommonDataModel CommonExecutionModel CommonMath CommonTransforms IOCore
+  RenderingCore RenderingVolume RenderingOpenGL2 RenderingVolumeOpenGL2 InteractionWidgets)
+set(dbs_module_list "")
+foreach (module IN LISTS dbs_modules)
+  string(APPEND dbs_module_list " ${module}")
+endforeach ()
+file(WRITE "${CMAKE_CURRENT_BINARY_DIR}/DBSPlanConfig.cmake.in" [==[
+# DBSPlan: VTK modules for deep brain stimulation planning.
+#   find_package(DBSPlan REQUIRED)
+#   target_link_libraries(app PRIVATE DBS::Core DBS::Rendering ...)
+#   vtk_module_autoinit(TARGETS app MODULES DBS::Rendering VTK::RenderingOpenGL2 ...)
+@PACKAGE_INIT@
+include(CMakeFindDependencyMacro)
+find_dependency(VTK 9.1 COMPONENTS @dbs_public_vtk_components@)
+include("${CMAKE_CURRENT_LIST_DIR}/DBSPlan-targets.cmake")
+include("${CMAKE_CURRENT_LIST_DIR}/DBSPlan-vtk-module-properties.cmake")
+set(DBSPlan_MODULES@dbs_module_list@)
+set_and_check(DBSPlan_RESOURCE_DIR "@PACKAGE_DBSPLAN_RESOURCE_DESTINATION@")
+set_and_check(DBSPlan_PYTHON_DIR "@PACKAGE_DBSPLAN_PYTHON_DESTINATION@")
+check_required_components(DBSPlan)
+]==])
+configure_package_config_file(
+  "${CMAKE_CURRENT_BINARY_DIR}/DBSPlanConfig.cmake.in"
+  "${CMAKE_CURRENT_BINARY_DIR}/DBSPlanConfig.cmake"
+  INSTALL_DESTINATION "${DBSPLAN_CMAKE_DESTINATION}"
+  PATH_VARS DBSPLAN_RESOURCE_DESTINATION DBSPLAN_PYTHON_DESTINATION)
+write_basic_package_version_file(
+  "${CMAKE_CURRENT_BINARY_DIR}/DBSPlanConfigVersion.cmake"
+  VERSION "${PROJECT_VERSION}"
+  COMPATIBILITY SameMinorVersion)
+install(FILES
+  "${CMAKE_CURRENT_BINARY_DIR}/DBSPlanConfig.cmake"
+  "${CMAKE_CURRENT_BINARY_DIR}/DBSPlanConfigVersion.cmake"
+  DESTINATION "${DBSPLAN_CMAKE_DESTINATION}"
+  COMPONENT development)
 
 # The pure-Python half of the package (CLI, case logic) is copied next to the
 # wrapped extension modules so that `import dbsplan` finds both.

@@ -72,3 +72,11 @@ foreach (file IN LISTS dbs_benchmarks)
   set_tests_properties("bench.${name}" PROPERTIES
     LABELS bench ENVIRONMENT "${dbs_python_env}" TIMEOUT 3600)
 endforeach ()
+
+# --- The installed package, used as a host application would --------------
+add_test(NAME install.package
+  COMMAND "${CMAKE_COMMAND}"
+    "-DBUILD_DIR=${CMAKE_BINARY_DIR}" "-DSOURCE_DIR=${CMAKE_SOURCE_DIR}"
+    "-DWORK_DIR=${dbs_test_temp}/install" "-DPYTHON=${Python3_EXECUTABLE}"
+    -P "${CMAKE_CURRENT_SOURCE_DIR}/Install/TestInstalledPackage.cmake")
+set_tests_properties(install.package PROPERTIES LABELS unit TIMEOUT 900)

@@ -1,16 +1,18 @@
 set(classes
   vtkDBSElectrodeModel
-  vtkDBSLead)
+  vtkDBSLead
+  vtkDBSResources)
 
 vtk_module_add_module(DBS::Core
   CLASSES ${classes}
-  NOWRAP_HEADERS dbsLeadCapsule.h) # inline C++ only: the wrapper chews on glm for minutes
+  PRIVATE_HEADERS dbsLeadCapsule.h) # inline C++ only: the wrapper chews on glm for minutes
 
-# The catalogue folder compiled in as the default search path: the source
-# tree's Resources/Electrodes (DBSPLAN_RESOURCE_DIR or
-# vtkDBSElectrodeModel::SetCatalogueDirectory override it).
+# No path into the source tree is compiled in: vtkDBSResources finds the
+# resources relative to this library, through the install layout that the
+# build tree mirrors (top-level CMakeLists.txt).
 vtk_module_definitions(DBS::Core PRIVATE
-  "DBSPLAN_DEFAULT_ELECTRODE_DIR=\"${CMAKE_SOURCE_DIR}/Resources/Electrodes\"")
+  "DBSPLAN_RESOURCES_FROM_LIBDIR=\"${DBSPLAN_RESOURCES_FROM_LIBDIR}\"")
+vtk_module_link(DBS::Core PRIVATE ${CMAKE_DL_LIBS})
 
-# GLM for the lead frame (axis, reference direction, rotation about the axis).
-vtk_module_link(DBS::Core PUBLIC glm::glm)
+# GLM for the lead frame, in .cxx files and private headers only.
+vtk_module_link(DBS::Core PRIVATE glm::glm)

@@ -1,6 +1,7 @@
 // DBSPlan — BSD 3-Clause licence, see LICENSE.
 #include "vtkDBSElectrodeModel.h"
 
+#include "vtkDBSResources.h"
 #include "vtkObjectFactory.h"
 #include "vtkStringArray.h"
 
@@ -98,14 +99,7 @@ std::string vtkDBSElectrodeModel::GetCatalogueDirectory()
   {
     return CatalogueOverride();
   }
-  if (const char* resources = std::getenv("DBSPLAN_RESOURCE_DIR"))
-  {
-    if (*resources)
-    {
-      return std::string(resources) + "/Electrodes";
-    }
-  }
-  return DBSPLAN_DEFAULT_ELECTRODE_DIR;
+  return vtkDBSResources::GetPath("Electrodes");
 }
 
 void vtkDBSElectrodeModel::GetKnownModelNames(vtkStringArray* names)

@@ -5,10 +5,10 @@
  *
  * The catalogue is a folder of JSON files, one per model (schema in
  * Resources/Electrodes/README.md). Load(name) finds the file whose "name" is
- * `name`; when none matches, the error lists the known names. The folder is,
- * in order of precedence: SetCatalogueDirectory(), else
- * $DBSPLAN_RESOURCE_DIR/Electrodes, else the source tree's
- * Resources/Electrodes compiled in at build time.
+ * `name`; when none matches, the error lists the known names. The folder is
+ * SetCatalogueDirectory(), else the Electrodes folder of the resources that
+ * vtkDBSResources finds ($DBSPLAN_RESOURCE_DIR, else the Resources installed
+ * beside the library).
  *
  * Geometry is one-dimensional along the lead axis, measured from the distal
  * end of the tip (s = 0) towards the entry: contact k covers
@@ -47,7 +47,7 @@ public:
 
   ///@{
   /// The catalogue folder searched by Load(). An empty string restores the
-  /// default ($DBSPLAN_RESOURCE_DIR/Electrodes, else the compiled-in folder).
+  /// default (vtkDBSResources::GetPath("Electrodes")).
   static void SetCatalogueDirectory(const std::string& directory);
   static std::string GetCatalogueDirectory();
   ///@}

@@ -1,16 +1,19 @@
-"""Where the resource files are (electrode catalogue, presets, cases)."""
+"""Where the resource files are (electrode catalogue, conductivities, presets, cases).
+
+One rule for C++ and Python: vtkDBSResources (DBS::Core) answers
+$DBSPLAN_RESOURCE_DIR, else the Resources installed beside the vtkDBSCore
+library (the build tree mirrors the install layout), so an installed or
+moved prefix finds its own files and nothing points into the source checkout.
+"""
 import json
-import os
 from pathlib import Path
 
-from . import _build_info
+from .vtkDBSCore import vtkDBSResources
 
 
 def resource_dir() -> Path:
-    """The Resources folder: $DBSPLAN_RESOURCE_DIR, else the one this build knows."""
-    if "DBSPLAN_RESOURCE_DIR" in os.environ:
-        return Path(os.environ["DBSPLAN_RESOURCE_DIR"])
-    return (Path(__file__).parent / _build_info.RESOURCE_DIR).resolve()
+    """The Resources folder (links resolved: the build tree links the source's)."""
+    return Path(vtkDBSResources.GetDirectory()).resolve()
 
 
 def resource(*parts: str) -> Path:
