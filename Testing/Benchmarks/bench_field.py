@@ -168,10 +168,11 @@ def lead_case(lead_cell_size, repeats, near=False):
     median), then P1 and P2 with the other contacts insulating and floating
     (solves timed `repeats` times, median)."""
     from dbsplan import field
+    from dbsplan.case import FieldOptions
     lead = bench_lead()
     zone = dict(near_radius=5.0, near_cell_size=0.5) if near else {}
-    options = field.FieldOptions(lead_cell_size=lead_cell_size, brain_cell_size=2.0,
-                                 ground_radius=GROUND_RADIUS, **zone)
+    options = FieldOptions(lead_cell_size=lead_cell_size, brain_cell_size=2.0,
+                           ground_radius=GROUND_RADIUS, **zone)
     mesh_times = []
     for _ in range(repeats):
         started = time.monotonic()
@@ -183,7 +184,7 @@ def lead_case(lead_cell_size, repeats, near=False):
             times = []
             for _ in range(repeats):
                 started = time.monotonic()
-                r = field.solve_lead(lead, field.FieldOptions(
+                r = field.solve_lead(lead, FieldOptions(
                     order=order, inactive=inactive, ground_radius=GROUND_RADIUS, **zone),
                     mesh=mesh)
                 times.append(time.monotonic() - started)

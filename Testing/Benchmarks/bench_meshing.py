@@ -72,7 +72,7 @@ import pygalmesh  # noqa: E402
 from vtkmodules.util.numpy_support import numpy_to_vtk  # noqa: E402
 from vtkmodules.vtkCommonDataModel import vtkImageData  # noqa: E402
 
-from dbsplan import meshing  # noqa: E402
+from dbsplan import meshing, meshquality  # noqa: E402
 
 N, H = 128, 1.0
 RADII = (60.0, 40.0, 20.0)
@@ -131,7 +131,7 @@ def ours(image, c, exude=True):
         start = time.perf_counter()
         grid, _ = meshing.run_mesher(m)
         seconds = time.perf_counter() - start
-    points, tets, labels, _, _ = meshing.arrays(grid, None)
+    points, tets, labels, _, _ = meshquality.arrays(grid, None)
     return seconds, points, tets, labels
 
 
@@ -152,7 +152,7 @@ def theirs(labels_kji, c, exude=True):
 
 
 def volume_error(points, tets, labels):
-    v = np.abs(meshing.tetra_volumes(points, tets))
+    v = np.abs(meshquality.tetra_volumes(points, tets))
     exact = exact_volumes()
     return max(abs(v[labels == l].sum() - e) / e for l, e in exact.items())
 

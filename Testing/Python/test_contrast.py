@@ -9,7 +9,7 @@ from vtkmodules.vtkCommonDataModel import vtkImageData
 from vtkmodules.util import vtkConstants
 
 import dbsplan
-from dbsplan.imageio import _ErrorCatcher
+from dbsplan.errors import ErrorCatcher
 
 
 def image(values: np.ndarray, spacing=(1.0, 1.0, 1.0)) -> vtkImageData:
@@ -28,7 +28,7 @@ def values(img: vtkImageData) -> np.ndarray:
 
 
 def run(filter_, *inputs):
-    catcher = _ErrorCatcher(filter_)
+    catcher = ErrorCatcher(filter_)
     for port, data in enumerate(inputs):
         filter_.SetInputData(port, data)
     filter_.Update()

@@ -12,8 +12,9 @@ from vtkmodules.util.numpy_support import vtk_to_numpy
 
 from conftest import write_case
 from dbsplan import field as fieldmodel
-from dbsplan import imageio, leads
-from dbsplan.case import CaseError, Contact, Lead, load_case
+from dbsplan import imageio, leads, meshquality, tissues
+from dbsplan.case import CaseError, Contact, FieldOptions, Lead, load_case
+from dbsplan.errors import FieldError
 
 #: Small and coarse, for speed: a 6 mm ground sphere, 2 mm tissue cells.
 SMALL = dict(ground_radius=6.0, brain_cell_size=2.0, lead_cell_size=0.3)
@@ -34,12 +35,12 @@ def lead(state="cathode", amplitude=-1.0, unit="V", index=1):
 def mesh():
     """The CGAL mesh of the test lead in its 6 mm sphere (shared: meshing is
     the slow part, and the same lead geometry gives the same mesh)."""
-    grid, centre = fieldmodel.mesh_lead(lead(), fieldmodel.FieldOptions(**SMALL))
+    grid, centre = fieldmodel.mesh_lead(lead(), FieldOptions(**SMALL))
     return grid
 
 
 def test_conductivity_table():
-    table = fieldmodel.conductivities()
+    table = tissues.conductivities()
     assert table["brain"] == pytest.approx(0.2)
     assert table["insulation"] == 0.0
     assert table["csf"] > table["grey_matter"] > table["white_matter"]
@@ -48,25 +49,24 @@ def test_conductivity_table():
 def test_bad_conductivity_tables(tmp_path):
     bad = tmp_path / "bad.json"
     bad.write_text(json.dumps({"tissues": {"brain": -1, "insulation": 0}}))
-    with pytest.raises(fieldmodel.FieldError, match="'brain' is -1"):
-        fieldmodel.conductivities(bad)
+    with pytest.raises(FieldError, match="'brain' is -1"):
+        tissues.conductivities(bad)
     bad.write_text(json.dumps({"tissues": {"brain": 0.2}}))
-    with pytest.raises(fieldmodel.FieldError, match="'insulation' is missing"):
-        fieldmodel.conductivities(bad)
+    with pytest.raises(FieldError, match="'insulation' is missing"):
+        tissues.conductivities(bad)
     bad.write_text("{")
-    with pytest.raises(fieldmodel.FieldError, match="bad.json"):
-        fieldmodel.conductivities(bad)
+    with pytest.raises(FieldError, match="bad.json"):
+        tissues.conductivities(bad)
 
 
 def test_mesh_is_conforming(mesh):
     """The contacts of the CGAL mesh carry their catalogue volume (the voxel
     stand-in was off by the staircase): contact 1 is a 1.5 mm ring shell of
     the 1.27 mm lead."""
-    from dbsplan.meshing import tetra_volumes
     points = vtk_to_numpy(mesh.GetPoints().GetData()).astype(float)
     tets = vtk_to_numpy(mesh.GetCells().GetConnectivityArray()).reshape(-1, 4)
     labels = vtk_to_numpy(mesh.GetCellData().GetArray("label"))
-    volume = tetra_volumes(points, tets)
+    volume = meshquality.tetra_volumes(points, tets)
     exact = np.pi * 0.635 ** 2 * 1.5
     assert volume[labels == fieldmodel.INSULATION + 2].sum() == pytest.approx(exact, rel=0.03)
     # The sphere of tissue: 4/3 pi 6^3 less the lead inside it, its surface
@@ -76,13 +76,13 @@ def test_mesh_is_conforming(mesh):
 
 
 def test_voltage_and_current_controlled_agree(mesh):
-    v = fieldmodel.solve_lead(lead(), fieldmodel.FieldOptions(**SMALL), mesh=mesh)
+    v = fieldmodel.solve_lead(lead(), FieldOptions(**SMALL), mesh=mesh)
     (c,) = v.contacts
     # A cathode at -1 V drives current from the grounded sphere into the contact.
     assert c.current_a < 0 and 300 < c.impedance_ohm < 1500, c
     assert v.vta_mm3 > 1.0 and v.residual < 1e-9
     i = fieldmodel.solve_lead(lead(amplitude=1e3 * c.current_a, unit="mA"),
-                              fieldmodel.FieldOptions(**SMALL), mesh=mesh)
+                              FieldOptions(**SMALL), mesh=mesh)
     (ci,) = i.contacts
     assert ci.potential_v == pytest.approx(-1.0, rel=1e-6)
     assert ci.impedance_ohm == pytest.approx(c.impedance_ohm, rel=1e-6)
@@ -95,16 +95,16 @@ def test_impedance_against_the_benchmark_and_a_far_ground(mesh):
     neighbours) less the resistance of the shell between 6 and 20 mm,
     (1/6 - 1/20) / (4 pi sigma): far from a small contact its field is a
     point source's. The coarse mesh here is about 2 % low (the benchmark)."""
-    p2 = fieldmodel.solve_lead(lead(), fieldmodel.FieldOptions(**SMALL, order=2,
-                                                               inactive="insulating"), mesh=mesh)
+    p2 = fieldmodel.solve_lead(lead(), FieldOptions(**SMALL, order=2,
+                                                    inactive="insulating"), mesh=mesh)
     shell = (1 / 6.0 - 1 / 20.0) / (4 * np.pi * 0.2e-3)
     assert p2.contacts[0].impedance_ohm == pytest.approx(540.0 - shell, rel=0.05)
 
 
 def test_floating_neighbours_lower_the_impedance(mesh):
-    floating = fieldmodel.solve_lead(lead(), fieldmodel.FieldOptions(**SMALL), mesh=mesh)
-    insulating = fieldmodel.solve_lead(lead(), fieldmodel.FieldOptions(**SMALL,
-                                                                       inactive="insulating"),
+    floating = fieldmodel.solve_lead(lead(), FieldOptions(**SMALL), mesh=mesh)
+    insulating = fieldmodel.solve_lead(lead(), FieldOptions(**SMALL,
+                                                            inactive="insulating"),
                                        mesh=mesh)
     # Floating metal shortcuts part of the tissue: more current, lower impedance.
     assert floating.contacts[0].impedance_ohm < insulating.contacts[0].impedance_ohm
@@ -115,41 +115,40 @@ def test_slivers_left_in_the_mesh(mesh):
     (dihedral angles down to a few hundredths of a degree): the solve still
     converges, keeps the potential within the boundary values (-1 V contact,
     0 V sphere) and gives the impedance and VTA of the optimised mesh."""
-    from dbsplan import meshing
-    grid, _ = fieldmodel.mesh_lead(lead(), fieldmodel.FieldOptions(**SMALL),
+    grid, _ = fieldmodel.mesh_lead(lead(), FieldOptions(**SMALL),
                                    criteria={"Perturb": False, "Exude": False})
     points = vtk_to_numpy(grid.GetPoints().GetData()).astype(float)
     tets = vtk_to_numpy(grid.GetCells().GetConnectivityArray()).reshape(-1, 4)
-    smallest = meshing.dihedral_angles(points, tets).min(axis=1)
+    smallest = meshquality.dihedral_angles(points, tets).min(axis=1)
     assert smallest.min() < 1.0 and (smallest < 5.0).sum() >= 50, "the raw mesh has slivers"
-    options = fieldmodel.FieldOptions(**SMALL, order=2, inactive="insulating")
+    options = FieldOptions(**SMALL, order=2, inactive="insulating")
     sliver = fieldmodel.solve_lead(lead(), options, mesh=grid)
     optimised = fieldmodel.solve_lead(lead(), options, mesh=mesh)
     assert sliver.residual < 1e-9
     assert sliver.contacts[0].impedance_ohm == pytest.approx(optimised.contacts[0].impedance_ohm,
                                                              rel=0.01)
     assert sliver.vta_mm3 == pytest.approx(optimised.vta_mm3, rel=0.05)
-    p1 = fieldmodel.solve_lead(lead(), fieldmodel.FieldOptions(**SMALL, inactive="insulating"),
+    p1 = fieldmodel.solve_lead(lead(), FieldOptions(**SMALL, inactive="insulating"),
                                mesh=grid)
     assert p1.solver.GetMinimumPotential() >= -1.0 - 1e-9
     assert p1.solver.GetMaximumPotential() <= 1e-9
 
 
 def test_vta_threshold_and_tissue(mesh):
-    low = fieldmodel.solve_lead(lead(), fieldmodel.FieldOptions(**SMALL, vta_threshold=0.1),
+    low = fieldmodel.solve_lead(lead(), FieldOptions(**SMALL, vta_threshold=0.1),
                                 mesh=mesh)
-    high = fieldmodel.solve_lead(lead(), fieldmodel.FieldOptions(**SMALL, vta_threshold=0.4),
+    high = fieldmodel.solve_lead(lead(), FieldOptions(**SMALL, vta_threshold=0.4),
                                  mesh=mesh)
     assert low.vta_mm3 > 2 * high.vta_mm3
     # Voltage-controlled: the impedance scales as 1 / sigma.
-    grey = fieldmodel.solve_lead(lead(), fieldmodel.FieldOptions(**SMALL, tissue="grey_matter"),
+    grey = fieldmodel.solve_lead(lead(), FieldOptions(**SMALL, tissue="grey_matter"),
                                  mesh=mesh)
     assert grey.contacts[0].impedance_ohm == pytest.approx(
         low.contacts[0].impedance_ohm * 0.2 / 0.23, rel=1e-6)
 
 
 def test_all_contacts_off_is_an_error():
-    with pytest.raises(fieldmodel.FieldError, match="nothing to solve"):
+    with pytest.raises(FieldError, match="nothing to solve"):
         fieldmodel.solve_lead(lead(state="off", amplitude=0.0))
 
 
@@ -159,7 +158,7 @@ def test_case_field_options(tmp_path, small_case):
                            "brain_cell_size": 1.0, "ground_radius": 8.0,
                            "inactive_contacts": "insulating", "tissue": "grey_matter"}
     case = load_case(write_case(tmp_path, small_case))
-    options = fieldmodel.FieldOptions(**case.field_options)
+    options = FieldOptions(**case.field_options)
     assert (options.order, options.vta_threshold, options.lead_cell_size, options.brain_cell_size,
             options.ground_radius, options.inactive, options.tissue) == \
         (2, 0.3, 0.25, 1.0, 8.0, "insulating", "grey_matter")

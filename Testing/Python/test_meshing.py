@@ -10,7 +10,7 @@ from vtkmodules.util.numpy_support import numpy_to_vtk, vtk_to_numpy
 from vtkmodules.vtkCommonDataModel import vtkImageData
 
 from conftest import write_case
-from dbsplan import meshing
+from dbsplan import meshfiles, meshing, meshquality
 from dbsplan.vtkDBSCore import vtkDBSLead
 from dbsplan.vtkDBSFilters import vtkDBSLeadVoxelizer
 from dbsplan.vtkDBSMeshing import vtkDBSMeditReader, vtkDBSTetraMesher
@@ -50,8 +50,8 @@ def sphere_labels(n=44, spacing=1.0, radius=18.0, inner=None):
 
 
 def volumes_by_label(grid):
-    points, tets, labels, _, _ = meshing.arrays(grid, None)
-    v = meshing.tetra_volumes(points, tets)
+    points, tets, labels, _, _ = meshquality.arrays(grid, None)
+    v = meshquality.tetra_volumes(points, tets)
     return {int(l): float(v[labels == l].sum()) for l in np.unique(labels)}
 
 
@@ -71,11 +71,11 @@ def test_sphere_volume_within_2_percent_at_default_criteria():
     assert grid.GetCellData().GetArray("label").GetDataTypeAsString() == "int"
     pairs = vtk_to_numpy(boundary.GetCellData().GetArray("labels"))
     assert pairs.shape[1] == 2 and set(map(tuple, pairs.tolist())) == {(1, 0)}
-    q = meshing.quality(grid, boundary)
+    q = meshquality.quality(grid, boundary)
     assert q["negative_or_zero_volumes"] == 0
     assert q["labels"][0]["watertight"] and q["outer_boundary_unmatched_edges"] == 0
     # The outward normals of the boundary enclose the volume (divergence theorem).
-    points, _, _, tris, _ = meshing.arrays(grid, boundary)
+    points, _, _, tris, _ = meshquality.arrays(grid, boundary)
     a, b, c = (points[tris[:, k]] for k in range(3))
     enclosed = np.einsum("ij,ij->i", a, np.cross(b, c)).sum() / 6.0
     assert enclosed == pytest.approx(volumes[1], rel=1e-9)
@@ -91,7 +91,7 @@ def test_nested_spheres_volumes():
     shell = 4.0 / 3.0 * math.pi * 30.0 ** 3 - inner
     assert abs(volumes[2] - inner) / inner < 0.02
     assert abs(volumes[1] - shell) / shell < 0.02
-    q = meshing.quality(grid, boundary)
+    q = meshquality.quality(grid, boundary)
     assert all(r["watertight"] for r in q["labels"])
     pairs = set(map(tuple, vtk_to_numpy(boundary.GetCellData().GetArray("labels")).tolist()))
     assert pairs == {(1, 0), (2, 1)}
@@ -162,13 +162,13 @@ def test_lead_in_sphere_volumes_and_contact_areas(model):
     volumes = volumes_by_label(grid)
     cat = catalogue.find_model(model)
     r = cat.radius_mm
-    names = meshing.label_names(grid)
+    names = meshquality.label_names(grid)
     assert names[2] == "L/insulation"
     # Contacts: the catalogue's capsule slices.
     total_contacts = 0.0
     for k, (_, start, length) in enumerate(cat.contacts):
         arc = cat.segments[k][1] if cat.segments and cat.segments[k] else 360.0
-        exact = meshing._capsule_volume(r, start, start + length) * arc / 360.0
+        exact = meshquality._capsule_volume(r, start, start + length) * arc / 360.0
         total_contacts += exact
         got = volumes.get(3 + k, 0.0)
         assert abs(got - exact) / exact < 0.02, (k, got, exact)
@@ -183,7 +183,7 @@ def test_lead_in_sphere_volumes_and_contact_areas(model):
     assert abs(volumes[1] - brain_exact) / brain_exact < 0.02
 
     # Contact areas against the catalogue, every subdomain closed.
-    q = meshing.quality(grid, boundary, labels, [case_lead_of(lead)])
+    q = meshquality.quality(grid, boundary, labels, [case_lead_of(lead)])
     assert len(q["contacts"]) == cat.number_of_contacts
     assert q["lead_pieces"] and q["missing_lead_pieces"] == []
     for c in q["contacts"]:
@@ -223,7 +223,7 @@ def test_medit_round_trip_is_exact_and_meshio_reads_it(tmp_path):
     import meshio
     labels, lead, *_ = lead_in_sphere(spacing=1.0, radius=8.0)
     grid, boundary = mesh(labels, [lead], LeadCellSize=0.6)
-    path = meshing.write_medit(grid, boundary, tmp_path / "m.mesh")
+    path = meshfiles.write_medit(grid, boundary, tmp_path / "m.mesh")
     assert not list(tmp_path.glob(".tmp-*"))
     reader = vtkDBSMeditReader()
     reader.SetFileName(str(path))
@@ -238,7 +238,7 @@ def test_medit_round_trip_is_exact_and_meshio_reads_it(tmp_path):
                           vtk_to_numpy(g2.GetCellData().GetArray("label")))
     assert np.array_equal(vtk_to_numpy(boundary.GetCellData().GetArray("labels")),
                           vtk_to_numpy(b2.GetCellData().GetArray("labels")))
-    assert meshing.label_names(g2) == meshing.label_names(grid)
+    assert meshquality.label_names(g2) == meshquality.label_names(grid)
     m = meshio.read(str(path))
     assert len(m.points) == grid.GetNumberOfPoints()
     assert len(m.cells_dict["tetra"]) == grid.GetNumberOfCells()
@@ -248,13 +248,13 @@ def test_medit_round_trip_is_exact_and_meshio_reads_it(tmp_path):
     assert np.array_equal(refs, vtk_to_numpy(grid.GetCellData().GetArray("label")))
     # .vtu through VTK keeps everything.
     from vtkmodules.vtkIOXML import vtkXMLUnstructuredGridReader
-    vtu = meshing.write_vtu(grid, tmp_path / "m.vtu")
+    vtu = meshfiles.write_vtu(grid, tmp_path / "m.vtu")
     r = vtkXMLUnstructuredGridReader()
     r.SetFileName(str(vtu))
     r.Update()
     assert np.array_equal(vtk_to_numpy(r.GetOutput().GetPoints().GetData()),
                           vtk_to_numpy(grid.GetPoints().GetData()))
-    assert meshing.label_names(r.GetOutput()) == meshing.label_names(grid)
+    assert meshquality.label_names(r.GetOutput()) == meshquality.label_names(grid)
 
 
 @pytest.mark.parametrize("text, message", [
@@ -267,11 +267,11 @@ def test_medit_round_trip_is_exact_and_meshio_reads_it(tmp_path):
     ("MeshVersionFormatted 2\nDimension 2\n", "Dimension 2"),
 ])
 def test_medit_reader_errors(tmp_path, text, message):
-    from dbsplan import imageio
+    from dbsplan.errors import ErrorCatcher
     path = tmp_path / "bad.mesh"
     path.write_text(text)
     reader = vtkDBSMeditReader()
-    catcher = imageio._ErrorCatcher(reader)
+    catcher = ErrorCatcher(reader)
     reader.SetFileName(str(path))
     reader.Update()
     assert catcher.messages and message in catcher.messages[-1], catcher.messages
@@ -280,13 +280,13 @@ def test_medit_reader_errors(tmp_path, text, message):
 def test_medit_writer_leaves_no_partial_file(tmp_path):
     grid, boundary = mesh(sphere_labels(n=20, radius=7.0))
     with pytest.raises(meshing.MeshingError, match="cannot open"):
-        meshing.write_medit(grid, boundary, tmp_path / "missing" / "m.mesh")
+        meshfiles.write_medit(grid, boundary, tmp_path / "missing" / "m.mesh")
     from vtkmodules.vtkCommonDataModel import vtkUnstructuredGrid
     bare = vtkUnstructuredGrid()
     bare.ShallowCopy(grid)
     bare.GetCellData().RemoveArray("label")
     with pytest.raises(meshing.MeshingError, match="no 1-component cell array 'label'"):
-        meshing.write_medit(bare, boundary, tmp_path / "m.mesh")
+        meshfiles.write_medit(bare, boundary, tmp_path / "m.mesh")
     assert list(tmp_path.iterdir()) == []
 
 
@@ -410,7 +410,7 @@ def test_demo_left_lead_tip_is_meshed(tmp_path):
     labels, case_leads = demo_lead_labels(tmp_path)
     vtk_leads = [dbs_leads.vtk_lead(lead) for lead in case_leads]
     grid, boundary = mesh(labels, vtk_leads, LeadCellSize=0.5, Perturb=False, Exude=False)
-    q = meshing.quality(grid, boundary, labels, case_leads)
+    q = meshquality.quality(grid, boundary, labels, case_leads)
     assert q["missing_lead_pieces"] == []
     tips = [p for p in q["lead_pieces"] if p["name"].endswith("/insulation") and p["piece"].startswith("s 0–")]
     assert len(tips) == 2 and all(p["in_domain"] and p["cells"] > 0 for p in tips), tips
@@ -432,9 +432,9 @@ def test_quality_reports_a_missing_lead_piece():
     labels, lead, *_ = lead_in_sphere(spacing=1.0, radius=8.0)
     grid, boundary = mesh(labels, [lead], LeadCellSize=0.6)
     case_lead = case_lead_of(lead)
-    q = meshing.quality(grid, boundary, labels, [case_lead])
+    q = meshquality.quality(grid, boundary, labels, [case_lead])
     assert q["missing_lead_pieces"] == []
-    points, tets, cell_labels, _, _ = meshing.arrays(grid, boundary)
+    points, tets, cell_labels, _, _ = meshquality.arrays(grid, boundary)
     axis = np.array(lead.GetEntry()) - np.array(lead.GetTarget())
     axis /= np.linalg.norm(axis)
     s = (points[tets].mean(axis=1) - np.array(lead.GetTarget())) @ axis
@@ -443,9 +443,9 @@ def test_quality_reports_a_missing_lead_piece():
     relabelled = vtk_to_numpy(grid.GetCellData().GetArray("label"))
     relabelled[tip] = 1
     grid.GetCellData().GetArray("label").Modified()
-    q = meshing.quality(grid, boundary, labels, [case_lead])
+    q = meshquality.quality(grid, boundary, labels, [case_lead])
     assert [(p["name"], p["piece"]) for p in q["missing_lead_pieces"]] == [("L/insulation", "s 0–1.5 mm")]
-    assert "1 missing: L/insulation s 0–1.5 mm" in meshing.quality_markdown(q)
+    assert "1 missing: L/insulation s 0–1.5 mm" in meshquality.quality_markdown(q)
 
 
 def blobs_in_sphere(count=12, radius=1.3, seed=2):
@@ -468,7 +468,7 @@ def blobs_in_sphere(count=12, radius=1.3, seed=2):
 def test_every_small_image_component_is_meshed():
     image, count = blobs_in_sphere()
     grid, boundary = mesh(image)
-    q = meshing.quality(grid, boundary, image)
+    q = meshquality.quality(grid, boundary, image)
     row = {r["label"]: r for r in q["labels"]}[2]
     assert row["image_components"] == count
     assert row["mesh_components"] == count, row
@@ -492,7 +492,7 @@ def test_parallel_mesh_is_valid():
     shell = 4.0 / 3.0 * math.pi * 30.0 ** 3 - inner
     assert abs(volumes[2] - inner) / inner < 0.02
     assert abs(volumes[1] - shell) / shell < 0.02
-    q = meshing.quality(grid, boundary, image)
+    q = meshquality.quality(grid, boundary, image)
     assert all(r["watertight"] for r in q["labels"]) and q["outer_boundary_unmatched_edges"] == 0
     assert q["negative_or_zero_volumes"] == 0
 
@@ -503,7 +503,7 @@ def test_parallel_lead_mesh_is_valid():
     labels, lead, *_ = lead_in_sphere(spacing=1.0, radius=10.0)
     grid, boundary = mesh(labels, [lead], LeadCellSize=0.5, Parallel=True)
     case_lead = case_lead_of(lead)
-    q = meshing.quality(grid, boundary, labels, [case_lead])
+    q = meshquality.quality(grid, boundary, labels, [case_lead])
     assert q["missing_lead_pieces"] == []
     assert len(q["contacts"]) == catalogue.find_model("Medtronic 3389").number_of_contacts
     for c in q["contacts"]:

@@ -61,7 +61,7 @@ def test_unreadable_input_fails_in_its_stage(tmp_path):
     (tmp_path / "t1.nii.gz").write_bytes(b"not gzip at all")
     path = write_case(tmp_path, {"inputs": {"mri": "t1.nii.gz"}, "outputs": ["mri"]})
     result = run_cli("run", path, "-o", tmp_path / "out")
-    assert result.returncode == 1
+    assert result.returncode == 2
     assert "stage 'read MRI' failed" in result.stderr and "t1.nii.gz" in result.stderr
     assert not (tmp_path / "out" / "mri.nii.gz").exists()
 
@@ -172,5 +172,5 @@ def test_preprocessing_error_names_the_step(tmp_path, small_case):
     small_case["preprocessing"] = {"mri": [{"filter": "anisotropic_diffusion", "time_step": 50.0,
                                             "stability": "error"}]}
     result = run_cli("run", write_case(tmp_path, small_case), "-o", tmp_path / "out", "-q")
-    assert result.returncode == 1
+    assert result.returncode == 2
     assert "step 0 (anisotropic_diffusion)" in result.stderr and "stability limit" in result.stderr

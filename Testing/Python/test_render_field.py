@@ -5,7 +5,7 @@ import numpy as np
 from vtkmodules.util.numpy_support import numpy_to_vtk
 from vtkmodules.vtkCommonDataModel import vtkImageData
 
-from dbsplan import fusion, render
+from dbsplan.views import fusion, offscreen
 from dbsplan.vtkDBSRendering import vtkDBSMultiVolumeMapper
 
 from test_render_fused import FOCUS, LEADS, phantom
@@ -48,12 +48,12 @@ def test_solved_field_replaces_the_ellipsoids_and_shows():
 
     def picture(**options):
         window = fusion.fused_scene(mri, ct, ct_to_mri, [lead], centre, SIZE, **options)
-        image = render.capture(window)
+        image = offscreen.capture(window)
         m = window.GetRenderers().GetFirstRenderer().GetVolumes().GetLastProp().GetMapper()
         assert m.GetLastRenderSucceeded()
         window.Finalize()
         w, h, _ = image.GetDimensions()
-        return render.numpy_view(image).reshape(h, w, -1)
+        return offscreen.numpy_view(image).reshape(h, w, -1)
 
     with_field = picture(field_image=field)
     without = picture(fields=False)

@@ -10,8 +10,9 @@ from vtkmodules.util.numpy_support import numpy_to_vtk
 from vtkmodules.vtkCommonDataModel import vtkImageData, vtkPlane
 from vtkmodules.vtkCommonMath import vtkMatrix4x4
 
-from dbsplan import fusion, imageio, testing
+from dbsplan import imageio, testing
 from dbsplan.case import Contact, Lead
+from dbsplan.views import fusion, scene
 from dbsplan.vtkDBSFilters import vtkDBSHeadPhantomSource
 
 THRESHOLD = 10.0
@@ -51,7 +52,7 @@ def phantom(spacing=(3.0, 3.0, 3.0), dims=(64, 64, 64), ct_rotation=(4.0, -3.0, 
 
 
 def window_of(volume, leads=()):
-    return fusion.volume_window(volume, leads, FOCUS, SIZE, zoom=1.3)
+    return scene.volume_window(volume, leads, FOCUS, SIZE, zoom=1.3)
 
 
 def check(window, name):

@@ -10,8 +10,9 @@ import pytest
 import conftest
 from vtkmodules.vtkRenderingCore import vtkRenderer
 
-from dbsplan import catalogue, leadviews, render, testing
+from dbsplan import catalogue, testing
 from dbsplan.case import Contact, Lead
+from dbsplan.views import leadviews, offscreen, presets
 
 THRESHOLD = 10.0
 MODELS = catalogue.model_names()
@@ -20,7 +21,7 @@ MODELS = catalogue.model_names()
 def close_up_window(width=700, height=420):
     """Every model in its own viewport (4 x 2 grid), tip at the bottom,
     seen from 60 degrees off the reference direction so two segments show."""
-    window = render.offscreen_window((width, height))
+    window = offscreen.offscreen_window((width, height))
     columns, rows = 4, 2
     for index, name in enumerate(MODELS):
         model = catalogue.find_model(name)
@@ -69,8 +70,8 @@ def slices_window(mri, actors, width=600, height=600):
     """Slices through the lead at s = 4 mm: axial (upper left), sagittal
     (upper right), coronal (lower left) and oblique, normal to the lead axis
     (lower right: the outline is the lead's circular cross-section)."""
-    window = render.offscreen_window((width, height))
-    low, high = render.intensity_window(mri, 1.0, 99.9)
+    window = offscreen.offscreen_window((width, height))
+    low, high = presets.intensity_window(mri, 1.0, 99.9)
     window_levels = (low, high + 0.4 * (high - low))
     lead = actors[0].GetLead()
     point = [0.0, 0.0, 0.0]

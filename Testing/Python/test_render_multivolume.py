@@ -15,7 +15,7 @@ from vtkmodules.vtkRenderingCore import (vtkColorTransferFunction, vtkRenderer, 
                                          vtkVolumeProperty, vtkWindowToImageFilter)
 import vtkmodules.vtkRenderingOpenGL2  # noqa: F401
 
-from dbsplan import render
+from dbsplan.views import offscreen
 from dbsplan.vtkDBSRendering import vtkDBSMultiVolumeMapper, vtkDBSMultiVolumeReferenceRenderer
 
 SIZE = (96, 80)   # not square: the aspect ratio is part of the ray set-up
@@ -97,7 +97,7 @@ def shared_window(size):
     (VTK then aborts in vtkXOpenGLRenderWindow::CreateAWindow)."""
     window = _WINDOWS.get(tuple(size))
     if window is None:
-        window = _WINDOWS[tuple(size)] = render.offscreen_window(size)
+        window = _WINDOWS[tuple(size)] = offscreen.offscreen_window(size)
     renderers = window.GetRenderers()
     for renderer in [renderers.GetItemAsObject(i) for i in range(renderers.GetNumberOfItems())]:
         window.RemoveRenderer(renderer)
@@ -320,8 +320,8 @@ def test_shader_contains_only_the_features_present():
 
 
 def catch_errors(obj):
-    from dbsplan.imageio import _ErrorCatcher
-    return _ErrorCatcher(obj).messages
+    from dbsplan.errors import ErrorCatcher
+    return ErrorCatcher(obj).messages
 
 
 @pytest.mark.parametrize("case", ["no-property", "one-voxel", "two-components", "blend",

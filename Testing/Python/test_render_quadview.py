@@ -5,8 +5,9 @@ import pytest
 
 import conftest
 
-from dbsplan import leadviews, render, testing
+from dbsplan import testing
 from dbsplan.case import Contact, Lead
+from dbsplan.views import leadviews, offscreen
 
 THRESHOLD = 10.0
 
@@ -64,7 +65,7 @@ def scene_pixels(view):
     """RGB of the 3D scene viewport (lower right quarter) as floats."""
     import numpy as np
     from vtkmodules.util.numpy_support import vtk_to_numpy
-    grab = render.grabber(view.GetRenderWindow())
+    grab = offscreen.grabber(view.GetRenderWindow())
     grab.Modified()
     grab.Update()
     out = grab.GetOutput()
@@ -82,7 +83,7 @@ def test_clip_plane_widget_moves_the_fused_cut():
     import numpy as np
     from vtkmodules.vtkRenderingCore import vtkRenderWindowInteractor
     import vtkmodules.vtkInteractionStyle  # noqa: F401
-    from dbsplan import fusion
+    from dbsplan.views import fusion
     from test_render_fused import phantom
     from test_widgets import display, drag
     masked, ct, ct_to_mri = phantom()

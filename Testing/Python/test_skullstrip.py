@@ -91,7 +91,7 @@ def test_cli_writes_mask_and_masked_mri_with_geometry(tmp_path):
 def test_cli_refuses_bad_input_without_writing(tmp_path):
     out = tmp_path / "mask.nii.gz"
     result = run_cli("strip", REFERENCE, "-o", out)
-    assert result.returncode == 1
+    assert result.returncode == 2
     assert "label image" in result.stderr and "returned failure" not in result.stderr
     assert not out.exists() and list(tmp_path.iterdir()) == []
     result = run_cli("strip", T1, "-o", tmp_path / "mask.png")
@@ -127,7 +127,7 @@ def test_cli_given_statistics(tmp_path):
     assert np.array_equal(imageio.scalars(imageio.read_image(auto)),
                           imageio.scalars(imageio.read_image(given)))
     result = run_cli("strip", T1, "-o", tmp_path / "none.nii.gz", "--statistics", 900, 1, 950, 1)
-    assert result.returncode == 1
+    assert result.returncode == 2
     assert "Step 1 (threshold)" in result.stderr and "(given)" in result.stderr
 
 

@@ -8,8 +8,8 @@ from vtkmodules.vtkCommonDataModel import vtkPlane
 from vtkmodules.vtkRenderingCore import vtkRenderer, vtkRenderWindowInteractor
 import vtkmodules.vtkInteractionStyle  # noqa: F401  (default interactor style)
 
-from dbsplan import leadviews, render
 from dbsplan.case import Lead
+from dbsplan.views import leadviews, offscreen
 from dbsplan.vtkDBSRendering import vtkDBSLeadSliceOverlay, vtkDBSLeadSource
 from dbsplan.vtkDBSWidgets import vtkDBSLeadToggleButtons, vtkDBSLeadWidget
 
@@ -18,7 +18,7 @@ LEADS = [Lead(name="left", model="Medtronic 3389", target=[-12.0, -3.0, -4.0], e
 
 
 def scene(size=(400, 400)):
-    window = render.offscreen_window(size)
+    window = offscreen.offscreen_window(size)
     renderer = vtkRenderer()
     window.AddRenderer(renderer)
     interactor = vtkRenderWindowInteractor()

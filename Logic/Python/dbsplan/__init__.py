@@ -6,9 +6,16 @@ available directly from this package::
     import dbsplan
     phantom = dbsplan.vtkDBSHeadPhantomSource()
 
-The pure-Python part holds the plan logic: :mod:`dbsplan.case` (case files),
-:mod:`dbsplan.pipeline` (``dbsplan run``), :mod:`dbsplan.imageio`,
-:mod:`dbsplan.render`, :mod:`dbsplan.report` and :mod:`dbsplan.cli`.
+The pure-Python part holds the plan logic in layers; a module imports only
+from its own layer or lower ones, never in a cycle
+(Testing/Python/test_package_layers.py checks it):
+
+0. errors (one base class, DBSPlanError), resources;
+1. case (the case schema and FieldOptions), catalogue, tissues (conductivities);
+2. imageio, leads, files (atomic writes), meshfiles, progress;
+3. preprocessing, skullstrip, meshing, meshquality, field (computation);
+4. views: everything that draws (:mod:`dbsplan.views`);
+5. pipeline (``dbsplan run``), report, cli, testing.
 """
 import importlib as _importlib
 

@@ -13,6 +13,8 @@ from pathlib import Path
 from typing import Any, Dict, List, Optional, Sequence
 
 from . import catalogue
+from .errors import CaseError, FieldError
+from .tissues import conductivities
 
 SCHEMA_VERSION = 1
 
@@ -52,7 +54,7 @@ MESHING_KEYS = {
     "protect_lead_edges": ("ProtectLeadEdges", "boolean", None, None),
     "parallel": ("Parallel", "boolean", None, None),
 }
-#: The optional "field" object: case key -> (dbsplan.field.FieldOptions attribute, low, high)
+#: The optional "field" object: case key -> (FieldOptions attribute, low, high)
 #: for numbers (inclusive bounds), or the allowed strings.
 FIELD_NUMBERS = {
     "order": ("order", 1, 2),
@@ -68,19 +70,6 @@ IMAGE_FORMATS = ("nii.gz", "nii", "vti")
 INPUT_SUFFIXES = (".nii", ".nii.gz", ".nrrd", ".nhdr", ".vti")
 CONTACT_STATES = ("off", "cathode", "anode")
 AMPLITUDE_LIMITS = {"V": 25.0, "mA": 25.5}
-
-
-class CaseError(ValueError):
-    """A case file problem: `key` is the path of the offending entry."""
-
-    def __init__(self, key: str, message: str, path: Optional[Path] = None):
-        self.key = key
-        self.path = path
-        super().__init__(message)
-
-    def __str__(self) -> str:
-        where = f"{self.path}: " if self.path else ""
-        return f"{where}{self.key}: {self.args[0]}"
 
 
 # ---------------------------------------------------------------------------
@@ -119,6 +108,23 @@ class Lead:
 
 
 @dataclass
+class FieldOptions:
+    """What a case's `field` object sets (Documentation/CaseFile.md); the
+    defaults are those of a case without one (dbsplan.field solves with it)."""
+    order: int = 2                 #: Lagrange order, 1 or 2
+    vta_threshold: float = 0.2     #: V/mm
+    lead_cell_size: float = 0.3    #: mm, cells of the lead and facets of the contacts
+    brain_cell_size: float = 2.0   #: mm, largest cells of the tissue
+    ground_radius: float = 20.0    #: mm, the grounded sphere around the active contacts
+    inactive: str = "floating"     #: the contacts that are off: "floating" or "insulating"
+    conductivity: Optional[Path] = None  #: the table (default Resources/Conductivity/default.json)
+    tissue: str = "brain"          #: the table's tissue that fills the sphere
+    near_radius: float = 0.0       #: mm, a finer zone around the active contacts (0: none)
+    near_cell_size: float = 0.5    #: mm, cells in that zone
+    render_spacing: float = 0.25   #: mm, grid of the field volume in the fused picture
+
+
+@dataclass
 class PreprocessingStep:
     filter: str  # one of PREPROCESSING_FILTERS
     parameters: Dict[str, Any]
@@ -140,7 +146,7 @@ class Case:
     preprocessing: Dict[str, List[PreprocessingStep]] = field(default_factory=dict)
     #: vtkDBSTetraMesher property name -> value, from the "meshing" object.
     meshing: Dict[str, Any] = field(default_factory=dict)
-    #: dbsplan.field.FieldOptions attribute -> value, from the "field" object.
+    #: FieldOptions attribute -> value, from the "field" object.
     field_options: Dict[str, Any] = field(default_factory=dict)
     raw: Dict[str, Any] = field(default_factory=dict)
 
@@ -151,6 +157,10 @@ class Case:
     @property
     def has_labels(self) -> bool:
         return self.phantom is not None or self.reference_labels is not None
+
+    def field_settings(self) -> "FieldOptions":
+        """The field options of this case: its `field` object over the defaults."""
+        return FieldOptions(**self.field_options)
 
 
 # ---------------------------------------------------------------------------
@@ -442,7 +452,6 @@ def _field(value: Any, case: Case, base: Path) -> None:
             raise CaseError("field.conductivity", f"file {_show(str(table))} does not exist")
         case.field_options["conductivity"] = table
     # The table is read now, so a bad table or tissue name fails before anything runs.
-    from .field import FieldError, conductivities
     try:
         table = conductivities(case.field_options.get("conductivity"))
     except FieldError as error:
@@ -454,9 +463,10 @@ def _field(value: Any, case: Case, base: Path) -> None:
             raise CaseError("field.tissue", f"{_show(tissue)} is not a conducting tissue of "
                             f"the table (one of {', '.join(conducting)})")
         case.field_options["tissue"] = tissue
-    if case.field_options.get("lead_cell_size", 0.3) > case.field_options.get("brain_cell_size", 2.0):
+    options = case.field_settings()
+    if options.lead_cell_size > options.brain_cell_size:
         raise CaseError("field.lead_cell_size", "must not exceed field.brain_cell_size")
-    if case.field_options.get("near_radius", 0.0) >= case.field_options.get("ground_radius", 20.0):
+    if options.near_radius >= options.ground_radius:
         raise CaseError("field.near_radius", "must be smaller than field.ground_radius")
 
 

@@ -3,6 +3,7 @@ from dataclasses import dataclass
 from functools import lru_cache
 from typing import Dict, List, Optional, Tuple
 
+from .errors import CatalogueError
 from .resources import load_json, resource
 
 
@@ -35,10 +36,6 @@ class ElectrodeModel:
     def active_length_mm(self) -> float:
         """From the tip end to the proximal edge of the last contact."""
         return max(start + length for _, start, length in self.contacts)
-
-
-class CatalogueError(ValueError):
-    """A catalogue file breaks the rules of Resources/Electrodes/README.md."""
 
 
 def _check(model: ElectrodeModel, path) -> None:

@@ -2,46 +2,35 @@
 
 The launcher script handles set-up, building and tests; everything that
 works on plans and images lives here so it can be used from Python too.
-Exit codes: 0 success, 1 a stage failed, 2 bad case file or arguments.
+Exit codes: 0 success, 2 any error: a bad case file or argument, an
+unreadable input, a failed stage. :func:`main` turns every
+:class:`~dbsplan.errors.DBSPlanError` into one line on stderr.
 """
 import argparse
 import sys
 from pathlib import Path
 
-from .case import CaseError, load_case
-
-
-def _load(path):
-    """The validated case, or None after printing its one-line error."""
-    try:
-        return load_case(path)
-    except CaseError as error:
-        print(f"dbsplan: error: {error}", file=sys.stderr)
-        return None
+from . import imageio
+from .case import load_case
+from .errors import DBSPlanError, ImageIOError
+from .pipeline import Plan
+from .report import write_report
+from .skullstrip import strip
+from .vtkDBSFilters import vtkDBSSkullStrip
 
 
 def _execute(case, args):
-    """Runs the case's plan into OUTDIR: the summary, or None after printing
-    the failed stage's error."""
-    from .pipeline import Plan, PipelineError
+    """Runs the case's plan into OUTDIR; returns its summary."""
     outdir = Path(args.output) if args.output else Path("out") / case.name
-    try:
-        return Plan(case, outdir, show_progress=not args.quiet).run()
-    except PipelineError as error:
-        print(f"dbsplan: error: {error}", file=sys.stderr)
-        return None
+    return Plan(case, outdir, show_progress=not args.quiet).run()
 
 
 def _run(args) -> int:
-    case = _load(args.case)
-    return 2 if case is None else _run_case(case, args)
+    return _run_case(load_case(args.case), args)
 
 
 def _run_case(case, args) -> int:
-    from .report import write_report
     summary = _execute(case, args)
-    if summary is None:
-        return 1
     report = write_report(summary)
     if not args.quiet:
         print(f"dbsplan: {len(summary.stages)} stages in {summary.seconds:.1f} s; "
@@ -53,9 +42,7 @@ def _run_case(case, args) -> int:
 
 def _solve(args) -> int:
     """`dbsplan solve CASE`: the case's field outputs only (potential, |E|, VTA)."""
-    case = _load(args.case)
-    if case is None:
-        return 2
+    case = load_case(args.case)
     if not any(c.state != "off" for lead in case.leads for c in lead.contacts):
         print("dbsplan: error: nothing to solve: the case has no lead with an active contact",
               file=sys.stderr)
@@ -67,15 +54,11 @@ def _solve(args) -> int:
 
 def _render(args) -> int:
     """The fused 3D picture of a case (fused.png) and nothing else."""
-    case = _load(args.case)
-    if case is None:
-        return 2
+    case = load_case(args.case)
     if args.size:
         case.snapshot_size = list(args.size)
     case.outputs = ["fused"]
     summary = _execute(case, args)
-    if summary is None:
-        return 1
     for note in summary.notes:
         print(f"dbsplan: note: {note}", file=sys.stderr)
     print(summary.outputs["fused"])
@@ -85,17 +68,13 @@ def _render(args) -> int:
 def _mesh(args) -> int:
     """Only the mesh output of a case: mesh.mesh, mesh.vtu, mesh_quality.md/.json
     and mesh.png in OUTDIR (report.md is left alone)."""
-    case = _load(args.case)
-    if case is None:
-        return 2
+    case = load_case(args.case)
     if not case.has_labels:
         print(f"dbsplan: error: {args.case}: meshing needs inputs.reference_labels or inputs.phantom",
               file=sys.stderr)
         return 2
     case.outputs = ["mesh"]
     summary = _execute(case, args)
-    if summary is None:
-        return 1
     if not args.quiet:
         print(f"dbsplan: mesh in {summary.seconds:.1f} s")
         for name, path in summary.outputs.items():
@@ -104,23 +83,19 @@ def _mesh(args) -> int:
 
 
 def _validate(args) -> int:
-    case = _load(args.case)
-    if case is None:
-        return 2
-    from .pipeline import Plan
+    case = load_case(args.case)
     stages = Plan(case, Path("."), show_progress=False).needed()
     print(f"{args.case}: valid; outputs {', '.join(case.outputs)}; stages {', '.join(stages)}")
     return 0
 
 
 def _info(args) -> int:
-    from . import imageio
     status = 0
     for name in args.images:
         try:
             meta = {}
             image = imageio.read_image(name, meta)
-        except imageio.ImageIOError as error:
+        except ImageIOError as error:  # said, and the next image is shown
             print(f"dbsplan: error: {error}", file=sys.stderr)
             status = 2
             continue
@@ -137,17 +112,11 @@ def _info(args) -> int:
 
 
 def _strip(args) -> int:
-    from . import imageio
-    from .skullstrip import SkullStripError, strip
     for path in [args.output] + ([args.masked] if args.masked else []):
         if not str(path).lower().endswith((".nii", ".nii.gz", ".vti")):
             print(f"dbsplan: error: '{path}': output must end in .nii, .nii.gz or .vti", file=sys.stderr)
             return 2
-    try:
-        image = imageio.read_image(args.image)
-    except imageio.ImageIOError as error:
-        print(f"dbsplan: error: {error}", file=sys.stderr)
-        return 2
+    image = imageio.read_image(args.image)
     statistics = None
     if args.statistics:
         statistics = dict(zip(("ventricle_mean", "ventricle_sigma", "white_mean", "white_sigma"),
@@ -158,14 +127,13 @@ def _strip(args) -> int:
         if args.masked:
             imageio.write_image(result.brain, args.masked)
         if args.steps:
-            from .vtkDBSFilters import vtkDBSSkullStrip
             Path(args.steps).mkdir(parents=True, exist_ok=True)
             for number, step in result.steps.items():
                 name = vtkDBSSkullStrip.GetStepName(number).split(" (")[0].replace(" ", "_")
                 imageio.write_image(step, Path(args.steps) / f"step{number}_{name}.nii.gz")
-    except (SkullStripError, imageio.ImageIOError) as error:
-        print(f"dbsplan: error: {args.image}: {error}", file=sys.stderr)
-        return 1
+    except DBSPlanError as error:
+        # Said with the input it came from; main() prints it.
+        raise type(error)(f"{args.image}: {error}") from None
     if not args.quiet:
         s = result.statistics
         print(f"dbsplan: brain {result.volume_ml:.0f} ml; thresholds [{result.low_threshold:.4g}, "
@@ -231,7 +199,7 @@ def main(argv=None) -> int:
     strip = sub.add_parser("strip", help="skull-strip a T1 MRI into a brain mask",
                            description="Brain mask of a T1 MRI by morphology (vtkDBSSkullStrip, "
                                        "Documentation/SkullStrip.md); world geometry is kept. "
-                                       "Exit code 1 when no brain is found (the message names "
+                                       "Exit code 2 when no brain is found (the message names "
                                        "the step and the thresholds).")
     strip.add_argument("image", metavar="IN", help="T1 MRI (.nii, .nii.gz, .nrrd, .nhdr, .vti)")
     strip.add_argument("-o", "--output", metavar="MASK", required=True,
@@ -246,7 +214,11 @@ def main(argv=None) -> int:
     strip.set_defaults(func=_strip)
 
     args = parser.parse_args(argv)
-    return args.func(args)
+    try:
+        return args.func(args)
+    except DBSPlanError as error:
+        print(f"dbsplan: error: {error}", file=sys.stderr)
+        return 2
 
 
 if __name__ == "__main__":

@@ -8,9 +8,9 @@ DBS::Field does not depend on DBS::Meshing: the solver takes any labelled
 tetrahedral mesh (the analytic tests use structured meshes), so this module
 chains the two layers.
 
-Conductivities come from a table in ``Resources/Conductivity/`` (S/m, tissue
-name -> value; ``default.json``): homogeneous brain, non-conducting
-insulation. Active contacts are voltage-controlled (unit V) or
+Conductivities come from a table in ``Resources/Conductivity/``
+(:mod:`dbsplan.tissues`; S/m, tissue name -> value; ``default.json``):
+homogeneous brain, non-conducting insulation. Active contacts are voltage-controlled (unit V) or
 current-controlled (unit mA); the other contacts float (or insulate,
 ``inactive="insulating"``); the sphere's surface is ground (0 V). Each lead is
 solved in its own sphere; with several leads the potential volumes are added
@@ -18,14 +18,18 @@ and |E| is the largest of the leads' values (leads far apart hardly interact).
 """
 import time
 from dataclasses import dataclass
-from pathlib import Path
-from typing import Dict, List, Optional
+from typing import List, Optional
 
 import numpy as np
+from vtkmodules.util.numpy_support import numpy_to_vtk, vtk_to_numpy
 from vtkmodules.vtkCommonDataModel import vtkImageData
 
-from . import imageio
-from .resources import load_json, resource
+from . import meshing
+from .case import FieldOptions
+from .errors import ErrorCatcher, FieldError, MeshingError, last_line
+from .tissues import conductivities
+from .vtkDBSCore import vtkDBSLead
+from .vtkDBSField import vtkDBSFieldResampler, vtkDBSFieldSolver
 
 #: Label of the tissue in the field domain (vtkDBSLeadVoxelizer's numbering:
 #: 0 outside, 1 brain, then the lead's insulation and contacts).
@@ -35,47 +39,6 @@ INSULATION = 2
 #: own label only so that the mesher can give it finer cells (where the VTA
 #: surface lies); it has the tissue's conductivity. Above every lead label.
 NEAR = 250
-
-
-class FieldError(RuntimeError):
-    pass
-
-
-def conductivities(path=None) -> Dict[str, float]:
-    """The conductivity table (tissue name -> S/m)."""
-    path = Path(path) if path else resource("Conductivity", "default.json")
-    try:
-        data = load_json(path)
-    except (OSError, ValueError) as error:
-        raise FieldError(f"conductivity table '{path}': {error}") from None
-    table = data.get("tissues") if isinstance(data, dict) else None
-    if not isinstance(table, dict) or not table:
-        raise FieldError(f"conductivity table '{path}': expected an object 'tissues' "
-                         "(tissue name -> S/m)")
-    for name, value in table.items():
-        if isinstance(value, bool) or not isinstance(value, (int, float)) or value < 0 \
-                or not np.isfinite(value):
-            raise FieldError(f"conductivity table '{path}': '{name}' is {value!r}; "
-                             "expected a number >= 0 S/m")
-    if "insulation" not in table:
-        raise FieldError(f"conductivity table '{path}': tissue 'insulation' is missing")
-    return {k: float(v) for k, v in table.items()}
-
-
-@dataclass
-class FieldOptions:
-    """What a case's `field` object sets (Documentation/CaseFile.md)."""
-    order: int = 2                 #: Lagrange order, 1 or 2
-    vta_threshold: float = 0.2     #: V/mm
-    lead_cell_size: float = 0.3    #: mm, cells of the lead and facets of the contacts
-    brain_cell_size: float = 2.0   #: mm, largest cells of the tissue
-    ground_radius: float = 20.0    #: mm, the grounded sphere around the active contacts
-    inactive: str = "floating"     #: the contacts that are off: "floating" or "insulating"
-    conductivity: Optional[Path] = None  #: the table (default Resources/Conductivity/default.json)
-    tissue: str = "brain"          #: the table's tissue that fills the sphere
-    near_radius: float = 0.0       #: mm, a finer zone around the active contacts (0: none)
-    near_cell_size: float = 0.5    #: mm, cells in that zone
-    render_spacing: float = 0.25   #: mm, grid of the field volume in the fused picture
 
 
 @dataclass
@@ -105,7 +68,6 @@ class LeadField:
 
 def active_centre(lead) -> np.ndarray:
     """Mean of the active contacts' centres (on the axis, mid-interval)."""
-    from .vtkDBSCore import vtkDBSLead
     model = lead.GetModel()
     active = [k for k in range(lead.GetNumberOfContacts())
               if lead.GetContactState(k) != vtkDBSLead.Off]
@@ -125,7 +87,6 @@ def domain_image(centre, radius: float, near_radius: float = 0.0) -> vtkImageDat
     `near_radius` of the centre, 0 outside, on a grid of radius/16 (at most
     1 mm, at most near_radius/4) voxels (the mesher interpolates the spheres
     from it; the lead comes from its exact geometry, not from voxels)."""
-    from vtkmodules.util.numpy_support import numpy_to_vtk
     spacing = min(1.0, radius / 16.0, near_radius / 4.0 if near_radius > 0 else 1.0)
     n = int(np.ceil(2 * radius / spacing)) + 3
     idx = (np.arange(n) - 0.5 * (n - 1)) * spacing
@@ -145,7 +106,6 @@ def domain_image(centre, radius: float, near_radius: float = 0.0) -> vtkImageDat
 def mesh_lead(lead, options: FieldOptions, progress=None, criteria: Optional[dict] = None):
     """The conforming CGAL mesh of `lead` in its grounded sphere; `criteria`
     (vtkDBSTetraMesher property names) are set after the options' sizes."""
-    from . import meshing
     centre = active_centre(lead)
     m = meshing.mesher(domain_image(centre, options.ground_radius, options.near_radius), [lead],
                        {"LeadCellSize": options.lead_cell_size,
@@ -158,7 +118,7 @@ def mesh_lead(lead, options: FieldOptions, progress=None, criteria: Optional[dic
         m.SetLabelCellSize(NEAR, max(options.near_cell_size, options.lead_cell_size))
     try:
         grid, _ = meshing.run_mesher(m, progress)
-    except meshing.MeshingError as error:
+    except MeshingError as error:
         raise FieldError(f"lead '{lead.GetName()}': meshing: {error}") from None
     return grid, centre
 
@@ -166,8 +126,6 @@ def mesh_lead(lead, options: FieldOptions, progress=None, criteria: Optional[dic
 def solve_lead(lead, options: FieldOptions = None, progress=None, mesh=None) -> LeadField:
     """Meshes (unless `mesh`, a vtkDBSTetraMesher output of this lead, is
     given) and solves the field of one vtkDBSLead."""
-    from .vtkDBSCore import vtkDBSLead
-    from .vtkDBSField import vtkDBSFieldSolver
     options = options or FieldOptions()
     if options.inactive not in ("floating", "insulating"):
         raise FieldError(f"inactive contacts must be 'floating' or 'insulating', not "
@@ -183,7 +141,7 @@ def solve_lead(lead, options: FieldOptions = None, progress=None, mesh=None) -> 
         centre = active_centre(lead)
     mesh_seconds = time.monotonic() - started
     solver = vtkDBSFieldSolver()
-    catcher = imageio._ErrorCatcher(solver)
+    catcher = ErrorCatcher(solver)
     if progress:
         progress.watch(solver)
     solver.SetInputData(mesh)
@@ -206,7 +164,7 @@ def solve_lead(lead, options: FieldOptions = None, progress=None, mesh=None) -> 
             solver.SetLabelCurrent(label, 1e-3 * lead.GetContactAmplitude(k))
     solver.Update()
     if catcher.messages:
-        raise FieldError(f"lead '{lead.GetName()}': {imageio._last_line(catcher.messages)}")
+        raise FieldError(f"lead '{lead.GetName()}': {last_line(catcher.messages)}")
     names = {vtkDBSLead.Cathode: "cathode", vtkDBSLead.Anode: "anode"}
     contacts = []
     for k in range(lead.GetNumberOfContacts()):
@@ -240,8 +198,6 @@ def local_grid(fields: List[LeadField], spacing: float, half_size: float = 6.0) 
 
 def resample(fields: List[LeadField], grid: vtkImageData, threshold: float = 0.2):
     """Potential, |E| and VTA volumes of the solved leads on `grid`."""
-    from vtkmodules.util.numpy_support import vtk_to_numpy
-    from .vtkDBSField import vtkDBSFieldResampler
     out = []
     total = None
     for f in fields:

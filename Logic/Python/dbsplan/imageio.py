@@ -7,42 +7,13 @@ vtkImageData (origin, spacing and direction matrix).
 from pathlib import Path
 
 import numpy as np
-from vtkmodules.vtkCommonCore import vtkCommand
+from vtkmodules.util.numpy_support import vtk_to_numpy
 from vtkmodules.vtkCommonDataModel import vtkImageData
 from vtkmodules.vtkCommonMath import vtkMatrix4x4
-from vtkmodules.util.misc import calldata_type
-from vtkmodules.util.vtkConstants import VTK_STRING
 
+from .errors import ErrorCatcher, ImageIOError, last_line
+# The one place the package imports the wrapped image reader and writer.
 from .vtkDBSLogic import vtkDBSImageReader, vtkDBSImageWriter
-
-
-class ImageIOError(RuntimeError):
-    pass
-
-
-class _ErrorCatcher:
-    """Collects ErrorEvent messages of a VTK object instead of printing them."""
-
-    def __init__(self, obj):
-        self.messages = []
-        self.warnings = []
-        obj.AddObserver(vtkCommand.ErrorEvent, self._error)
-        obj.AddObserver(vtkCommand.WarningEvent, self._warning)
-
-    @calldata_type(VTK_STRING)
-    def _error(self, obj, event, message=None):
-        self.messages.append(str(message))
-
-    @calldata_type(VTK_STRING)
-    def _warning(self, obj, event, message=None):
-        self.warnings.append(str(message))
-
-
-def _last_line(messages):
-    # VTK prefixes its messages with "ERROR: In file, line N\nClass (0x..): ";
-    # keep only the sentence that says what went wrong.
-    text = messages[-1].strip().splitlines()[-1]
-    return text.split("): ", 1)[-1]
 
 
 def read_image(path, info: dict = None) -> vtkImageData:
@@ -51,28 +22,28 @@ def read_image(path, info: dict = None) -> vtkImageData:
     When `info` is a dict, it receives "orientation" (the header fields that gave
     the geometry) and "warnings" (the reader's warnings), for reports."""
     reader = vtkDBSImageReader()
-    catcher = _ErrorCatcher(reader)
+    catcher = ErrorCatcher(reader)
     reader.SetFileName(str(path))
     reader.Update()
     if catcher.messages or reader.GetOutput().GetPointData().GetScalars() is None:
-        reason = _last_line(catcher.messages) if catcher.messages else "no voxel data"
+        reason = last_line(catcher.messages) if catcher.messages else "no voxel data"
         raise ImageIOError(f"cannot read '{path}': {reason}")
     image = vtkImageData()
     image.ShallowCopy(reader.GetOutput())
     if info is not None:
         info["orientation"] = reader.GetOrientationSource()
-        info["warnings"] = [_last_line([w]) for w in catcher.warnings]
+        info["warnings"] = [last_line([w]) for w in catcher.warnings]
     return image
 
 
 def write_image(image: vtkImageData, path) -> Path:
     """Writes atomically (.nii, .nii.gz or .vti); raises ImageIOError on failure."""
     writer = vtkDBSImageWriter()
-    catcher = _ErrorCatcher(writer)
+    catcher = ErrorCatcher(writer)
     writer.SetInputData(image)
     writer.SetFileName(str(path))
     if not writer.Write():
-        reason = _last_line(catcher.messages) if catcher.messages else "unknown error"
+        reason = last_line(catcher.messages) if catcher.messages else "unknown error"
         raise ImageIOError(f"cannot write '{path}': {reason}")
     return Path(path)
 
@@ -116,6 +87,5 @@ def to_vtk_matrix(m: np.ndarray) -> vtkMatrix4x4:
 
 def scalars(image: vtkImageData) -> np.ndarray:
     """The scalars as a numpy array indexed [k, j, i] (a view, not a copy)."""
-    from vtkmodules.util.numpy_support import vtk_to_numpy
     dims = image.GetDimensions()
     return vtk_to_numpy(image.GetPointData().GetScalars()).reshape(dims[2], dims[1], dims[0], -1)[..., 0]

@@ -1,7 +1,9 @@
 """Case-file leads as VTK objects: vtkDBSLead (DBS::Core) built from a
 validated :class:`dbsplan.case.Lead`, with the catalogue folder the Python
-package uses (so an installed package and the C++ classes read the same files)."""
+package uses (so an installed package and the C++ classes read the same files):
+importing this module points vtkDBSElectrodeModel at it, once."""
 from .case import Lead
+from .errors import LeadError
 from .resources import resource
 from .vtkDBSCore import vtkDBSElectrodeModel, vtkDBSLead
 
@@ -9,17 +11,15 @@ STATES = {"off": vtkDBSLead.Off, "cathode": vtkDBSLead.Cathode, "anode": vtkDBSL
 UNITS = {"V": vtkDBSLead.Volt, "mA": vtkDBSLead.MilliAmpere}
 
 
-class LeadError(ValueError):
-    pass
-
-
 def use_package_catalogue() -> None:
     """Points vtkDBSElectrodeModel at the package's Resources/Electrodes."""
     vtkDBSElectrodeModel.SetCatalogueDirectory(str(resource("Electrodes")))
 
 
+use_package_catalogue()
+
+
 def vtk_lead(lead: Lead) -> vtkDBSLead:
-    use_package_catalogue()
     result = vtkDBSLead()
     result.SetName(lead.name)
     if not result.SetModelName(lead.model):

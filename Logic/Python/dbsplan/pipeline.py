@@ -3,28 +3,38 @@
 Each stage names the stages it needs. :class:`Plan` starts from the outputs a
 case asks for, collects what they need (transitively), and runs exactly those
 stages in dependency order, timing each one. Image outputs are written
-atomically (temporary file, then rename) by vtkDBSImageWriter; PNGs and the
-report the same way.
+atomically (temporary file, then rename) by vtkDBSImageWriter; PNGs, meshes
+and the report the same way (:mod:`dbsplan.files`). A stage that fails with
+any :class:`~dbsplan.errors.DBSPlanError` stops the run with a
+:class:`~dbsplan.errors.PipelineError` that names the stage.
 """
-import os
+import json
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Callable, Dict, List
 
 import numpy as np
+from vtkmodules.util.numpy_support import numpy_to_vtk
 from vtkmodules.vtkCommonDataModel import vtkImageData
+from vtkmodules.vtkCommonMath import vtkMatrix4x4
 from vtkmodules.vtkCommonTransforms import vtkTransform
 from vtkmodules.vtkImagingCore import vtkImageReslice
 
-from . import imageio
+from . import field as fieldmodel
+from . import imageio, leads, meshing
 from .case import Case
+from .errors import DBSPlanError, ErrorCatcher, PipelineError, last_line
+from .files import write_text
+from .meshfiles import write_medit, write_vtu
+from .meshquality import quality, quality_markdown
+from .preprocessing import apply_steps
 from .progress import Progress
-from .vtkDBSFilters import vtkDBSHeadPhantomSource
-
-
-class PipelineError(RuntimeError):
-    pass
+from .skullstrip import strip
+from .views import fusion, leadviews, registration, snapshot
+from .views.meshpicture import picture
+from .views.offscreen import capture, check_not_blank, write_png
+from .vtkDBSFilters import vtkDBSHeadPhantomSource, vtkDBSLeadVoxelizer
 
 
 @dataclass
@@ -76,11 +86,6 @@ OUTPUT_STAGES = {
 }
 
 
-def atomic_path(final: Path) -> Path:
-    """A hidden temporary name next to `final` (same folder, same suffix)."""
-    return final.with_name(f".tmp-{os.getpid()}-{final.name}")
-
-
 def resample_onto(moving: vtkImageData, moving_to_fixed: np.ndarray, fixed: vtkImageData,
                   background: float, progress: Progress = None) -> vtkImageData:
     """Resamples `moving` onto the grid of `fixed` (trilinear), where
@@ -118,6 +123,7 @@ class Plan:
         self.values: Dict[str, object] = {}
         self.summary = RunSummary(case=case, outdir=self.outdir)
         self.progress = None
+        self._brain = None  # the brain mask (see _brain_mask), once computed
         self.phantom = self._make_phantom() if case.phantom else None
         self.stages = {s.name: s for s in self._stages()}
 
@@ -208,7 +214,7 @@ class Plan:
             self.progress.start(stage.title)
             try:
                 self.values[name] = stage.run()
-            except (imageio.ImageIOError, PipelineError) as error:
+            except DBSPlanError as error:
                 raise PipelineError(f"stage '{stage.title}' failed: {error}") from None
             seconds = self.progress.finish()
             self.summary.stages.append(StageRecord(name, stage.title, seconds))
@@ -264,7 +270,6 @@ class Plan:
 
     def _ct(self) -> vtkImageData:
         if self.phantom:
-            from vtkmodules.vtkCommonMath import vtkMatrix4x4
             matrix = vtkMatrix4x4()
             self.phantom.GetCTToMRIMatrix(matrix)
             self.summary.ct_to_mri = np.array([[matrix.GetElement(r, c) for c in range(4)]
@@ -289,11 +294,7 @@ class Plan:
         return self.values[self.image_stage[name]]
 
     def _preprocess(self, name: str) -> vtkImageData:
-        from .preprocessing import PreprocessingError, apply_steps
-        try:
-            image, lines = apply_steps(self.values[name], self.case.preprocessing[name], self.progress)
-        except PreprocessingError as error:
-            raise PipelineError(str(error)) from None
+        image, lines = apply_steps(self.values[name], self.case.preprocessing[name], self.progress)
         self.summary.preprocessing[name] = lines
         return image
 
@@ -305,16 +306,8 @@ class Plan:
         """vtkDBSLeadVoxelizer over the brain mask: the phantom's brain labels
         (grey and white matter, ventricles, STN), else every non-zero
         reference label."""
-        from vtkmodules.util.numpy_support import numpy_to_vtk
-        from . import leads
-        from .vtkDBSFilters import vtkDBSLeadVoxelizer
         labels = self.values["labels"]
-        values = imageio.scalars(labels)
-        if self.phantom:
-            brain = (values >= vtkDBSHeadPhantomSource.GreyMatter) & \
-                    (values <= vtkDBSHeadPhantomSource.RightSTN)
-        else:
-            brain = values != 0
+        brain = self._brain_mask()
         mask = vtkImageData()
         mask.CopyStructure(labels)
         mask.SetDirectionMatrix(labels.GetDirectionMatrix())
@@ -322,28 +315,21 @@ class Plan:
         array.SetName("brain")
         mask.GetPointData().SetScalars(array)
         voxelizer = vtkDBSLeadVoxelizer()
-        catcher = imageio._ErrorCatcher(voxelizer)
+        catcher = ErrorCatcher(voxelizer)
         voxelizer.SetInputData(mask)
         for lead in self.case.leads:
-            try:
-                voxelizer.AddLead(leads.vtk_lead(lead))
-            except leads.LeadError as error:
-                raise PipelineError(str(error)) from None
+            voxelizer.AddLead(leads.vtk_lead(lead))
         self.progress.watch(voxelizer)
         voxelizer.Update()
         if catcher.messages:
-            raise PipelineError(imageio._last_line(catcher.messages))
-        self.summary.notes += [f"lead_labels: {imageio._last_line([w])}" for w in catcher.warnings]
+            raise PipelineError(last_line(catcher.messages))
+        self.summary.notes += [f"lead_labels: {last_line([w])}" for w in catcher.warnings]
         out = vtkImageData()
         out.ShallowCopy(voxelizer.GetLabelOutput())
         return out
 
     def _skull_strip(self):
-        from .skullstrip import SkullStripError, strip
-        try:
-            result = strip(self.values["mri"], progress=self.progress)
-        except SkullStripError as error:
-            raise PipelineError(str(error)) from None
+        result = strip(self.values["mri"], progress=self.progress)
         self.summary.notes.append(
             f"skull strip: brain {result.volume_ml:.0f} ml, thresholds "
             f"[{result.low_threshold:.4g}, {result.high_threshold:.4g}] estimated from the histogram")
@@ -351,27 +337,20 @@ class Plan:
 
     def _solve_field(self):
         """vtkDBSFieldSolver per lead with an active contact (see dbsplan.field)."""
-        from . import field as fieldmodel
-        from . import leads
         results = []
         for lead in self.case.leads:
             if all(c.state == "off" for c in lead.contacts):
                 continue
-            try:
-                results.append(fieldmodel.solve_lead(
-                    leads.vtk_lead(lead), fieldmodel.FieldOptions(**self.case.field_options),
-                    self.progress))
-            except (leads.LeadError, fieldmodel.FieldError) as error:
-                raise PipelineError(str(error)) from None
+            results.append(fieldmodel.solve_lead(leads.vtk_lead(lead), self.case.field_settings(),
+                                                 self.progress))
         if not results:
             raise PipelineError("nothing to solve: every contact of every lead is off")
         self.summary.fields = results
         return results
 
     def _write_field(self) -> List[Path]:
-        from . import field as fieldmodel
         images = fieldmodel.resample(self.values["solve_field"], self._image("mri"),
-                                     self._field_options().vta_threshold)
+                                     self.case.field_settings().vta_threshold)
         paths = []
         for image, name in zip(images, ("field_potential", "field_magnitude", "vta")):
             path = self.outdir / f"{name}.{self.case.output_format}"
@@ -380,19 +359,14 @@ class Plan:
             paths.append(path)
         return paths
 
-    def _field_options(self):
-        from . import field as fieldmodel
-        return fieldmodel.FieldOptions(**self.case.field_options)
-
     def _field_volume(self):
         """|E| of the solved leads on a fine grid around their active contacts
         (the fused pictures' field volume; the MRI's voxels are too coarse for
         a VTA of a few mm^3), or None when the field was not solved."""
-        from . import field as fieldmodel
         if "solve_field" not in self.values:
             return None
         if "field_volume" not in self.values:
-            options = self._field_options()
+            options = self.case.field_settings()
             grid = fieldmodel.local_grid(self.values["solve_field"], options.render_spacing)
             self.values["field_volume"] = fieldmodel.resample(
                 self.values["solve_field"], grid, options.vta_threshold)[1]
@@ -401,29 +375,27 @@ class Plan:
     def _mesh(self):
         """vtkDBSTetraMesher over the lead labels with the case's leads as
         exact geometry (default criteria unless the case sets them)."""
-        from . import leads, meshing
         vtk_leads = [leads.vtk_lead(lead) for lead in self.case.leads]
         m = meshing.mesher(self.values["lead_labels"], vtk_leads, self.case.meshing)
-        try:
-            grid, boundary = meshing.run_mesher(m, self.progress)
-        except meshing.MeshingError as error:
-            raise PipelineError(str(error)) from None
-        return grid, boundary
+        return meshing.run_mesher(m, self.progress)
 
     def _write_mesh(self):
-        from . import meshing
+        """mesh.mesh, mesh.vtu, mesh_quality.md/.json and mesh.png (cut
+        through the first lead's axis at the focus, if there is a lead)."""
         grid, boundary = self.values["mesh"]
-        q = meshing.quality(grid, boundary, self.values["lead_labels"], self.case.leads)
-        try:
-            axis = None
-            if self.case.leads:
-                lead = self.case.leads[0]
-                axis = np.asarray(lead.entry, float) - np.asarray(lead.target, float)
-            paths = meshing.write_outputs(grid, boundary, self.outdir, q, self._focus(), axis=axis)
-        except meshing.MeshingError as error:
-            raise PipelineError(str(error)) from None
+        q = quality(grid, boundary, self.values["lead_labels"], self.case.leads)
+        axis = None
+        if self.case.leads:
+            lead = self.case.leads[0]
+            axis = np.asarray(lead.entry, float) - np.asarray(lead.target, float)
+        paths = {"mesh": write_medit(grid, boundary, self.outdir / "mesh.mesh"),
+                 "mesh_vtu": write_vtu(grid, self.outdir / "mesh.vtu"),
+                 "mesh_quality": write_text(quality_markdown(q), self.outdir / "mesh_quality.md"),
+                 "mesh_quality_json": write_text(json.dumps(q, indent=1),
+                                                 self.outdir / "mesh_quality.json"),
+                 "mesh_picture": picture(grid, self.outdir / "mesh.png", self._focus(), axis=axis)}
         self.summary.outputs.update(paths)
-        self.summary.sections.append(meshing.quality_markdown(q, "Mesh quality (mesh_quality.md)"))
+        self.summary.sections.append(quality_markdown(q, "Mesh quality (mesh_quality.md)"))
         return paths
 
     # -- outputs -----------------------------------------------------------------
@@ -450,15 +422,13 @@ class Plan:
         return (imageio.voxel_to_world(image) @ np.append((dims - 1) / 2.0, 1.0))[:3]
 
     def _snapshot(self) -> Path:
-        from . import render
         path = self.outdir / "snapshot.png"
-        render.snapshot(self._image("mri"), self.case.leads, self._focus(),
+        snapshot.snapshot(self._image("mri"), self.case.leads, self._focus(),
                         self.case.snapshot_size, path)
         self.summary.outputs["snapshot"] = path
         return path
 
     def _quadview(self) -> Path:
-        from . import leadviews
         path = self.outdir / "quadview.png"
         focus = self._focus()
         if self.case.leads:
@@ -474,21 +444,24 @@ class Plan:
         return path
 
     def _brain_mask(self):
-        """The brain as a boolean array on the MRI grid: the phantom's brain
-        labels (grey and white matter, ventricles, STN), else the non-zero
-        reference labels; None without labels."""
+        """The brain as a boolean array on the labels' grid: the phantom's
+        brain labels (grey and white matter, ventricles, STN), else the
+        non-zero reference labels; None without labels. Computed once, for
+        the lead voxelization and the fused pictures alike."""
         if "labels" not in self.values:
             return None
-        values = imageio.scalars(self.values["labels"])
-        if self.phantom:
-            return (values >= vtkDBSHeadPhantomSource.GreyMatter) & \
-                   (values <= vtkDBSHeadPhantomSource.RightSTN)
-        return values != 0
+        if self._brain is None:
+            values = imageio.scalars(self.values["labels"])
+            if self.phantom:
+                self._brain = (values >= vtkDBSHeadPhantomSource.GreyMatter) & \
+                              (values <= vtkDBSHeadPhantomSource.RightSTN)
+            else:
+                self._brain = values != 0
+        return self._brain
 
     def _fused_volume(self):
         """The fused volume (vtkDBSMultiVolumeMapper) of the case when it has
         a CT and labels (the brain mask), else None (the MRI alone)."""
-        from . import fusion
         if "labels" not in self.values or not self.case.has_ct:
             return None
         ct_name = self.image_stage["ct"]
@@ -499,10 +472,9 @@ class Plan:
         return fusion.fused_volume(fusion.brain_masked(mri, brain), self.values[ct_name],
                                    self.summary.ct_to_mri, self.case.leads,
                                    field_image=self._field_volume(),
-                                   field_threshold=self._field_options().vta_threshold)
+                                   field_threshold=self.case.field_settings().vta_threshold)
 
     def _fused(self) -> Path:
-        from . import fusion, render
         path = self.outdir / "fused.png"
         mri = self._image("mri")
         brain = self._brain_mask()
@@ -517,21 +489,20 @@ class Plan:
         window = fusion.fused_scene(fusion.brain_masked(mri, brain), ct, self.summary.ct_to_mri,
                                     self.case.leads, self._focus(), self.case.snapshot_size,
                                     field_image=self._field_volume(),
-                                    field_threshold=self._field_options().vta_threshold)
-        image = render.capture(window)
+                                    field_threshold=self.case.field_settings().vta_threshold)
+        image = capture(window)
         mapper = window.GetRenderers().GetFirstRenderer().GetVolumes().GetLastProp().GetMapper()
         if not mapper.GetLastRenderSucceeded():
             raise PipelineError("fused: vtkDBSMultiVolumeMapper could not render (see the error "
                                 "above)")
-        render.check_not_blank(image, "fused")
+        check_not_blank(image, "fused")
         window.Finalize()
-        render.write_png(image, path)
+        write_png(image, path)
         self.summary.outputs["fused"] = path
         return path
 
     def _registration_check(self) -> Path:
-        from . import render
         path = self.outdir / "registration_check.png"
-        render.bone_overlay(self._image("mri"), self.values["ct_in_mri"], self._focus(), path)
+        registration.bone_overlay(self._image("mri"), self.values["ct_in_mri"], self._focus(), path)
         self.summary.outputs["registration_check"] = path
         return path

@@ -7,13 +7,9 @@ Documentation/Preprocessing.md for the methods.
 from vtkmodules.vtkCommonDataModel import vtkImageData
 
 from .case import PreprocessingStep
-from .imageio import _ErrorCatcher, _last_line
+from .errors import ErrorCatcher, PreprocessingError, last_line
 from .vtkDBSFilters import (vtkDBSAnisotropicDiffusion, vtkDBSHistogramEqualization,
                             vtkDBSPowerLawContrast)
-
-
-class PreprocessingError(RuntimeError):
-    pass
 
 
 def make_filter(step: PreprocessingStep):
@@ -71,13 +67,13 @@ def apply_steps(image: vtkImageData, steps, progress=None):
     current = image
     for number, step in enumerate(steps):
         f = make_filter(step)
-        catcher = _ErrorCatcher(f)
+        catcher = ErrorCatcher(f)
         if progress:
             progress.watch(f)
         f.SetInputData(current)
         f.Update()
         if catcher.messages:
-            raise PreprocessingError(f"step {number} ({step.filter}): {_last_line(catcher.messages)}")
+            raise PreprocessingError(f"step {number} ({step.filter}): {last_line(catcher.messages)}")
         result = vtkImageData()
         result.ShallowCopy(f.GetOutput())
         current = result

@@ -9,7 +9,9 @@ import numpy as np
 from vtkmodules.vtkCommonCore import vtkVersion
 
 from . import __version__, catalogue
+from .files import write_text
 from .pipeline import RunSummary
+from .tissues import conductivities
 
 IMAGE_SUFFIXES = (".png",)
 
@@ -77,8 +79,7 @@ def render_report(summary: RunSummary) -> str:
         out += ["No leads in this case.", ""]
 
     if summary.fields:
-        from .field import FieldOptions, conductivities
-        o = FieldOptions(**summary.case.field_options)
+        o = summary.case.field_settings()
         sigma = conductivities(o.conductivity)[o.tissue]
         out += ["## Field", "",
                 f"Finite-element solution of div(σ∇V) = 0 (vtkDBSFieldSolver, P{o.order}) on a "
@@ -119,8 +120,4 @@ def render_report(summary: RunSummary) -> str:
 
 
 def write_report(summary: RunSummary) -> Path:
-    path = summary.outdir / "report.md"
-    temporary = path.with_name(f".tmp-{os.getpid()}-{path.name}")
-    temporary.write_text(render_report(summary), encoding="utf-8")
-    os.replace(temporary, path)
-    return path
+    return write_text(render_report(summary), summary.outdir / "report.md")

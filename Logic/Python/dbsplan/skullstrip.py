@@ -11,12 +11,8 @@ from typing import Dict, Optional
 
 from vtkmodules.vtkCommonDataModel import vtkImageData
 
-from .imageio import _ErrorCatcher, _last_line
+from .errors import ErrorCatcher, SkullStripError, last_line
 from .vtkDBSFilters import vtkDBSSkullStrip
-
-
-class SkullStripError(RuntimeError):
-    pass
 
 
 @dataclass
@@ -51,10 +47,10 @@ def strip(image: vtkImageData, statistics: Optional[Dict[str, float]] = None,
     ventricle_mean, ventricle_sigma, white_mean, white_sigma (all four)
     instead of estimating them; `options` are the keywords of OPTIONS."""
     f = vtkDBSSkullStrip()
-    catcher = _ErrorCatcher(f)
+    catcher = ErrorCatcher(f)
     # The executive repeats a failure as "returned failure for request" with a
     # dump of the request; the filter's own message says it better.
-    _ErrorCatcher(f.GetExecutive())
+    ErrorCatcher(f.GetExecutive())
     f.SetInputData(image)
     for key, value in options.items():
         if key not in OPTIONS:
@@ -72,7 +68,7 @@ def strip(image: vtkImageData, statistics: Optional[Dict[str, float]] = None,
         progress.watch(f)
     f.Update()
     if catcher.messages or f.GetMaskOutput().GetNumberOfPoints() == 0:
-        reason = _last_line(catcher.messages) if catcher.messages else "no mask was produced"
+        reason = last_line(catcher.messages) if catcher.messages else "no mask was produced"
         raise SkullStripError(reason)
     mask, brain = vtkImageData(), vtkImageData()
     mask.ShallowCopy(f.GetMaskOutput())

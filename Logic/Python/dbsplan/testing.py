@@ -17,13 +17,13 @@ from pathlib import Path
 from vtkmodules.vtkIOImage import vtkPNGWriter
 from vtkmodules.vtkTestingRendering import vtkTesting
 
-from . import render
+from .resources import resource_dir
+from .views.offscreen import grabber
 
 
 def baseline_dir() -> Path:
     if "DBSPLAN_BASELINE_DIR" in os.environ:
         return Path(os.environ["DBSPLAN_BASELINE_DIR"])
-    from .resources import resource_dir
     return resource_dir().parent / "Testing" / "Baseline"
 
 
@@ -37,7 +37,7 @@ def compare_with_baseline(window, name: str, threshold: float) -> float:
     """Renders `window`, compares it with the baseline `name`; returns the error."""
     baseline = baseline_dir() / f"{name}.png"
     temporary = temporary_dir()
-    grab = render.grabber(window)
+    grab = grabber(window)
     if not baseline.is_file():
         rendered = temporary / f"{name}.png"
         writer = vtkPNGWriter()

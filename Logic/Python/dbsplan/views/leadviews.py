@@ -10,14 +10,18 @@ from typing import Sequence
 
 import numpy as np
 from vtkmodules.vtkCommonDataModel import vtkImageData
-from vtkmodules.vtkRenderingCore import vtkImageSlice, vtkRenderer
+from vtkmodules.vtkRenderingCore import vtkImageSlice, vtkRenderer, vtkTextActor
 from vtkmodules.vtkRenderingImage import vtkImageResliceMapper
+import vtkmodules.vtkRenderingFreeType  # noqa: F401  (text rendering: captions)
 import vtkmodules.vtkRenderingOpenGL2  # noqa: F401  (registers the OpenGL classes)
+import vtkmodules.vtkRenderingVolumeOpenGL2  # noqa: F401  (the quad view's GPU volume mapper)
 
-from . import imageio
-from .leads import vtk_lead
-from .vtkDBSCore import vtkDBSLead
-from .vtkDBSRendering import vtkDBSLeadActor, vtkDBSLeadSliceOverlay
+from .. import imageio
+from ..leads import STATES, vtk_lead
+from ..vtkDBSCore import vtkDBSLead
+from ..vtkDBSRendering import vtkDBSLeadActor, vtkDBSLeadSliceOverlay
+from ..vtkDBSWidgets import vtkDBSQuadView
+from .presets import INSULATION_COLOUR, STATE_COLOURS, intensity_window, volume_property
 
 #: Slice normals and camera view-up vectors (RAS: +x right, +y anterior, +z superior).
 ORIENTATIONS = {
@@ -33,6 +37,18 @@ def lead_actor(lead, resolution: int = 48) -> vtkDBSLeadActor:
     actor.SetLead(lead if isinstance(lead, vtkDBSLead) else vtk_lead(lead))
     actor.SetResolution(resolution)
     return actor
+
+
+def lead_actors(lead) -> list:
+    """The lead as DBS::Rendering draws it: vtkDBSLeadSource's mesh
+    (hemispherical tip, shaft, contacts exactly at their catalogue intervals,
+    segments of directional leads) coloured by contact state."""
+    actor = lead_actor(lead)
+    actor.SetInsulationColor(*INSULATION_COLOUR)
+    actor.SetCathodeColor(*STATE_COLOURS["cathode"])
+    actor.SetAnodeColor(*STATE_COLOURS["anode"])
+    actor.SetOffColor(*STATE_COLOURS["off"])
+    return [actor]
 
 
 def image_slice(image: vtkImageData, origin, normal, window):
@@ -88,8 +104,6 @@ def slice_renderer(image: vtkImageData, lead_actors, origin, orientation, window
 
 def caption(text: str, size: int = 12):
     """White text in the upper left corner of its viewport."""
-    from vtkmodules.vtkRenderingCore import vtkTextActor
-    import vtkmodules.vtkRenderingFreeType  # noqa: F401  (text rendering)
     actor = vtkTextActor()
     actor.SetInput(text)
     actor.GetTextProperty().SetFontSize(size)
@@ -103,8 +117,6 @@ def caption(text: str, size: int = 12):
 def model_close_up(model_name: str, states: Sequence[tuple] = ()) -> vtkDBSLead:
     """A vertical lead of `model_name` (tip at the origin, entry 60 mm up) with
     contact states [(index, 'cathode' | 'anode', amplitude), ...]."""
-    from .leads import STATES, use_package_catalogue
-    use_package_catalogue()
     lead = vtkDBSLead()
     lead.SetName(model_name.replace(" ", "_"))
     if not lead.SetModelName(model_name):
@@ -121,17 +133,13 @@ def quad_view(mri: vtkImageData, leads, focus, size=(800, 800), field_mm: float 
     """vtkDBSQuadView of `mri` with the case leads, focused on `focus`:
     slices `field_mm` wide, greyed over the 1st..99.9th percentile (widened by
     40 % so white matter is not clipped), 3D views with the t1-cutaway preset;
-    `scene_volume` (e.g. dbsplan.fusion.fused_volume) replaces the MRI in the
+    `scene_volume` (e.g. dbsplan.views.fusion.fused_volume) replaces the MRI in the
     3D scene viewport."""
-    from . import render
-    from .vtkDBSWidgets import vtkDBSQuadView
-    import vtkmodules.vtkRenderingVolumeOpenGL2  # noqa: F401  (the GPU volume mapper)
-    import vtkmodules.vtkRenderingFreeType  # noqa: F401  (captions)
     view = vtkDBSQuadView()
     view.SetImage(mri)
-    low, high = render.intensity_window(mri, 1.0, 99.9)
+    low, high = intensity_window(mri, 1.0, 99.9)
     view.SetSliceWindow(low, high + 0.4 * (high - low))
-    view.SetVolumeProperty(render.volume_property(mri, "t1-cutaway"))
+    view.SetVolumeProperty(volume_property(mri, "t1-cutaway"))
     for lead in leads:
         view.AddLead(lead if isinstance(lead, vtkDBSLead) else vtk_lead(lead))
     view.SetFocus(*focus)

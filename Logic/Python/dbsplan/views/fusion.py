@@ -13,13 +13,15 @@ from typing import Sequence
 import numpy as np
 from vtkmodules.util.numpy_support import numpy_to_vtk
 from vtkmodules.vtkCommonDataModel import vtkImageData, vtkPiecewiseFunction
-from vtkmodules.vtkCommonMath import vtkMatrix4x4
-from vtkmodules.vtkRenderingCore import (vtkColorTransferFunction, vtkRenderer, vtkVolume,
-                                         vtkVolumeProperty)
+from vtkmodules.vtkRenderingCore import vtkColorTransferFunction, vtkVolume, vtkVolumeProperty
 import vtkmodules.vtkRenderingOpenGL2  # noqa: F401  (registers the OpenGL render window)
 
-from . import imageio
-from .vtkDBSRendering import vtkDBSMultiVolumeMapper
+from .. import imageio
+from ..catalogue import find_model
+from ..leads import vtk_lead
+from ..vtkDBSRendering import vtkDBSMultiVolumeMapper
+from .presets import volume_property
+from .scene import coronal_cut, volume_window
 
 BONE_HU = 300.0
 # Contact states whose contacts carry a field (the active ones).
@@ -45,8 +47,7 @@ def brain_masked(mri: vtkImageData, brain: np.ndarray) -> vtkImageData:
 
 
 def mri_property(mri: vtkImageData, preset_name: str = "t1-cutaway") -> vtkVolumeProperty:
-    from . import render
-    prop = render.volume_property(mri, preset_name)
+    prop = volume_property(mri, preset_name)
     prop.ShadeOff()
     return prop
 
@@ -110,22 +111,11 @@ def efield_property(threshold: float = 0.2) -> vtkVolumeProperty:
     return prop
 
 
-def matrix4(values) -> vtkMatrix4x4:
-    matrix = vtkMatrix4x4()
-    values = np.asarray(values, dtype=float)
-    for r in range(4):
-        for c in range(4):
-            matrix.SetElement(r, c, values[r, c])
-    return matrix
-
-
 def contact_fields(lead, radius_mm: float = 2.5):
     """(centre, axis, radius along, radius across) of an ellipsoid around each
     active contact of a case lead: centred on the contact (the middle of its
     catalogue interval on the lead axis), 1.4x longer along the lead, the
     shape of the reference's parametric field."""
-    from .catalogue import find_model
-    from .leads import vtk_lead
     model = find_model(lead.model)
     frame = vtk_lead(lead)
     frame.Validate()
@@ -159,7 +149,7 @@ def fused_volume(mri: vtkImageData, ct: vtkImageData = None, ct_to_mri=None, lea
         mapper.SetCTInputData(ct)
         mapper.SetInputProperty(vtkDBSMultiVolumeMapper.CTPort, ct_property(bone_hu))
         if ct_to_mri is not None:
-            mapper.SetInputTransform(vtkDBSMultiVolumeMapper.CTPort, matrix4(ct_to_mri))
+            mapper.SetInputTransform(vtkDBSMultiVolumeMapper.CTPort, imageio.to_vtk_matrix(np.asarray(ct_to_mri, dtype=float)))
         mapper.SetBoneThreshold(bone_hu)
     mapper.SetBrainThreshold(0.0)
     mapper.SetSampleDistance(sample_distance or 0.5 * min(mri.GetSpacing()))
@@ -190,35 +180,8 @@ def fused_scene(mri: vtkImageData, ct, ct_to_mri, leads, focus, size: Sequence[i
     """The fused volume with the leads, seen from anterior-right-superior;
     with `cut`, the head is cut open by a coronal plane through `focus` (the
     posterior half stays), so the leads and fields inside show."""
-    from vtkmodules.vtkCommonDataModel import vtkPlane
     planes = list(options.pop("clipping_planes", ()))
     if cut:
-        plane = vtkPlane()
-        plane.SetOrigin(*focus)
-        plane.SetNormal(0.0, -1.0, 0.0)
-        planes.append(plane)
+        planes.append(coronal_cut(focus))
     return volume_window(fused_volume(mri, ct, ct_to_mri, leads, clipping_planes=planes, **options),
                          leads, focus, size)
-
-
-def volume_window(volume, leads, focus, size: Sequence[int], zoom: float = 1.4):
-    """An offscreen window showing `volume` and the leads' actors, seen from
-    anterior-right-superior towards `focus` (the fused pictures' camera)."""
-    from . import render
-    renderer = vtkRenderer()
-    renderer.SetBackground(0.08, 0.09, 0.12)
-    renderer.AddVolume(volume)
-    for lead in leads:
-        for actor in render.lead_actors(lead):
-            renderer.AddActor(actor)
-    window = render.offscreen_window(size)
-    window.AddRenderer(renderer)
-    camera = renderer.GetActiveCamera()
-    camera.SetFocalPoint(*focus)
-    camera.SetPosition(*(np.asarray(focus) + np.array([0.45, 1.0, 0.5]) * 400.0))
-    camera.SetViewUp(0.0, 0.0, 1.0)
-    renderer.ResetCamera()
-    camera.SetFocalPoint(*focus)
-    camera.Zoom(zoom)
-    renderer.ResetCameraClippingRange()
-    return window
