@@ -55,6 +55,7 @@ from vtkmodules.util.numpy_support import numpy_to_vtk, vtk_to_numpy  # noqa: E4
 from vtkmodules.vtkCommonDataModel import vtkImageData  # noqa: E402
 
 import dbsplan  # noqa: E402
+from dbsplan import files  # noqa: E402
 
 THREADS = os.cpu_count()
 
@@ -224,9 +225,8 @@ def main():
         axis.grid(True, which="both", alpha=0.3)
         axis.legend()
     figure.tight_layout()
-    temporary = OUT / ".preprocessing.png"
-    figure.savefig(temporary, dpi=110)
-    os.replace(temporary, OUT / "preprocessing.png")
+    with files.atomic(OUT / "preprocessing.png") as temporary:
+        figure.savefig(temporary, dpi=110)
 
     lines = ["# Preprocessing benchmark", "",
              f"Machine: {THREADS} cores; SimpleITK {sitk.Version.VersionString()}, OpenCV {cv2.__version__}, "
@@ -253,9 +253,7 @@ def main():
               "|---|---|---|---|---|---|"]
     lines += ["| " + " | ".join(str(c) for c in row) + " |" for row in error_rows]
     lines += ["", "![error against run time](preprocessing.png)", ""]
-    temporary = OUT / ".preprocessing.md"
-    temporary.write_text("\n".join(lines), encoding="utf-8")
-    os.replace(temporary, OUT / "preprocessing.md")
+    files.write_text("\n".join(lines), OUT / "preprocessing.md")
 
     print(f"bench preprocessing diffusion_speedup_vs_sitk {speedup:.2f}")
     print(f"bench preprocessing diffusion_time_vs_copy {versus_copy:.2f}")

@@ -27,7 +27,7 @@ from vtkmodules.vtkIOImage import vtkPNGWriter
 from vtkmodules.util.numpy_support import numpy_to_vtk
 
 import dbsplan
-from dbsplan import imageio
+from dbsplan import files, imageio
 from dbsplan.skullstrip import strip
 
 ROOT = Path(os.environ.get("DBSPLAN_SOURCE_DIR", Path(__file__).resolve().parents[2]))
@@ -103,12 +103,11 @@ def save_png(rgb: np.ndarray, path: Path) -> None:
     image = vtkImageData()
     image.SetDimensions(rgb.shape[1], rgb.shape[0], 1)
     image.GetPointData().SetScalars(numpy_to_vtk(rgb.reshape(-1, 3), deep=True))
-    tmp = path.with_name(f".tmp-{os.getpid()}-{path.name}")
-    writer = vtkPNGWriter()
-    writer.SetFileName(str(tmp))
-    writer.SetInputData(image)
-    writer.Write()
-    os.replace(tmp, path)
+    with files.atomic(path) as tmp:
+        writer = vtkPNGWriter()
+        writer.SetFileName(str(tmp))
+        writer.SetInputData(image)
+        writer.Write()
 
 
 def grey(slice2d: np.ndarray, high: float) -> np.ndarray:
@@ -343,9 +342,7 @@ def write_table(cases, library, threads):
     ]
     path = DOCS / "Benchmarks" / "skullstrip.md"
     path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".tmp-{os.getpid()}-{path.name}")
-    tmp.write_text("\n".join(lines), encoding="utf-8")
-    os.replace(tmp, path)
+    files.write_text("\n".join(lines), path)
     print("\n".join(lines))
 
 
