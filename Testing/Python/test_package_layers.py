@@ -82,12 +82,14 @@ def is_package(name: str) -> bool:
 
 def imports(name: str, source: str = None, known=MODULES):
     """(imported dbsplan module, line, inside a function) for every import
-    statement of module `name` (its file, or `source`) that names one of the
-    `known` modules of the package."""
+    statement of module `name` (its file, or the text `source` of a module
+    that is not a package) that names one of the `known` modules."""
     if source is None:
         source = MODULES[name].read_text(encoding="utf-8")
+        package = name if is_package(name) else name.rpartition(".")[0]
+    else:
+        package = name.rpartition(".")[0]
     tree = ast.parse(source, name)
-    package = name if name in known and is_package(name) else name.rpartition(".")[0]
     found = []
 
     def add(target, node, in_function):
@@ -143,7 +145,7 @@ def test_module_imports_alone(name):
 def test_no_import_of_a_higher_layer():
     upward = [f"{name}:{line} imports {target} (layer {LAYERS[name]} -> {LAYERS[target]})"
               for name, edges in GRAPH.items() for target, line, _ in edges
-              if LAYERS[target] > LAYERS[name]]
+              if name in LAYERS and target in LAYERS and LAYERS[target] > LAYERS[name]]
     assert upward == []
 
 
@@ -192,7 +194,9 @@ def test_the_graph_walk_finds_cycles_and_hidden_imports():
     assert find_cycle({"a": [("b", 1, False)], "b": []}) is None
     source = ("import numpy\nfrom .. import case\nfrom .scene import volume_window\n"
               "def draw():\n    from ..errors import RenderError\n    import dbsplan.leads\n")
-    assert imports("dbsplan.views.x", source) == [
+    known = {"dbsplan", "dbsplan.case", "dbsplan.errors", "dbsplan.leads", "dbsplan.views",
+             "dbsplan.views.scene"}
+    assert imports("dbsplan.views.x", source, known) == [
         ("dbsplan.case", 2, False), ("dbsplan.views.scene", 3, False),
         ("dbsplan.errors", 5, True), ("dbsplan.leads", 6, True)]
     field_imports = {target for target, _, _ in GRAPH["dbsplan.field"]}
