@@ -20,10 +20,9 @@ from .. import imageio
 from ..catalogue import find_model
 from ..leads import vtk_lead
 from ..vtkDBSRendering import vtkDBSMultiVolumeMapper
-from .presets import volume_property
+from .presets import BONE_HU, volume_property
 from .scene import coronal_cut, volume_window
 
-BONE_HU = 300.0
 # Contact states whose contacts carry a field (the active ones).
 ACTIVE_STATES = ("cathode", "anode")
 

@@ -9,6 +9,8 @@ from .. import imageio
 from ..errors import RenderError
 from ..resources import load_json, resource
 
+#: CT bone threshold (HU) of the registration picture and the fused skull.
+BONE_HU = 300.0
 # Contact colours by state (RGB); insulation is the lead body.
 STATE_COLOURS = {"cathode": (1.0, 0.55, 0.1), "anode": (0.2, 0.5, 1.0), "off": (0.78, 0.78, 0.8)}
 INSULATION_COLOUR = (0.32, 0.33, 0.38)

@@ -11,9 +11,8 @@ from vtkmodules.vtkCommonDataModel import vtkImageData
 
 from .. import imageio
 from .offscreen import rgb_image, write_png
-from .presets import intensity_window
+from .presets import BONE_HU, intensity_window
 
-BONE_HU = 300.0
 BONE_COLOUR = np.array([1.0, 0.55, 0.1])
 
 
