@@ -1,25 +1,21 @@
 """Case-file leads as VTK objects: vtkDBSLead (DBS::Core) built from a
-validated :class:`dbsplan.case.Lead`, with the catalogue folder the Python
-package uses (so an installed package and the C++ classes read the same files)."""
+validated :class:`dbsplan.case.Lead`. The catalogue is the one C++ and Python
+share: vtkDBSElectrodeModel reads the Electrodes folder that vtkDBSResources
+finds (the same rule as :func:`dbsplan.resources.resource_dir`)."""
 from .case import Lead
-from .resources import resource
+from .errors import LeadError
 from .vtkDBSCore import vtkDBSElectrodeModel, vtkDBSLead
 
 STATES = {"off": vtkDBSLead.Off, "cathode": vtkDBSLead.Cathode, "anode": vtkDBSLead.Anode}
 UNITS = {"V": vtkDBSLead.Volt, "mA": vtkDBSLead.MilliAmpere}
 
 
-class LeadError(ValueError):
-    pass
-
-
 def use_package_catalogue() -> None:
-    """Points vtkDBSElectrodeModel at the package's Resources/Electrodes."""
-    vtkDBSElectrodeModel.SetCatalogueDirectory(str(resource("Electrodes")))
+    """Drops any SetCatalogueDirectory override: back to the shared catalogue."""
+    vtkDBSElectrodeModel.SetCatalogueDirectory("")
 
 
 def vtk_lead(lead: Lead) -> vtkDBSLead:
-    use_package_catalogue()
     result = vtkDBSLead()
     result.SetName(lead.name)
     if not result.SetModelName(lead.model):
