@@ -1,3 +1,4 @@
+// DBSPlan — BSD 3-Clause licence, see LICENSE.
 /**
  * @class   vtkDBSMultiVolumeMapper
  * @brief   GPU ray caster that fuses a brain-masked MRI, a CT, a field volume
@@ -68,10 +69,17 @@
  * FieldProperty as a function of rho, the distance to the contact centre in
  * units of the field's radii (rho = 1 on its surface).
  *
- * The fragment shader is generated from Resources/Shaders (embedded at build
- * time) for the scene: only the parts for the inputs present, the blend
- * mode, the clipping planes, the corridors and the field type, and compiled
- * again only when that text changes (GetShaderBuildCount counts the builds).
+ * At each render the scene (the inputs as float, their tables and matrices,
+ * the clipping planes, corridors and parametric fields) is built by a scene
+ * builder that vtkDBSMultiVolumeReferenceRenderer shares, so the GPU path and
+ * the CPU reference see the same data; the mapper itself keeps the textures,
+ * sets the uniforms and draws. The fragment shader is composed by
+ * vtkDBSMultiVolumeShaderComposer from the GLSL parts in
+ * Modules/Rendering/Shaders (embedded at build time) for the scene's
+ * features: only the parts for the inputs present, the blend mode, the
+ * clipping planes, the corridors, the parametric fields and empty-space
+ * skipping, and compiled again only when that text changes
+ * (GetShaderBuildCount counts the builds).
  * vtkDBSMultiVolumeReferenceRenderer is the same algorithm on the CPU.
  *
  * @warning Sampling error is O(s) in the composite integral (Riemann sum with
@@ -95,7 +103,6 @@ class vtkAlgorithmOutput;
 class vtkImageData;
 class vtkMatrix4x4;
 class vtkVolumeProperty;
-struct vtkDBSMultiVolumeScene;
 
 class VTKDBSRENDERING_EXPORT vtkDBSMultiVolumeMapper : public vtkVolumeMapper
 {
@@ -174,6 +181,9 @@ public:
   void AddLeadCorridor(const double entry[3], const double target[3], double radius);
   void RemoveAllLeadCorridors();
   int GetNumberOfLeadCorridors() const;
+  /// Entry, target (world mm) and radius (mm) of corridor `index` as added;
+  /// false (with an error) when there is no such corridor.
+  bool GetLeadCorridor(int index, double entry[3], double target[3], double& radius) const;
   ///@}
 
   ///@{
@@ -184,6 +194,11 @@ public:
     const double centre[3], const double axis[3], double radiusAlong, double radiusAcross);
   void RemoveAllFields();
   int GetNumberOfFields() const;
+  /// Centre (world mm), axis (as given, not normalised) and radii (mm) of
+  /// parametric field `index` (a sphere: axis (0, 0, 1), equal radii); false
+  /// (with an error) when there is no such field.
+  bool GetField(int index, double centre[3], double axis[3], double& radiusAlong,
+    double& radiusAcross) const;
   void SetFieldProperty(vtkVolumeProperty* property);
   vtkVolumeProperty* GetFieldProperty();
   ///@}
@@ -209,7 +224,7 @@ public:
    * The first hit (as the first-hit blend modes and the iso-surface define
    * it) of the ray through display pixel (x, y) of `renderer`: its world
    * point (refined between the last two samples by bisection, 12 steps) and
-   * outward unit normal. Computed on the CPU (vtkDBSMultiVolumeReferenceRenderer),
+   * outward unit normal. Computed on the CPU (the CPU reference's ray caster),
    * so it needs no read-back and has float precision; opaque geometry does not
    * stop the ray. False when the ray hits nothing (point and normal untouched).
    */
@@ -246,21 +261,10 @@ public:
   double* GetBounds() override;
   using vtkVolumeMapper::GetBounds;
 
-  /**
-   * The scene as the GPU path and the CPU reference see it, for a viewport of
-   * the renderer's tiled aspect ratio; false (with an error) on bad input.
-   */
-  bool BuildScene(vtkRenderer* renderer, vtkVolume* volume, double sampleDistance,
-    vtkDBSMultiVolumeScene& scene);
-  /// The fragment shader text generated for `scene`.
-  static std::string GenerateFragmentShader(const vtkDBSMultiVolumeScene& scene);
-
 protected:
   vtkDBSMultiVolumeMapper();
   ~vtkDBSMultiVolumeMapper() override;
   int FillInputPortInformation(int port, vtkInformation* info) override;
-  /// The empty-space skipping grid of `scene` (its channels, blobs and thresholds set).
-  void BuildOccupancy(vtkDBSMultiVolumeScene& scene);
 
   double BrainThreshold = 0.0;
   double BoneThreshold = 300.0;

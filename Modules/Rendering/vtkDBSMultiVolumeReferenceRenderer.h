@@ -1,15 +1,18 @@
+// DBSPlan — BSD 3-Clause licence, see LICENSE.
 /**
  * @class   vtkDBSMultiVolumeReferenceRenderer
  * @brief   CPU reference of vtkDBSMultiVolumeMapper: the same rays, samples,
  *          fused rule, tables and blend modes in C++ (GLM), for tests.
  *
- * Render() takes the mapper's scene (vtkDBSMultiVolumeMapper::BuildScene) for
- * the given renderer, volume and image size and casts one ray per pixel
- * centre, exactly as the generated fragment shader does: trilinear samples
+ * Render() builds the mapper's scene for the given renderer, volume and image
+ * size with the same scene builder as the mapper (its inputs, properties,
+ * transforms and settings; a private unit of the module, so the two never
+ * call each other) and casts one ray per pixel centre, exactly as the
+ * composed fragment shader (vtkDBSMultiVolumeShaderComposer) does: trilinear samples
  * with clamp-to-edge at voxel centres, tables looked up linearly between
  * entries, opacity correction a = 1 - (1 - a0)^(s / s0), front-to-back
  * compositing with termination at A >= 0.995, maximum intensity and first-hit
- * iso-surface. The functions in the .cxx carry the shader functions' names.
+ * iso-surface. The CPU functions carry the shader functions' names.
  * The output is a float RGBA image (premultiplied colour over transparent
  * black) of the requested size; an optional window-depth image (one float
  * per pixel in [0, 1], 1 = no geometry) ends rays like the leads' depth does.
@@ -24,6 +27,8 @@
 #include "vtkDBSRenderingModule.h" // for export macro
 #include "vtkObject.h"
 #include "vtkSmartPointer.h" // for the output
+
+#include <memory> // for std::unique_ptr
 
 class vtkDBSMultiVolumeMapper;
 class vtkImageData;
@@ -80,6 +85,8 @@ protected:
 private:
   vtkDBSMultiVolumeReferenceRenderer(const vtkDBSMultiVolumeReferenceRenderer&) = delete;
   void operator=(const vtkDBSMultiVolumeReferenceRenderer&) = delete;
+  struct Internals;
+  std::unique_ptr<Internals> Internal;
 };
 
 #endif

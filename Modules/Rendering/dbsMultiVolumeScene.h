@@ -1,9 +1,14 @@
-// Private header of DBS::Rendering (not wrapped, not installed): the scene a
-// vtkDBSMultiVolumeMapper hands to its GPU path and to the CPU reference
-// (vtkDBSMultiVolumeReferenceRenderer), so both march the same rays through
-// the same data with the same tables.
-#ifndef vtkDBSMultiVolumeScene_h
-#define vtkDBSMultiVolumeScene_h
+// DBSPlan — BSD 3-Clause licence, see LICENSE.
+// Private header of DBS::Rendering (not wrapped, not installed): the scene
+// of a vtkDBSMultiVolumeMapper as its GPU path and the CPU reference
+// (vtkDBSMultiVolumeReferenceRenderer) see it, so both march the same rays
+// through the same data with the same tables. dbs::multivolume::SceneBuilder
+// builds it from the mapper's inputs and settings; the occupancy grid
+// (dbsMultiVolumeOccupancy.h) fills its Skip* members for the GPU path.
+#ifndef dbsMultiVolumeScene_h
+#define dbsMultiVolumeScene_h
+
+#include "vtkType.h" // for vtkMTimeType
 
 #include <glm/glm.hpp>
 
@@ -11,14 +16,20 @@
 #include <string>
 #include <vector>
 
+namespace dbs
+{
+namespace multivolume
+{
+
 /// One input volume, converted to float, as the shader sees it.
-struct vtkDBSMultiVolumeChannel
+struct Channel
 {
   bool Present = false;
   std::string Name;            // "mri", "ct", "field", "label": the prefix of its GLSL uniforms
   glm::ivec3 Dimensions{ 0 };
   glm::mat4 WorldToIndex{ 1.0f }; // world mm -> continuous voxel index (column vector convention)
   const float* Values = nullptr;  // x fastest, Dimensions.x * .y * .z values
+  vtkMTimeType ValuesTime = 0;    // when Values were last converted (the image's MTime then)
   std::vector<glm::vec4> Table;   // colour (rgb) and scalar opacity (a), evenly spaced
   glm::vec2 TableRange{ 0.0f, 1.0f };
   float UnitDistance = 1.0f; // scalar opacity unit distance s0 (mm)
@@ -36,14 +47,14 @@ struct vtkDBSMultiVolumeChannel
 };
 
 /// A lead corridor of brain mode: the segment A-B with radius R (mm).
-struct vtkDBSMultiVolumeCorridor
+struct Corridor
 {
   glm::vec3 A{ 0.0f };
   glm::vec3 B{ 0.0f };
   float Radius = 0.0f;
 };
 
-struct vtkDBSMultiVolumeScene
+struct Scene
 {
   enum Blend
   {
@@ -60,14 +71,15 @@ struct vtkDBSMultiVolumeScene
     Field = 2,
     Label = 3
   };
-  std::array<vtkDBSMultiVolumeChannel, 4> Channels;
+  static constexpr int NumberOfChannels = 4;
+  std::array<Channel, NumberOfChannels> Channels;
   int BlendMode = Composite;
   float StepMM = 1.0f;
   int MaximumSteps = 4096;
   float BrainThreshold = 0.0f;
   float BoneThreshold = 0.0f;
   std::vector<glm::vec4> ClipPlanes; // keep n.p + w >= 0
-  std::vector<vtkDBSMultiVolumeCorridor> Corridors;
+  std::vector<Corridor> Corridors;
   std::vector<glm::mat4> Blobs;      // world mm -> unit-sphere coordinates of each parametric field
   std::vector<glm::vec4> BlobTable;  // colour and opacity against the normalised radius rho
   glm::vec2 BlobTableRange{ 0.0f, 1.0f };
@@ -85,5 +97,8 @@ struct vtkDBSMultiVolumeScene
   glm::vec3 BoundsMax{ 1.0f };
   glm::mat4 NDCToWorld{ 1.0f };
 };
+
+} // namespace multivolume
+} // namespace dbs
 
 #endif
