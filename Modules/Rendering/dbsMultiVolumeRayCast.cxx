@@ -176,6 +176,25 @@ glm::vec3 shade(glm::vec3 c, glm::vec3 g, glm::vec3 dir, glm::vec4 lighting)
   return glm::clamp(c * (lighting.x + lighting.y * ndotl) + lighting.z * specular, 0.0f, 1.0f);
 }
 
+// {{C}}Lighting and FieldLighting: the gradient opacity and shading of
+// input c on its sample colour at p (composite mode; as set per input).
+glm::vec4 lightSample(const Channel& c, glm::vec3 p, glm::vec3 dir, glm::vec4 colour)
+{
+  if (c.GradientOpacity || c.Shade)
+  {
+    const glm::vec3 g = channelGradient(c, p);
+    if (c.GradientOpacity)
+    {
+      colour.a *= lookupTable(c.GradientTable, c.GradientRange, glm::length(g)).a;
+    }
+    if (c.Shade)
+    {
+      colour = glm::vec4(shade(glm::vec3(colour), g, dir, c.Lighting), colour.a);
+    }
+  }
+  return colour;
+}
+
 bool sampleLabel(const Channel& c, glm::vec3 p, float& label)
 {
   const glm::vec3 index = glm::vec3(c.WorldToIndex * glm::vec4(p, 1.0f));
@@ -197,19 +216,8 @@ glm::vec4 fieldsOver(const Scene& sc, glm::vec3 p, glm::vec3 dir, glm::vec4 s)
   float fieldValue;
   if (field.Present && sampleChannel(field, p, fieldValue))
   {
-    glm::vec4 f = lookupTable(field.Table, field.TableRange, fieldValue);
-    if (field.GradientOpacity || field.Shade)
-    {
-      const glm::vec3 g = channelGradient(field, p);
-      if (field.GradientOpacity)
-      {
-        f.a *= lookupTable(field.GradientTable, field.GradientRange, glm::length(g)).a;
-      }
-      if (field.Shade)
-      {
-        f = glm::vec4(shade(glm::vec3(f), g, dir, field.Lighting), f.a);
-      }
-    }
+    const glm::vec4 f =
+      lightSample(field, p, dir, lookupTable(field.Table, field.TableRange, fieldValue));
     const float fa = correctOpacity(f.a, field.UnitDistance, sc.StepMM);
     s = glm::vec4(glm::vec3(f) * fa, fa) + (1.0f - fa) * s;
   }
@@ -304,20 +312,8 @@ glm::vec4 castRay(const Scene& s, glm::vec2 texCoord, float depth, Hit* hit = nu
       glm::vec4 sample(0.0f);
       if (channel != 0)
       {
-        glm::vec4 c = channelColour(s, channel, value);
-        const Channel& input = s.Channels[channel - 1];
-        if (input.GradientOpacity || input.Shade)
-        {
-          const glm::vec3 g = channelGradient(input, p);
-          if (input.GradientOpacity)
-          {
-            c.a *= lookupTable(input.GradientTable, input.GradientRange, glm::length(g)).a;
-          }
-          if (input.Shade)
-          {
-            c = glm::vec4(shade(glm::vec3(c), g, dir, input.Lighting), c.a);
-          }
-        }
+        const glm::vec4 c =
+          lightSample(s.Channels[channel - 1], p, dir, channelColour(s, channel, value));
         const float a = correctOpacity(c.a, s.Channels[channel - 1].UnitDistance, s.StepMM);
         sample = glm::vec4(glm::vec3(c) * a, a);
       }

@@ -151,7 +151,7 @@ bool SceneBuilder::Build(vtkDBSMultiVolumeMapper* mapper, vtkRenderer* renderer,
 {
   if (!renderer || !volume)
   {
-    vtkErrorWithObjectMacro(mapper, "BuildScene: a renderer and a volume are needed");
+    vtkErrorWithObjectMacro(mapper, "a renderer and a volume are needed to build the scene");
     return false;
   }
   switch (mapper->GetBlendMode())

@@ -83,7 +83,23 @@ std::string Part(const std::string& name, const std::string& channel = std::stri
 vtkDBSMultiVolumeShaderComposer::vtkDBSMultiVolumeShaderComposer() = default;
 vtkDBSMultiVolumeShaderComposer::~vtkDBSMultiVolumeShaderComposer() = default;
 
-bool vtkDBSMultiVolumeShaderComposer::CheckPort(int port, const char* method)
+void vtkDBSMultiVolumeShaderComposer::SetFlag(
+  bool (&flags)[NumberOfPorts], int port, bool on, const char* method)
+{
+  if (port < 0 || port >= NumberOfPorts)
+  {
+    vtkErrorMacro(<< method << ": port " << port
+                  << " is not 0 (MRI), 1 (CT), 2 (field) or 3 (label)");
+  }
+  else if (flags[port] != on)
+  {
+    flags[port] = on;
+    this->Modified();
+  }
+}
+
+bool vtkDBSMultiVolumeShaderComposer::GetFlag(
+  const bool (&flags)[NumberOfPorts], int port, const char* method)
 {
   if (port < 0 || port >= NumberOfPorts)
   {
@@ -91,49 +107,7 @@ bool vtkDBSMultiVolumeShaderComposer::CheckPort(int port, const char* method)
                   << " is not 0 (MRI), 1 (CT), 2 (field) or 3 (label)");
     return false;
   }
-  return true;
-}
-
-void vtkDBSMultiVolumeShaderComposer::SetInputPresent(int port, bool present)
-{
-  if (this->CheckPort(port, "SetInputPresent") && this->InputPresent[port] != present)
-  {
-    this->InputPresent[port] = present;
-    this->Modified();
-  }
-}
-
-bool vtkDBSMultiVolumeShaderComposer::GetInputPresent(int port)
-{
-  return this->CheckPort(port, "GetInputPresent") && this->InputPresent[port];
-}
-
-void vtkDBSMultiVolumeShaderComposer::SetGradientOpacity(int port, bool on)
-{
-  if (this->CheckPort(port, "SetGradientOpacity") && this->GradientOpacity[port] != on)
-  {
-    this->GradientOpacity[port] = on;
-    this->Modified();
-  }
-}
-
-bool vtkDBSMultiVolumeShaderComposer::GetGradientOpacity(int port)
-{
-  return this->CheckPort(port, "GetGradientOpacity") && this->GradientOpacity[port];
-}
-
-void vtkDBSMultiVolumeShaderComposer::SetShade(int port, bool on)
-{
-  if (this->CheckPort(port, "SetShade") && this->Shade[port] != on)
-  {
-    this->Shade[port] = on;
-    this->Modified();
-  }
-}
-
-bool vtkDBSMultiVolumeShaderComposer::GetShade(int port)
-{
-  return this->CheckPort(port, "GetShade") && this->Shade[port];
+  return flags[port];
 }
 
 void vtkDBSMultiVolumeShaderComposer::Reset()

@@ -52,17 +52,26 @@ public:
   ///@{
   /// Whether input `port` (vtkDBSMultiVolumeMapper::Port: 0 MRI, 1 CT,
   /// 2 field volume, 3 label volume) is present.
-  void SetInputPresent(int port, bool present);
-  bool GetInputPresent(int port);
+  void SetInputPresent(int port, bool present)
+  {
+    this->SetFlag(this->InputPresent, port, present, "SetInputPresent");
+  }
+  bool GetInputPresent(int port) { return this->GetFlag(this->InputPresent, port, "GetInputPresent"); }
   ///@}
 
   ///@{
   /// Gradient opacity and shading of input `port` (MRI, CT or field volume;
   /// composite mode only).
-  void SetGradientOpacity(int port, bool on);
-  bool GetGradientOpacity(int port);
-  void SetShade(int port, bool on);
-  bool GetShade(int port);
+  void SetGradientOpacity(int port, bool on)
+  {
+    this->SetFlag(this->GradientOpacity, port, on, "SetGradientOpacity");
+  }
+  bool GetGradientOpacity(int port)
+  {
+    return this->GetFlag(this->GradientOpacity, port, "GetGradientOpacity");
+  }
+  void SetShade(int port, bool on) { this->SetFlag(this->Shade, port, on, "SetShade"); }
+  bool GetShade(int port) { return this->GetFlag(this->Shade, port, "GetShade"); }
   ///@}
 
   ///@{
@@ -117,7 +126,10 @@ protected:
 private:
   vtkDBSMultiVolumeShaderComposer(const vtkDBSMultiVolumeShaderComposer&) = delete;
   void operator=(const vtkDBSMultiVolumeShaderComposer&) = delete;
-  bool CheckPort(int port, const char* method);
+  /// flags[port] = on, or an error naming `method` when there is no such port.
+  void SetFlag(bool (&flags)[NumberOfPorts], int port, bool on, const char* method);
+  /// flags[port], or false with an error naming `method` when there is no such port.
+  bool GetFlag(const bool (&flags)[NumberOfPorts], int port, const char* method);
 };
 
 #endif
