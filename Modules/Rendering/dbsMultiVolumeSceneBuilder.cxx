@@ -135,232 +135,40 @@ void GradientTable(vtkPiecewiseFunction* function, std::vector<glm::vec4>& table
   }
   range = glm::vec2(r[0], r[1]);
 }
-} // namespace
 
-glm::mat4 NDCToWorld(vtkRenderer* renderer, double aspect)
+/// The scene's blend mode for the mapper's; false (with an error) when it has none.
+bool BlendMode(vtkDBSMultiVolumeMapper* mapper, int& blend)
 {
-  vtkMatrix4x4* worldToNDC =
-    renderer->GetActiveCamera()->GetCompositeProjectionTransformMatrix(aspect, -1, 1);
-  vtkNew<vtkMatrix4x4> ndcToWorld;
-  vtkMatrix4x4::Invert(worldToNDC, ndcToWorld);
-  return ToGLM(ndcToWorld);
-}
-
-bool SceneBuilder::Build(vtkDBSMultiVolumeMapper* mapper, vtkRenderer* renderer,
-  vtkVolume* volume, double sampleDistance, Scene& scene)
-{
-  if (!renderer || !volume)
-  {
-    vtkErrorWithObjectMacro(mapper, "a renderer and a volume are needed to build the scene");
-    return false;
-  }
   switch (mapper->GetBlendMode())
   {
     case vtkVolumeMapper::COMPOSITE_BLEND:
-      scene.BlendMode = Scene::Composite;
+      blend = Scene::Composite;
       break;
     case vtkVolumeMapper::MAXIMUM_INTENSITY_BLEND:
-      scene.BlendMode = Scene::Maximum;
+      blend = Scene::Maximum;
       break;
     case vtkVolumeMapper::ISOSURFACE_BLEND:
-      scene.BlendMode = Scene::IsoSurface;
+      blend = Scene::IsoSurface;
       break;
     case vtkDBSMultiVolumeMapper::FIRST_HIT_POINT_BLEND:
-      scene.BlendMode = Scene::FirstHitPoint;
+      blend = Scene::FirstHitPoint;
       break;
     case vtkDBSMultiVolumeMapper::FIRST_HIT_NORMAL_BLEND:
-      scene.BlendMode = Scene::FirstHitNormal;
+      blend = Scene::FirstHitNormal;
       break;
     default:
-      vtkErrorWithObjectMacro(mapper, "blend mode " << mapper->GetBlendMode()
-                                  << " is not supported: use composite (0), maximum intensity (1), "
-                                     "iso-surface (5), first-hit point (16) or first-hit normal (17)");
+      vtkErrorWithObjectMacro(mapper,
+        "blend mode " << mapper->GetBlendMode()
+        << " is not supported: use composite (0), maximum intensity (1), "
+           "iso-surface (5), first-hit point (16) or first-hit normal (17)");
       return false;
   }
-  scene.StepMM = static_cast<float>(sampleDistance);
-  const double* shading = mapper->GetShading();
-  scene.BrainThreshold = static_cast<float>(mapper->GetBrainThreshold());
-  scene.BoneThreshold = static_cast<float>(mapper->GetBoneThreshold());
-  scene.Shading = glm::vec3(shading[0], shading[1], shading[2]);
-  scene.SpecularPower = static_cast<float>(mapper->GetSpecularPower());
+  return true;
+}
 
-  vtkMatrix4x4* propMatrix = volume->GetMatrix();
-  bool anyInput = false;
-  for (int port = 0; port < Scene::NumberOfChannels; ++port)
-  {
-    Channel& channel = scene.Channels[port];
-    channel = Channel();
-    channel.Name = PortNames[port];
-    if (mapper->GetNumberOfInputConnections(port) == 0)
-    {
-      continue;
-    }
-    if (port == Scene::Label && scene.BlendMode != Scene::Composite)
-    {
-      continue; // labels are composited only
-    }
-    mapper->GetInputAlgorithm(port, 0)->Update();
-    vtkImageData* image = mapper->GetInputImage(port);
-    if (!image)
-    {
-      vtkErrorWithObjectMacro(mapper, "the " << PortLabels[port] << " input (port " << port << ") is not a vtkImageData");
-      return false;
-    }
-    int dims[3];
-    image->GetDimensions(dims);
-    if (dims[0] < 2 || dims[1] < 2 || dims[2] < 2)
-    {
-      vtkErrorWithObjectMacro(mapper, "the " << PortLabels[port] << " input has dimensions " << dims[0] << " x "
-                           << dims[1] << " x " << dims[2] << "; at least 2 voxels per axis are needed");
-      return false;
-    }
-    vtkDataArray* scalars = image->GetPointData()->GetScalars();
-    if (!scalars || scalars->GetNumberOfComponents() != 1)
-    {
-      vtkErrorWithObjectMacro(mapper, "the " << PortLabels[port] << " input needs single-component point scalars (has "
-                           << (scalars ? scalars->GetNumberOfComponents() : 0) << " components)");
-      return false;
-    }
-    const double* spacing = image->GetSpacing();
-    if (!(spacing[0] > 0 && spacing[1] > 0 && spacing[2] > 0))
-    {
-      vtkErrorWithObjectMacro(mapper, "the " << PortLabels[port] << " input has spacing (" << spacing[0] << ", "
-                           << spacing[1] << ", " << spacing[2] << "); it must be positive");
-      return false;
-    }
-    vtkVolumeProperty* property = mapper->GetInputProperty(port);
-    if (!property && port == Scene::MRI)
-    {
-      property = volume->GetProperty();
-    }
-    bool haveTable = false;
-    if (property && port == Scene::Label)
-    {
-      // Labels are integers: one entry per label over the image's finite
-      // range (NaN voxels read as the lowest float: no label, transparent).
-      double r[2];
-      scalars->GetFiniteRange(r, 0);
-      const double first = std::floor(r[0] + 0.5), last = std::floor(r[1] + 0.5);
-      if (!std::isfinite(first) || !std::isfinite(last) || last - first + 1 > MaximumLabels)
-      {
-        vtkErrorWithObjectMacro(mapper, "the label input's values span " << r[0] << " .. " << r[1]
-                                                       << "; at most " << MaximumLabels
-                                                       << " consecutive integer labels are supported");
-        return false;
-      }
-      haveTable = LabelTable(property, first, last, channel.Table, channel.TableRange);
-      channel.Nearest = true;
-    }
-    else if (property)
-    {
-      haveTable = Table(property, channel.Table, channel.TableRange);
-    }
-    if (!haveTable)
-    {
-      vtkErrorWithObjectMacro(mapper, "the " << PortLabels[port] << " input (port " << port
-                           << ") has no transfer functions: call SetInputProperty(" << port
-                           << ", property) with a colour and a scalar opacity function");
-      return false;
-    }
-    channel.UnitDistance = static_cast<float>(property->GetScalarOpacityUnitDistance(0));
-    if (port == Scene::MRI || port == Scene::CT)
-    {
-      // Used by the iso-surface and first-hit modes and by PickFirstHit.
-      // vtkVolumeProperty always has at least one iso value (0 by default).
-      channel.IsoValue = static_cast<float>(property->GetIsoSurfaceValues()->GetValue(0));
-    }
-    if (scene.BlendMode == Scene::Composite && port != Scene::Label)
-    {
-      // HasGradientOpacity before GetGradientOpacity: the getter creates a
-      // default (constant 1) function when none was set.
-      channel.GradientOpacity =
-        property->HasGradientOpacity(0) && !property->GetDisableGradientOpacity(0);
-      if (channel.GradientOpacity)
-      {
-        GradientTable(property->GetGradientOpacity(0), channel.GradientTable, channel.GradientRange);
-      }
-      channel.Shade = property->GetShade(0) != 0;
-      channel.Lighting = glm::vec4(property->GetAmbient(0), property->GetDiffuse(0),
-        property->GetSpecular(0), property->GetSpecularPower(0));
-    }
-
-    // Values as float, converted again only when the image changes.
-    if (this->ValuesImage[port] != image || this->ValuesTime[port] < image->GetMTime() ||
-      this->Values[port].size() != static_cast<size_t>(image->GetNumberOfPoints()))
-    {
-      this->Values[port].resize(image->GetNumberOfPoints());
-      switch (scalars->GetDataType())
-      {
-        vtkTemplateMacro(ToFloat(static_cast<const VTK_TT*>(scalars->GetVoidPointer(0)),
-          image->GetNumberOfPoints(), this->Values[port].data()));
-        default:
-          vtkErrorWithObjectMacro(mapper, "the " << PortLabels[port] << " input has scalar type "
-                               << scalars->GetDataTypeAsString() << ", which cannot be read");
-          return false;
-      }
-      this->ValuesImage[port] = image;
-      this->ValuesTime[port] = image->GetMTime();
-    }
-    channel.Values = this->Values[port].data();
-    channel.ValuesTime = this->ValuesTime[port];
-    channel.Dimensions = glm::ivec3(dims[0], dims[1], dims[2]);
-
-    // Continuous index (from the extent's first voxel) -> world.
-    vtkNew<vtkMatrix4x4> indexToWorld;
-    indexToWorld->DeepCopy(image->GetIndexToPhysicalMatrix());
-    const int* extent = image->GetExtent();
-    vtkNew<vtkMatrix4x4> shift;
-    for (int axis = 0; axis < 3; ++axis)
-    {
-      shift->SetElement(axis, 3, extent[2 * axis]);
-    }
-    vtkMatrix4x4::Multiply4x4(indexToWorld, shift, indexToWorld);
-    if (vtkMatrix4x4* m = mapper->GetInputTransform(port))
-    {
-      vtkMatrix4x4::Multiply4x4(m, indexToWorld, indexToWorld);
-    }
-    vtkMatrix4x4::Multiply4x4(propMatrix, indexToWorld, indexToWorld);
-    if (std::abs(indexToWorld->Determinant()) < 1e-30)
-    {
-      vtkErrorWithObjectMacro(mapper, "the " << PortLabels[port] << " input's index-to-world matrix is singular "
-                           << "(check its direction matrix and transform)");
-      return false;
-    }
-    vtkNew<vtkMatrix4x4> worldToIndex;
-    vtkMatrix4x4::Invert(indexToWorld, worldToIndex);
-    channel.WorldToIndex = ToGLM(worldToIndex);
-    channel.Present = true;
-    anyInput = true;
-  }
-  if (!anyInput)
-  {
-    vtkErrorWithObjectMacro(mapper, "no input: set an MRI, CT or field volume");
-    return false;
-  }
-  if (scene.BlendMode != Scene::Composite &&
-    !scene.Channels[Scene::MRI].Present && !scene.Channels[Scene::CT].Present)
-  {
-    vtkErrorWithObjectMacro(mapper, "maximum intensity, iso-surface and first-hit blends need an MRI or CT input");
-    return false;
-  }
-  // The first-hit point encoding's box: the vtkVolume's world bounds.
-  const double* box = volume->GetBounds();
-  scene.BoundsMin = glm::vec3(box[0], box[2], box[4]);
-  scene.BoundsMax = glm::vec3(box[1], box[3], box[5]);
-  for (int axis = 0; axis < 3; ++axis)
-  {
-    if (!(scene.BoundsMax[axis] > scene.BoundsMin[axis]))
-    {
-      scene.BoundsMax[axis] = scene.BoundsMin[axis] + 1.0f;
-    }
-  }
-  // A safety bound on the loop: twice the world box diagonal in steps.
-  const double* world = mapper->GetBounds();
-  const double diagonal = std::sqrt(std::pow(world[1] - world[0], 2) +
-    std::pow(world[3] - world[2], 2) + std::pow(world[5] - world[4], 2));
-  scene.MaximumSteps = static_cast<int>(std::min(1e6, 2.0 * diagonal / sampleDistance + 16.0));
-
-  // Clipping planes: the mapper's vtkPlanes and the clip box.
+/// The mapper's clipping planes and its clip box (six planes) as n.p + w >= 0.
+bool ClipPlanes(vtkDBSMultiVolumeMapper* mapper, Scene& scene)
+{
   scene.ClipPlanes.clear();
   if (mapper->GetClippingPlanes())
   {
@@ -388,6 +196,12 @@ bool SceneBuilder::Build(vtkDBSMultiVolumeMapper* mapper, vtkRenderer* renderer,
     scene.ClipPlanes.emplace_back(0, 0, 1, -b[4]);
     scene.ClipPlanes.emplace_back(0, 0, -1, b[5]);
   }
+  return true;
+}
+
+/// Brain mode's lead corridors (only where there is a CT to remove).
+void Corridors(vtkDBSMultiVolumeMapper* mapper, Scene& scene)
+{
   scene.Corridors.clear();
   if (mapper->GetBrainMode() && scene.Channels[Scene::CT].Present)
   {
@@ -402,14 +216,21 @@ bool SceneBuilder::Build(vtkDBSMultiVolumeMapper* mapper, vtkRenderer* renderer,
       scene.Corridors.push_back(corridor);
     }
   }
+}
+
+/// The parametric fields (composite only): world -> unit-sphere matrices and
+/// the field property's table; false (with an error) without a property.
+bool ParametricFields(vtkDBSMultiVolumeMapper* mapper, Scene& scene)
+{
   scene.Blobs.clear();
   if (mapper->GetNumberOfFields() > 0 && scene.BlendMode == Scene::Composite)
   {
     vtkVolumeProperty* property = mapper->GetFieldProperty();
     if (!property || !Table(property, scene.BlobTable, scene.BlobTableRange))
     {
-      vtkErrorWithObjectMacro(mapper, "parametric fields need SetFieldProperty(property) with a colour and a scalar "
-                    "opacity function of rho (rho = 1 on the field's surface)");
+      vtkErrorWithObjectMacro(mapper,
+        "parametric fields need SetFieldProperty(property) with a colour and a scalar "
+        "opacity function of rho (rho = 1 on the field's surface)");
       return false;
     }
     scene.BlobUnitDistance = static_cast<float>(property->GetScalarOpacityUnitDistance(0));
@@ -437,9 +258,238 @@ bool SceneBuilder::Build(vtkDBSMultiVolumeMapper* mapper, vtkRenderer* renderer,
       scene.Blobs.push_back(m);
     }
   }
+  return true;
+}
+} // namespace
 
+glm::mat4 NDCToWorld(vtkRenderer* renderer, double aspect)
+{
+  vtkMatrix4x4* worldToNDC =
+    renderer->GetActiveCamera()->GetCompositeProjectionTransformMatrix(aspect, -1, 1);
+  vtkNew<vtkMatrix4x4> ndcToWorld;
+  vtkMatrix4x4::Invert(worldToNDC, ndcToWorld);
+  return ToGLM(ndcToWorld);
+}
+
+bool SceneBuilder::Build(vtkDBSMultiVolumeMapper* mapper, vtkRenderer* renderer,
+  vtkVolume* volume, double sampleDistance, Scene& scene)
+{
+  if (!renderer || !volume)
+  {
+    vtkErrorWithObjectMacro(mapper, "a renderer and a volume are needed to build the scene");
+    return false;
+  }
+  if (!BlendMode(mapper, scene.BlendMode))
+  {
+    return false;
+  }
+  scene.StepMM = static_cast<float>(sampleDistance);
+  const double* shading = mapper->GetShading();
+  scene.BrainThreshold = static_cast<float>(mapper->GetBrainThreshold());
+  scene.BoneThreshold = static_cast<float>(mapper->GetBoneThreshold());
+  scene.Shading = glm::vec3(shading[0], shading[1], shading[2]);
+  scene.SpecularPower = static_cast<float>(mapper->GetSpecularPower());
+
+  bool anyInput = false;
+  for (int port = 0; port < Scene::NumberOfChannels; ++port)
+  {
+    Channel& channel = scene.Channels[port];
+    channel = Channel();
+    channel.Name = PortNames[port];
+    // Labels are composited only.
+    const bool used = mapper->GetNumberOfInputConnections(port) > 0 &&
+      (port != Scene::Label || scene.BlendMode == Scene::Composite);
+    if (used && !this->BuildChannel(mapper, volume, port, scene))
+    {
+      return false;
+    }
+    anyInput = anyInput || channel.Present;
+  }
+  if (!anyInput)
+  {
+    vtkErrorWithObjectMacro(mapper, "no input: set an MRI, CT or field volume");
+    return false;
+  }
+  if (scene.BlendMode != Scene::Composite && !scene.Channels[Scene::MRI].Present &&
+    !scene.Channels[Scene::CT].Present)
+  {
+    vtkErrorWithObjectMacro(
+      mapper, "maximum intensity, iso-surface and first-hit blends need an MRI or CT input");
+    return false;
+  }
+  // The first-hit point encoding's box: the vtkVolume's world bounds.
+  const double* box = volume->GetBounds();
+  scene.BoundsMin = glm::vec3(box[0], box[2], box[4]);
+  scene.BoundsMax = glm::vec3(box[1], box[3], box[5]);
+  for (int axis = 0; axis < 3; ++axis)
+  {
+    if (!(scene.BoundsMax[axis] > scene.BoundsMin[axis]))
+    {
+      scene.BoundsMax[axis] = scene.BoundsMin[axis] + 1.0f;
+    }
+  }
+  // A safety bound on the loop: twice the world box diagonal in steps.
+  const double* world = mapper->GetBounds();
+  const double diagonal = std::sqrt(std::pow(world[1] - world[0], 2) +
+    std::pow(world[3] - world[2], 2) + std::pow(world[5] - world[4], 2));
+  scene.MaximumSteps = static_cast<int>(std::min(1e6, 2.0 * diagonal / sampleDistance + 16.0));
+
+  if (!ClipPlanes(mapper, scene))
+  {
+    return false;
+  }
+  Corridors(mapper, scene);
+  if (!ParametricFields(mapper, scene))
+  {
+    return false;
+  }
   scene.Skipping = false;
   scene.NDCToWorld = NDCToWorld(renderer, renderer->GetTiledAspectRatio());
+  return true;
+}
+
+bool SceneBuilder::BuildChannel(
+  vtkDBSMultiVolumeMapper* mapper, vtkVolume* volume, int port, Scene& scene)
+{
+  Channel& channel = scene.Channels[port];
+  mapper->GetInputAlgorithm(port, 0)->Update();
+  vtkImageData* image = mapper->GetInputImage(port);
+  if (!image)
+  {
+    vtkErrorWithObjectMacro(mapper,
+      "the " << PortLabels[port] << " input (port " << port << ") is not a vtkImageData");
+    return false;
+  }
+  int dims[3];
+  image->GetDimensions(dims);
+  if (dims[0] < 2 || dims[1] < 2 || dims[2] < 2)
+  {
+    vtkErrorWithObjectMacro(mapper,
+      "the " << PortLabels[port] << " input has dimensions " << dims[0] << " x " << dims[1]
+      << " x " << dims[2] << "; at least 2 voxels per axis are needed");
+    return false;
+  }
+  vtkDataArray* scalars = image->GetPointData()->GetScalars();
+  if (!scalars || scalars->GetNumberOfComponents() != 1)
+  {
+    vtkErrorWithObjectMacro(mapper,
+      "the " << PortLabels[port] << " input needs single-component point scalars (has "
+      << (scalars ? scalars->GetNumberOfComponents() : 0) << " components)");
+    return false;
+  }
+  const double* spacing = image->GetSpacing();
+  if (!(spacing[0] > 0 && spacing[1] > 0 && spacing[2] > 0))
+  {
+    vtkErrorWithObjectMacro(mapper,
+      "the " << PortLabels[port] << " input has spacing (" << spacing[0] << ", " << spacing[1]
+      << ", " << spacing[2] << "); it must be positive");
+    return false;
+  }
+  vtkVolumeProperty* property = mapper->GetInputProperty(port);
+  if (!property && port == Scene::MRI)
+  {
+    property = volume->GetProperty();
+  }
+  bool haveTable = false;
+  if (property && port == Scene::Label)
+  {
+    // Labels are integers: one entry per label over the image's finite
+    // range (NaN voxels read as the lowest float: no label, transparent).
+    double r[2];
+    scalars->GetFiniteRange(r, 0);
+    const double first = std::floor(r[0] + 0.5), last = std::floor(r[1] + 0.5);
+    if (!std::isfinite(first) || !std::isfinite(last) || last - first + 1 > MaximumLabels)
+    {
+      vtkErrorWithObjectMacro(mapper,
+        "the label input's values span " << r[0] << " .. " << r[1] << "; at most " << MaximumLabels
+        << " consecutive integer labels are supported");
+      return false;
+    }
+    haveTable = LabelTable(property, first, last, channel.Table, channel.TableRange);
+    channel.Nearest = true;
+  }
+  else if (property)
+  {
+    haveTable = Table(property, channel.Table, channel.TableRange);
+  }
+  if (!haveTable)
+  {
+    vtkErrorWithObjectMacro(mapper,
+      "the " << PortLabels[port] << " input (port " << port
+      << ") has no transfer functions: call SetInputProperty(" << port
+      << ", property) with a colour and a scalar opacity function");
+    return false;
+  }
+  channel.UnitDistance = static_cast<float>(property->GetScalarOpacityUnitDistance(0));
+  if (port == Scene::MRI || port == Scene::CT)
+  {
+    // Used by the iso-surface and first-hit modes and by PickFirstHit.
+    // vtkVolumeProperty always has at least one iso value (0 by default).
+    channel.IsoValue = static_cast<float>(property->GetIsoSurfaceValues()->GetValue(0));
+  }
+  if (scene.BlendMode == Scene::Composite && port != Scene::Label)
+  {
+    // HasGradientOpacity before GetGradientOpacity: the getter creates a
+    // default (constant 1) function when none was set.
+    channel.GradientOpacity =
+      property->HasGradientOpacity(0) && !property->GetDisableGradientOpacity(0);
+    if (channel.GradientOpacity)
+    {
+      GradientTable(property->GetGradientOpacity(0), channel.GradientTable, channel.GradientRange);
+    }
+    channel.Shade = property->GetShade(0) != 0;
+    channel.Lighting = glm::vec4(property->GetAmbient(0), property->GetDiffuse(0),
+      property->GetSpecular(0), property->GetSpecularPower(0));
+  }
+
+  // Values as float, converted again only when the image changes.
+  if (this->ValuesImage[port] != image || this->ValuesTime[port] < image->GetMTime() ||
+    this->Values[port].size() != static_cast<size_t>(image->GetNumberOfPoints()))
+  {
+    this->Values[port].resize(image->GetNumberOfPoints());
+    switch (scalars->GetDataType())
+    {
+      vtkTemplateMacro(ToFloat(static_cast<const VTK_TT*>(scalars->GetVoidPointer(0)),
+        image->GetNumberOfPoints(), this->Values[port].data()));
+      default:
+        vtkErrorWithObjectMacro(mapper,
+          "the " << PortLabels[port] << " input has scalar type " << scalars->GetDataTypeAsString()
+          << ", which cannot be read");
+        return false;
+    }
+    this->ValuesImage[port] = image;
+    this->ValuesTime[port] = image->GetMTime();
+  }
+  channel.Values = this->Values[port].data();
+  channel.ValuesTime = this->ValuesTime[port];
+  channel.Dimensions = glm::ivec3(dims[0], dims[1], dims[2]);
+
+  // Continuous index (from the extent's first voxel) -> world.
+  vtkNew<vtkMatrix4x4> indexToWorld;
+  indexToWorld->DeepCopy(image->GetIndexToPhysicalMatrix());
+  const int* extent = image->GetExtent();
+  vtkNew<vtkMatrix4x4> shift;
+  for (int axis = 0; axis < 3; ++axis)
+  {
+    shift->SetElement(axis, 3, extent[2 * axis]);
+  }
+  vtkMatrix4x4::Multiply4x4(indexToWorld, shift, indexToWorld);
+  if (vtkMatrix4x4* m = mapper->GetInputTransform(port))
+  {
+    vtkMatrix4x4::Multiply4x4(m, indexToWorld, indexToWorld);
+  }
+  vtkMatrix4x4::Multiply4x4(volume->GetMatrix(), indexToWorld, indexToWorld);
+  if (std::abs(indexToWorld->Determinant()) < 1e-30)
+  {
+    vtkErrorWithObjectMacro(mapper,
+      "the " << PortLabels[port] << " input's index-to-world matrix is singular "
+      << "(check its direction matrix and transform)");
+    return false;
+  }
+  vtkNew<vtkMatrix4x4> worldToIndex;
+  vtkMatrix4x4::Invert(indexToWorld, worldToIndex);
+  channel.WorldToIndex = ToGLM(worldToIndex);
+  channel.Present = true;
   return true;
 }
 

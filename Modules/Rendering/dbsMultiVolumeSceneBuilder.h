@@ -45,6 +45,10 @@ public:
     double sampleDistance, Scene& scene);
 
 private:
+  /// Channel `port` of the scene from the mapper's input, property and
+  /// transform and the volume's matrix; false (with an error) on bad input.
+  bool BuildChannel(vtkDBSMultiVolumeMapper* mapper, vtkVolume* volume, int port, Scene& scene);
+
   std::vector<float> Values[Scene::NumberOfChannels];
   vtkMTimeType ValuesTime[Scene::NumberOfChannels] = { 0, 0, 0, 0 };
   vtkImageData* ValuesImage[Scene::NumberOfChannels] = { nullptr, nullptr, nullptr, nullptr };
