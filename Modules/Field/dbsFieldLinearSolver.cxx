@@ -3,6 +3,7 @@
 
 #include <Eigen/IterativeLinearSolvers>
 
+#include <algorithm>
 #include <cmath>
 
 namespace dbs
@@ -11,6 +12,68 @@ namespace field
 {
 namespace
 {
+/// Thrown by InterruptiblePreconditioner to leave Eigen's CG loop.
+struct Interruption
+{
+};
+
+/// Eigen's CG applies its preconditioner exactly once per iteration: this
+/// wrapper delegates to the real one (so the iterates are unchanged) and
+/// asks the interruption check first, leaving the loop by an exception when
+/// it says stop. Eigen's solvers hold their state in RAII objects.
+template <class Inner>
+class InterruptiblePreconditioner
+{
+public:
+  using StorageIndex = int;
+  enum
+  {
+    ColsAtCompileTime = Eigen::Dynamic,
+    MaxColsAtCompileTime = Eigen::Dynamic
+  };
+
+  InterruptiblePreconditioner() = default;
+  template <class MatrixType>
+  explicit InterruptiblePreconditioner(const MatrixType& matrix)
+  {
+    this->compute(matrix);
+  }
+  template <class MatrixType>
+  InterruptiblePreconditioner& analyzePattern(const MatrixType& matrix)
+  {
+    this->Real.analyzePattern(matrix);
+    return *this;
+  }
+  template <class MatrixType>
+  InterruptiblePreconditioner& factorize(const MatrixType& matrix)
+  {
+    this->Real.factorize(matrix);
+    return *this;
+  }
+  template <class MatrixType>
+  InterruptiblePreconditioner& compute(const MatrixType& matrix)
+  {
+    this->Real.compute(matrix);
+    return *this;
+  }
+  template <class Rhs>
+  Vector solve(const Eigen::MatrixBase<Rhs>& b) const
+  {
+    if (this->Check && this->Check(this->Applications++))
+    {
+      throw Interruption();
+    }
+    return this->Real.solve(b);
+  }
+  Eigen::ComputationInfo info() { return this->Real.info(); }
+
+  Inner Real;
+  std::function<bool(int)> Check;
+  /// Preconditioner applications in the current solveWithGuess (one more
+  /// than the iterations: CG applies it once before the first iteration).
+  mutable int Applications = 0;
+};
+
 class EigenPCGSolver : public LinearSolver
 {
 public:
@@ -37,7 +100,7 @@ public:
     this->ICCG.setTolerance(this->Tolerance);
     this->ICCG.setMaxIterations(this->MaximumIterations);
     this->ICCG.compute(a);
-    if (this->ICCG.preconditioner().info() == Eigen::Success && this->ICCG.info() == Eigen::Success)
+    if (this->ICCG.preconditioner().Real.info() == Eigen::Success && this->ICCG.info() == Eigen::Success)
     {
       return true;
     }
@@ -87,19 +150,36 @@ public:
       {
         break;
       }
-      if (this->UseJacobi)
+      const int done = report.Iterations;
+      auto check = [this, done](int applications) {
+        return this->Check && this->Check(done + std::max(0, applications - 1));
+      };
+      try
       {
-        this->JacobiCG.setTolerance(this->Tolerance);
-        this->JacobiCG.setMaxIterations(budget);
-        x = this->JacobiCG.solveWithGuess(b, x);
-        report.Iterations += static_cast<int>(this->JacobiCG.iterations());
+        if (this->UseJacobi)
+        {
+          this->JacobiCG.preconditioner().Check = check;
+          this->JacobiCG.preconditioner().Applications = 0;
+          this->JacobiCG.setTolerance(this->Tolerance);
+          this->JacobiCG.setMaxIterations(budget);
+          x = this->JacobiCG.solveWithGuess(b, x);
+          report.Iterations += static_cast<int>(this->JacobiCG.iterations());
+        }
+        else
+        {
+          this->ICCG.preconditioner().Check = check;
+          this->ICCG.preconditioner().Applications = 0;
+          this->ICCG.setTolerance(this->Tolerance);
+          this->ICCG.setMaxIterations(budget);
+          x = this->ICCG.solveWithGuess(b, x);
+          report.Iterations += static_cast<int>(this->ICCG.iterations());
+        }
       }
-      else
+      catch (const Interruption&)
       {
-        this->ICCG.setTolerance(this->Tolerance);
-        this->ICCG.setMaxIterations(budget);
-        x = this->ICCG.solveWithGuess(b, x);
-        report.Iterations += static_cast<int>(this->ICCG.iterations());
+        report.Interrupted = true;
+        report.Converged = false;
+        return report;
       }
       report.RelativeResidual = (b - (*this->Matrix) * x).norm() / bnorm;
       report.Converged = std::isfinite(report.RelativeResidual) &&
@@ -114,14 +194,23 @@ public:
 
   void SetTolerance(double tolerance) override { this->Tolerance = tolerance; }
   void SetMaximumIterations(int iterations) override { this->MaximumIterations = iterations; }
+  void SetInterruptionCheck(std::function<bool(int)> check) override
+  {
+    this->Check = std::move(check);
+  }
 
 private:
   using ICPreconditioner = Eigen::IncompleteCholesky<double, Eigen::Lower, Eigen::AMDOrdering<int>>;
   const SparseMatrix* Matrix = nullptr;
   SparseMatrix Scaled;
   Vector Scale;
-  Eigen::ConjugateGradient<SparseMatrix, Eigen::Lower | Eigen::Upper, ICPreconditioner> ICCG;
-  Eigen::ConjugateGradient<SparseMatrix, Eigen::Lower | Eigen::Upper> JacobiCG;
+  Eigen::ConjugateGradient<SparseMatrix, Eigen::Lower | Eigen::Upper,
+    InterruptiblePreconditioner<ICPreconditioner>>
+    ICCG;
+  Eigen::ConjugateGradient<SparseMatrix, Eigen::Lower | Eigen::Upper,
+    InterruptiblePreconditioner<Eigen::DiagonalPreconditioner<double>>>
+    JacobiCG;
+  std::function<bool(int)> Check;
   bool UseJacobi = false;
   double Tolerance = 1e-10;
   int MaximumIterations = 10000;

@@ -21,6 +21,7 @@
 
 #include <Eigen/Sparse>
 
+#include <functional>
 #include <memory>
 #include <string>
 
@@ -39,6 +40,8 @@ struct SolveReport
   /// |D^-1/2 (b - A x)| / |D^-1/2 b| with D = diag(A) (0 for b = 0)
   double RelativeResidual = 0.0;
   std::string Preconditioner;
+  /// The interruption check asked to stop (x is then the last iterate).
+  bool Interrupted = false;
 };
 
 /// A solver for A x = b with A symmetric positive definite.
@@ -53,6 +56,10 @@ public:
   virtual SolveReport Solve(const Vector& b, Vector& x) = 0;
   virtual void SetTolerance(double tolerance) = 0;
   virtual void SetMaximumIterations(int iterations) = 0;
+  /// Called once per iteration with the iterations done so far in this
+  /// Solve; returning true stops the solve (SolveReport::Interrupted). The
+  /// field solver reports progress and honours AbortExecute through it.
+  virtual void SetInterruptionCheck(std::function<bool(int)> check) = 0;
 };
 
 /// Preconditioned conjugate gradients (Eigen).

@@ -832,6 +832,16 @@ int vtkDBSFieldSolver::PrepareLinearSolver(Problem& p)
   p.Solver = dbs::field::NewEigenPCGSolver();
   p.Solver->SetTolerance(this->Tolerance);
   p.Solver->SetMaximumIterations(this->MaximumIterations);
+  // Between CG iterations: re-announce the progress now and then, so that an
+  // observer can set AbortExecute (a stale interactive solve), and stop when
+  // it has.
+  p.Solver->SetInterruptionCheck([this](int iterations) {
+    if (iterations % 16 == 0)
+    {
+      this->UpdateProgress(this->GetProgress());
+    }
+    return this->AbortExecute != 0;
+  });
   std::string message;
   if (!p.Solver->Factorize(p.A, message))
   {
@@ -882,6 +892,12 @@ int vtkDBSFieldSolver::SolveContacts(Problem& p)
     ++this->Solves;
     this->Iterations += report.Iterations;
     this->Residual = std::max(this->Residual, report.RelativeResidual);
+    if (report.Interrupted)
+    {
+      vtkErrorMacro(<< "aborted (AbortExecute) in linear solve " << this->Solves << " after "
+                    << report.Iterations << " conjugate-gradient iterations; no field is returned");
+      return false;
+    }
     if (!report.Converged)
     {
       vtkErrorMacro(<< "the conjugate gradients (" << report.Preconditioner

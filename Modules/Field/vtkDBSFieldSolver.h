@@ -60,6 +60,11 @@
  * Units: with sigma in S/m and lengths in mm, currents are
  * 1e-3 * sum of reactions (S/m * mm = 1e-3 S).
  *
+ * Abort: the solve checks AbortExecute between conjugate-gradient
+ * iterations (and re-announces its progress every 16 iterations, so that a
+ * progress observer can set it): RequestData then fails with an error that
+ * says "aborted" and returns no field.
+ *
  * @warning Memory: the element matrices are stored before assembly (16 or 100
  * doubles per cell). Nothing to solve (no contact condition and no boundary
  * function), no reference potential (only current and floating contacts

@@ -775,6 +775,14 @@ int vtkDBSAnisotropicDiffusion::RequestData(
   const bool ok = outScalars->GetDataType() == VTK_DOUBLE
     ? run(static_cast<double*>(outScalars->GetVoidPointer(0)))
     : run(static_cast<float*>(outScalars->GetVoidPointer(0)));
+  if (ok && this->AbortExecute)
+  {
+    // A half-diffused image is no result: nothing is returned.
+    vtkErrorMacro("aborted (AbortExecute) after " << this->NumberOfExecutedSteps
+                                                  << " diffusion steps; no output is returned.");
+    output->Initialize();
+    return 0;
+  }
   return ok ? 1 : 0;
 }
 

@@ -52,6 +52,10 @@
  * that names the first one. Output: float (double for double input), same
  * geometry. Memory: two volumes of the output type besides the input.
  * Neighbourhoods 4 and 8 work within each slice of constant k.
+ *
+ * Abort: AbortExecute (set by a progress observer) is checked after every
+ * sub-step; RequestData then fails with an error that says "aborted" and
+ * returns no image.
  */
 
 #ifndef vtkDBSAnisotropicDiffusion_h

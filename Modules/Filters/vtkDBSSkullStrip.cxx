@@ -329,11 +329,11 @@ int vtkDBSSkullStrip::RequestData(
     return 0;
   }
   this->ComputeStructuringElements(c);
-  if (!this->ThresholdIntensities(c) || !this->ErodeBridges(c)) // (1), (2)
+  if (!this->ThresholdIntensities(c) || !this->ErodeBridges(c) || // (1), (2)
+    !this->FillSmallSliceHoles(c))                                  // (3)
   {
     return 0;
   }
-  this->FillSmallSliceHoles(c); // (3)
   if (!this->ErodeConnections(c) || !this->ExtractMarker(c) || // (4), (5)
     !this->ReconstructBrain(c) || !this->FillAllHoles(c) ||   // (6), (7)
     !this->WriteOutputs(c, maskOut, brainOut))                 // (8)
@@ -515,7 +515,7 @@ void vtkDBSSkullStrip::ComputeStructuringElements(Context& c)
 }
 
 //------------------------------------------------------------------------------
-void vtkDBSSkullStrip::FinishStep(Context& c, int step, double progress)
+int vtkDBSSkullStrip::FinishStep(Context& c, int step, double progress)
 {
   if (this->KeepSteps)
   {
@@ -532,6 +532,14 @@ void vtkDBSSkullStrip::FinishStep(Context& c, int step, double progress)
   }
   c.Lap(this->Internal->Seconds[step]);
   this->UpdateProgress(progress);
+  // A progress observer may have asked to stop (a stale interactive run).
+  if (this->AbortExecute)
+  {
+    vtkErrorMacro("aborted (AbortExecute) after step " << step << " (" << StepNames[step]
+                                                       << "); no mask is returned.");
+    return 0;
+  }
+  return 1;
 }
 
 int vtkDBSSkullStrip::CheckNotEmpty(const Context& c, int step, const char* why)
@@ -555,8 +563,7 @@ int vtkDBSSkullStrip::ThresholdIntensities(Context& c)
     vtkTemplateMacro(ThresholdImage(static_cast<const VTK_TT*>(c.InPtr), c.N, this->LowThreshold,
       this->HighThreshold, c.Threshold));
   }
-  this->FinishStep(c, ThresholdStep, 0.1);
-  return this->CheckNotEmpty(c, ThresholdStep, "no voxel lies between the thresholds");
+  return this->FinishStep(c, ThresholdStep, 0.1) && this->CheckNotEmpty(c, ThresholdStep, "no voxel lies between the thresholds");
 }
 
 // (2) E1 = T eroded by the bridge cube
@@ -564,13 +571,12 @@ int vtkDBSSkullStrip::ErodeBridges(Context& c)
 {
   c.Work = c.Threshold;
   morph::Box(c.Work, c.Dims, c.Bridge, false);
-  this->FinishStep(c, BridgeErosionStep, 0.2);
-  return this->CheckNotEmpty(
+  return this->FinishStep(c, BridgeErosionStep, 0.2) && this->CheckNotEmpty(
     c, BridgeErosionStep, "the erosion removed the whole thresholded image");
 }
 
 // (3) F = E1 with the small holes of the acquisition's slices filled
-void vtkDBSSkullStrip::FillSmallSliceHoles(Context& c)
+int vtkDBSSkullStrip::FillSmallSliceHoles(Context& c)
 {
   // Slices normal to the axis of largest spacing: the acquisition's slices.
   const double* spacing = c.Spacing;
@@ -587,15 +593,14 @@ void vtkDBSSkullStrip::FillSmallSliceHoles(Context& c)
     ? std::max<long long>(1, static_cast<long long>(this->MaximumSliceHoleArea / pixelArea))
     : 0;
   morph::FillSliceHoles(c.Work, c.Dims, sliceAxis, maxHole);
-  this->FinishStep(c, SliceFillStep, 0.3);
+  return this->FinishStep(c, SliceFillStep, 0.3);
 }
 
 // (4) E2 = F eroded by the connection cube
 int vtkDBSSkullStrip::ErodeConnections(Context& c)
 {
   morph::Box(c.Work, c.Dims, c.Connection, false);
-  this->FinishStep(c, ConnectionErosionStep, 0.4);
-  return this->CheckNotEmpty(c, ConnectionErosionStep,
+  return this->FinishStep(c, ConnectionErosionStep, 0.4) && this->CheckNotEmpty(c, ConnectionErosionStep,
     "the brain region is thinner than the erosion cubes (or the thresholds miss it)");
 }
 
@@ -603,8 +608,7 @@ int vtkDBSSkullStrip::ErodeConnections(Context& c)
 int vtkDBSSkullStrip::ExtractMarker(Context& c)
 {
   KeepLargestComponent(c.Work, c.Dims);
-  this->FinishStep(c, MarkerStep, 0.55);
-  return this->CheckNotEmpty(c, MarkerStep, "no connected component");
+  return this->FinishStep(c, MarkerStep, 0.55) && this->CheckNotEmpty(c, MarkerStep, "no connected component");
 }
 
 // (6) R = the largest component of (M dilated by the reconstruction cube) and T
@@ -620,9 +624,8 @@ int vtkDBSSkullStrip::ReconstructBrain(Context& c)
     }
   });
   KeepLargestComponent(work, c.Dims);
-  this->FinishStep(c, ReconstructionStep, 0.75);
-  return this->CheckNotEmpty(
-    c, ReconstructionStep, "the dilated marker does not meet the threshold image");
+  return this->FinishStep(c, ReconstructionStep, 0.75) &&
+    this->CheckNotEmpty(c, ReconstructionStep, "the dilated marker does not meet the threshold image");
 }
 
 // (7) R' = R with the holes of every slice along all three axes filled;
@@ -633,7 +636,10 @@ int vtkDBSSkullStrip::FillAllHoles(Context& c)
   {
     morph::FillSliceHoles(c.Work, c.Dims, axis);
   }
-  this->FinishStep(c, FinalFillStep, 0.9);
+  if (!this->FinishStep(c, FinalFillStep, 0.9))
+  {
+    return 0;
+  }
 
   this->BrainVolume = morph::Count(c.Work) * c.VoxelML;
   if (this->BrainVolume < this->MinimumBrainVolume)

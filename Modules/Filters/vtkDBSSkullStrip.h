@@ -64,6 +64,10 @@
  * Each message names the step, the thresholds and the statistics it used,
  * and what to try.
  *
+ * Abort: a progress observer that sets AbortExecute stops the filter after
+ * the step in progress; RequestData then fails with an error that says
+ * "aborted" and no mask is returned.
+ *
  * @warning The method relies on T1 contrast (dark skull and CSF around a
  * brighter brain) and on a dark skull separating brain from scalp somewhere
  * along every bridge the erosions must cut. It does not correct bias fields
@@ -293,7 +297,7 @@ private:
   void ComputeStructuringElements(Context& c);
   int ThresholdIntensities(Context& c);  ///< (1)
   int ErodeBridges(Context& c);          ///< (2)
-  void FillSmallSliceHoles(Context& c);  ///< (3)
+  int FillSmallSliceHoles(Context& c);   ///< (3)
   int ErodeConnections(Context& c);      ///< (4)
   int ExtractMarker(Context& c);         ///< (5)
   int ReconstructBrain(Context& c);      ///< (6), the conditional dilation
@@ -302,7 +306,9 @@ private:
   ///@}
 
   /// After a step: keeps its mask (KeepSteps), its time and the progress.
-  void FinishStep(Context& c, int step, double progress);
+  /// Keeps the step's mask, times it, reports progress; 0 (with an error
+  /// that says "aborted") when an observer set AbortExecute.
+  int FinishStep(Context& c, int step, double progress);
   /// 1 when the step's mask has a voxel; else an error naming the step and `why`.
   int CheckNotEmpty(const Context& c, int step, const char* why);
 };

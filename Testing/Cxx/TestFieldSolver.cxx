@@ -15,6 +15,7 @@
 #include "vtkDBSVoxelTetraMesher.h"
 
 #include "vtkCellData.h"
+#include "vtkCommand.h"
 #include "vtkDataArray.h"
 #include "vtkExecutive.h"
 #include "vtkImageData.h"
@@ -461,6 +462,58 @@ void TestErrors()
   }
 }
 
+/// An observer that sets AbortExecute once progress passes `at`.
+class AbortAt : public vtkCommand
+{
+public:
+  static AbortAt* New() { return new AbortAt; }
+  void Execute(vtkObject* caller, unsigned long, void* data) override
+  {
+    ++this->Calls;
+    if (*static_cast<double*>(data) >= this->At)
+    {
+      static_cast<vtkAlgorithm*>(caller)->SetAbortExecute(1);
+    }
+  }
+  double At = 0.0;
+  int Calls = 0;
+};
+
+/// AbortExecute set from a progress observer stops the solve between CG
+/// iterations: an error that says "aborted", no output, fewer iterations than
+/// the finished solve; the same solver then runs to the end again.
+void TestAbort()
+{
+  const double o[3] = { 0.0, 0.0, 0.0 };
+  auto mesh = Box(16, 0.25, o, [](const double* x) { return x[0] < 0.5 ? 3 : 1; });
+  vtkNew<dbstest::MessageCollector> messages;
+  vtkNew<vtkDBSFieldSolver> solver;
+  messages->Watch(solver);
+  solver->SetInputData(mesh);
+  solver->SetOrder(2);
+  solver->SetLabelConductivity(1, 0.2);
+  solver->SetLabelPotential(3, 1.0);
+  solver->SetTolerance(1e-12);
+  DBS_CHECK(solver->GetExecutive()->Update() == 1, "the full solve runs");
+  const int fullIterations = solver->GetNumberOfIterations();
+  DBS_CHECK(fullIterations > 16, "the full solve needs more than 16 iterations (" << fullIterations << ")");
+
+  vtkNew<AbortAt> abort;
+  abort->At = 0.3; // the solve starts at 0.3: abort in the first CG iterations
+  const unsigned long tag = solver->AddObserver(vtkCommand::ProgressEvent, abort);
+  solver->Modified();
+  DBS_CHECK(solver->GetExecutive()->Update() == 0, "an aborted solve fails");
+  DBS_CHECK(messages->ErrorContains("aborted"), "says aborted");
+  DBS_CHECK(solver->GetOutput()->GetNumberOfCells() == 0, "no field after an abort");
+  DBS_CHECK(solver->GetNumberOfIterations() < fullIterations,
+    "stopped early (" << solver->GetNumberOfIterations() << " of " << fullIterations << " iterations)");
+
+  solver->RemoveObserver(tag);
+  solver->Modified();
+  DBS_CHECK(solver->GetExecutive()->Update() == 1, "runs again after an abort");
+  DBS_CHECK(solver->GetNumberOfIterations() == fullIterations, "same iterations as before");
+}
+
 void TestResampler()
 {
   const double origin[3] = { 1.0, 1.0, 1.0 };
@@ -564,6 +617,7 @@ int TestFieldSolver(int, char*[])
   TestContactCurrent();
   TestFloatingAndEdges();
   TestErrors();
+  TestAbort();
   TestResampler();
   TestParametricSource();
   return dbstest::Summary("TestFieldSolver");
