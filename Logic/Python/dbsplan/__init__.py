@@ -18,8 +18,18 @@ from its own layer or lower ones, never in a cycle
 5. pipeline (``dbsplan run``), report, cli, testing.
 """
 import importlib as _importlib
+import sys as _sys
 
 from . import _build_info
+
+try:
+    import vtkmodules.vtkCommonCore  # noqa: F401  (the bindings every wrapped class needs)
+except ImportError as _error:
+    raise ImportError(
+        f"dbsplan needs VTK's Python bindings (vtkmodules), which this interpreter "
+        f"({_sys.executable}) does not have ({_error}); on Debian 12 they come with "
+        f"python3-vtk9 for /usr/bin/python3 only: run /usr/bin/python3, or ./dbsplan python"
+    ) from None
 
 __version__ = _build_info.VERSION
 
@@ -28,4 +38,4 @@ for _name in _build_info.WRAPPED_MODULES:
     for _symbol in dir(_module):
         if _symbol.startswith("vtkDBS"):
             globals()[_symbol] = getattr(_module, _symbol)
-del _name, _module, _symbol, _importlib
+del _name, _module, _symbol, _importlib, _sys

@@ -84,7 +84,9 @@ def _mesh(args) -> int:
 
 def _validate(args) -> int:
     case = load_case(args.case)
-    stages = Plan(case, Path("."), show_progress=False).needed()
+    plan = Plan(case, Path("."), show_progress=False)
+    plan.check_leads_inside()
+    stages = plan.needed()
     print(f"{args.case}: valid; outputs {', '.join(case.outputs)}; stages {', '.join(stages)}")
     return 0
 

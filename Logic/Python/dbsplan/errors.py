@@ -76,8 +76,14 @@ class ErrorCatcher:
     def __init__(self, obj):
         self.messages = []
         self.warnings = []
+        #: The executive's own report of a failed request (a multi-line dump of
+        #: the pipeline information): kept apart, never shown; the algorithm's
+        #: message says what went wrong.
+        self.pipeline_messages = []
         obj.AddObserver(vtkCommand.ErrorEvent, self._error)
         obj.AddObserver(vtkCommand.WarningEvent, self._warning)
+        if hasattr(obj, "GetExecutive"):
+            obj.GetExecutive().AddObserver(vtkCommand.ErrorEvent, self._pipeline_error)
 
     @calldata_type(VTK_STRING)
     def _error(self, obj, event, message=None):
@@ -86,6 +92,10 @@ class ErrorCatcher:
     @calldata_type(VTK_STRING)
     def _warning(self, obj, event, message=None):
         self.warnings.append(str(message))
+
+    @calldata_type(VTK_STRING)
+    def _pipeline_error(self, obj, event, message=None):
+        self.pipeline_messages.append(str(message))
 
 
 def last_line(messages) -> str:

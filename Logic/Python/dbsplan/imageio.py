@@ -8,7 +8,8 @@ from pathlib import Path
 
 import numpy as np
 from vtkmodules.util.numpy_support import vtk_to_numpy
-from vtkmodules.vtkCommonDataModel import vtkImageData
+from vtkmodules.vtkCommonDataModel import vtkDataObject, vtkImageData
+from vtkmodules.vtkCommonExecutionModel import vtkStreamingDemandDrivenPipeline
 from vtkmodules.vtkCommonMath import vtkMatrix4x4
 
 from .errors import ErrorCatcher, ImageIOError, last_line
@@ -34,6 +35,36 @@ def read_image(path, info: dict = None) -> vtkImageData:
         info["orientation"] = reader.GetOrientationSource()
         info["warnings"] = [last_line([w]) for w in catcher.warnings]
     return image
+
+
+def world_bounds_of(algorithm, port: int = 0) -> tuple:
+    """(xmin, xmax, ymin, ymax, zmin, zmax) world mm of the image an algorithm
+    will produce, from its pipeline information alone (no voxel is read or
+    computed): the box around every voxel, half a voxel beyond the centres."""
+    info = algorithm.GetOutputInformation(port)
+    extent = info.Get(vtkStreamingDemandDrivenPipeline.WHOLE_EXTENT())
+    spacing = info.Get(vtkDataObject.SPACING()) or (1.0, 1.0, 1.0)
+    origin = info.Get(vtkDataObject.ORIGIN()) or (0.0, 0.0, 0.0)
+    direction = info.Get(vtkDataObject.DIRECTION()) or (1, 0, 0, 0, 1, 0, 0, 0, 1)
+    d = np.array(direction, float).reshape(3, 3)
+    corners = np.array([[i, j, k] for i in (extent[0] - 0.5, extent[1] + 0.5)
+                        for j in (extent[2] - 0.5, extent[3] + 0.5)
+                        for k in (extent[4] - 0.5, extent[5] + 0.5)])
+    world = np.asarray(origin, float) + (corners * np.asarray(spacing, float)) @ d.T
+    low, high = world.min(axis=0), world.max(axis=0)
+    return (low[0], high[0], low[1], high[1], low[2], high[2])
+
+
+def read_world_bounds(path) -> tuple:
+    """The world bounds of an image file from its header only (world_bounds_of);
+    raises ImageIOError naming the file."""
+    reader = vtkDBSImageReader()
+    catcher = ErrorCatcher(reader)
+    reader.SetFileName(str(path))
+    reader.UpdateInformation()
+    if catcher.messages:
+        raise ImageIOError(f"cannot read '{path}': {last_line(catcher.messages)}")
+    return world_bounds_of(reader)
 
 
 def write_image(image: vtkImageData, path) -> Path:

@@ -24,7 +24,7 @@ from vtkmodules.vtkImagingCore import vtkImageReslice
 from . import field as fieldmodel
 from . import imageio, leads, meshing
 from .case import Case
-from .errors import DBSPlanError, ErrorCatcher, PipelineError, last_line
+from .errors import CaseError, DBSPlanError, ErrorCatcher, PipelineError, last_line
 from .files import write_text
 from .meshfiles import write_medit, write_vtu
 from .meshquality import quality, quality_markdown
@@ -204,8 +204,31 @@ class Plan:
             visit(OUTPUT_STAGES[output])
         return order
 
+    def check_leads_inside(self) -> None:
+        """Every lead's target must lie inside the MRI (the world box of its
+        voxels), read from the image header or the phantom's geometry alone:
+        a target outside would be planned, meshed and solved where no image
+        says what tissue is there. Raises CaseError naming the lead."""
+        if not self.case.leads:
+            return
+        if self.phantom:
+            self.phantom.UpdateInformation()
+            bounds = imageio.world_bounds_of(self.phantom, vtkDBSHeadPhantomSource.MRIPort)
+            image = "the phantom MRI"
+        else:
+            bounds = imageio.read_world_bounds(self.case.mri)
+            image = f"the MRI {self.case.mri.name}"
+        for i, lead in enumerate(self.case.leads):
+            if not all(bounds[2 * a] <= lead.target[a] <= bounds[2 * a + 1] for a in range(3)):
+                box = ", ".join(f"{bounds[2 * a]:.1f}..{bounds[2 * a + 1]:.1f}" for a in range(3))
+                where = ", ".join(f"{v:g}" for v in lead.target)
+                raise CaseError(f"leads[{i}].target",
+                                f"lead '{lead.name}': ({where}) mm lies outside {image} "
+                                f"(x, y, z within {box} mm)", self.case.path)
+
     def run(self) -> RunSummary:
         names = self.needed()
+        self.check_leads_inside()
         self.outdir.mkdir(parents=True, exist_ok=True)
         self.progress = Progress(len(names), enabled=self.show_progress)
         started = time.monotonic()
