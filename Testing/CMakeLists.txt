@@ -10,6 +10,7 @@ set(dbs_cxx_tests
   TestImageIO
   TestElectrodeModel
   TestFieldSolver
+  TestLeadGeometry
   TestLeadSource
   TestLeadVoxelizer
   TestSkullStrip)

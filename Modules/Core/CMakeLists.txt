@@ -1,10 +1,10 @@
 set(classes
   vtkDBSElectrodeModel
-  vtkDBSLead)
+  vtkDBSLead
+  vtkDBSLeadGeometry)
 
 vtk_module_add_module(DBS::Core
-  CLASSES ${classes}
-  NOWRAP_HEADERS dbsLeadCapsule.h) # inline C++ only: the wrapper chews on glm for minutes
+  CLASSES ${classes})
 
 # The catalogue folder compiled in as the default search path: the source
 # tree's Resources/Electrodes (DBSPLAN_RESOURCE_DIR or
@@ -12,5 +12,6 @@ vtk_module_add_module(DBS::Core
 vtk_module_definitions(DBS::Core PRIVATE
   "DBSPLAN_DEFAULT_ELECTRODE_DIR=\"${CMAKE_SOURCE_DIR}/Resources/Electrodes\"")
 
-# GLM for the lead frame (axis, reference direction, rotation about the axis).
-vtk_module_link(DBS::Core PUBLIC glm::glm)
+# GLM for the lead frame and the lead solid, inside the .cxx files only: no
+# public header names a glm type (they stay quick for vtkWrapPython).
+vtk_module_link(DBS::Core PRIVATE glm::glm)

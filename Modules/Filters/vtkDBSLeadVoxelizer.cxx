@@ -2,8 +2,8 @@
 #include "vtkDBSLeadVoxelizer.h"
 
 #include "vtkCollection.h"
-#include "vtkDBSElectrodeModel.h"
 #include "vtkDBSLead.h"
+#include "vtkDBSLeadGeometry.h"
 #include "vtkDataArray.h"
 #include "vtkFieldData.h"
 #include "vtkFloatArray.h"
@@ -15,12 +15,12 @@
 #include "vtkObjectFactory.h"
 #include "vtkPointData.h"
 #include "vtkSMPTools.h"
+#include "vtkSmartPointer.h"
 #include "vtkStreamingDemandDrivenPipeline.h"
 #include "vtkStringArray.h"
 
-#include "dbsLeadCapsule.h"
-
 #include <glm/glm.hpp>
+#include <glm/gtc/type_ptr.hpp>
 
 #include <algorithm>
 #include <atomic>
@@ -32,53 +32,6 @@ vtkStandardNewMacro(vtkDBSLeadVoxelizer);
 
 namespace
 {
-/// One lead in the form the voxel loops need (world mm).
-struct LeadSolid
-{
-  glm::dvec3 Target, Axis, E1, E2, P1;
-  double Radius = 0.0;
-  double ShaftLength = 0.0; // |P2 - P1|
-  const vtkDBSElectrodeModel* Model = nullptr;
-  int Base = 0; // insulation label; contact k is Base + 1 + k
-
-  /// The reference's shaft test (U in [0, 1], distance to the axis <= r)
-  /// written with t = U |P2 - P1|, plus the tip ball around P1.
-  bool Inside(const glm::dvec3& p) const
-  {
-    return dbs::InsideLeadCapsule(p, this->P1, this->Axis, this->ShaftLength, this->Radius);
-  }
-
-  /// -1: a ball of radius h around p is wholly outside, +1: wholly inside,
-  /// 0: it may cross the surface.
-  int Classify(const glm::dvec3& p, double h) const
-  {
-    const glm::dvec3 d = p - this->P1;
-    const double t = glm::dot(d, this->Axis);
-    const double radial = glm::length(d - t * this->Axis);
-    const double centre = glm::length(d);
-    const double r = this->Radius;
-    if (t > this->ShaftLength + h || radial > r + h || (t < 0.0 && centre > r + h))
-    {
-      return -1;
-    }
-    if (centre <= r - h || (t >= h && t <= this->ShaftLength - h && radial <= r - h))
-    {
-      return 1;
-    }
-    return 0;
-  }
-
-  int LabelAt(const glm::dvec3& p) const
-  {
-    const glm::dvec3 d = p - this->Target;
-    const double s = glm::dot(d, this->Axis);
-    double angle = glm::degrees(std::atan2(glm::dot(d, this->E2), glm::dot(d, this->E1)));
-    angle = angle < 0.0 ? angle + 360.0 : angle;
-    const int contact = this->Model->FindContact(s, angle);
-    return contact < 0 ? this->Base : this->Base + 1 + contact;
-  }
-};
-
 /// Index (continuous) <-> world mm through origin, spacing and direction.
 struct Grid
 {
@@ -105,14 +58,14 @@ void MaskToLabels(const T* in, unsigned short* out, vtkIdType n)
   });
 }
 
-/// The index-space box (clamped to the extent) holding the capsule of radius
-/// r + margin (mm) around P1..P2; false when it misses the extent.
-bool IndexBox(const Grid& grid, const LeadSolid& lead, double margin, int box[6])
+/// The index-space box (clamped to the extent) holding the lead's solid
+/// grown by `margin` (mm); false when it misses the extent.
+bool IndexBox(const Grid& grid, const vtkDBSLeadGeometry* lead, double margin, int box[6])
 {
-  const glm::dvec3 p2 = lead.P1 + lead.ShaftLength * lead.Axis;
-  const double r = lead.Radius + margin;
-  const glm::dvec3 low = glm::min(lead.P1, p2) - glm::dvec3(r);
-  const glm::dvec3 high = glm::max(lead.P1, p2) + glm::dvec3(r);
+  double bounds[6];
+  lead->GetBounds(margin, bounds);
+  const glm::dvec3 low(bounds[0], bounds[2], bounds[4]);
+  const glm::dvec3 high(bounds[1], bounds[3], bounds[5]);
   glm::dvec3 lo(std::numeric_limits<double>::max()), hi(std::numeric_limits<double>::lowest());
   for (int c = 0; c < 8; ++c)
   {
@@ -180,21 +133,7 @@ vtkDBSLead* vtkDBSLeadVoxelizer::GetLead(int index)
 
 int vtkDBSLeadVoxelizer::GetLabel(int lead, int contact)
 {
-  if (lead < 0 || lead >= this->GetNumberOfLeads())
-  {
-    return -1;
-  }
-  int base = FirstLeadLabel;
-  for (int l = 0; l < lead; ++l)
-  {
-    base += 1 + this->GetLead(l)->GetNumberOfContacts();
-  }
-  const int n = this->GetLead(lead)->GetNumberOfContacts();
-  if (contact < -1 || contact >= n)
-  {
-    return -1;
-  }
-  return base + 1 + contact;
+  return vtkDBSLeadGeometry::GetLabel(this->Leads, lead, contact);
 }
 
 vtkIdType vtkDBSLeadVoxelizer::GetNumberOfLabelledVoxels(int lead) const
@@ -262,7 +201,7 @@ int vtkDBSLeadVoxelizer::RequestData(
   }
 
   // Leads first: every one must be valid, and the labels must fit.
-  std::vector<LeadSolid> solids;
+  std::vector<vtkSmartPointer<vtkDBSLeadGeometry>> solids;
   int base = FirstLeadLabel;
   vtkNew<vtkStringArray> names;
   names->SetName("LabelNames");
@@ -271,39 +210,22 @@ int vtkDBSLeadVoxelizer::RequestData(
   for (int l = 0; l < this->GetNumberOfLeads(); ++l)
   {
     vtkDBSLead* lead = this->GetLead(l);
-    if (!lead->Validate())
+    auto solid = vtkSmartPointer<vtkDBSLeadGeometry>::New();
+    if (!lead->Validate() || !solid->Build(lead, base))
     {
       vtkErrorMacro("cannot voxelize: " << lead->GetValidationMessage());
       return 0;
     }
-    vtkDBSElectrodeModel* model = lead->GetModel();
-    LeadSolid solid;
-    double t[3], a[3], e1[3], e2[3];
-    lead->GetTarget(t);
-    lead->GetAxis(a);
-    lead->GetReferenceDirection(e1);
-    lead->GetSecondDirection(e2);
-    solid.Target = glm::dvec3(t[0], t[1], t[2]);
-    solid.Axis = glm::dvec3(a[0], a[1], a[2]);
-    solid.E1 = glm::dvec3(e1[0], e1[1], e1[2]);
-    solid.E2 = glm::dvec3(e2[0], e2[1], e2[2]);
-    solid.Radius = model->GetRadius();
-    solid.P1 = solid.Target + solid.Radius * solid.Axis;
-    solid.ShaftLength = lead->GetLength() - solid.Radius;
-    solid.Model = model;
-    solid.Base = base;
-    base += 1 + model->GetNumberOfContacts();
+    base = solid->GetLastLabel() + 1;
     if (base - 1 > VTK_UNSIGNED_SHORT_MAX)
     {
       vtkErrorMacro("too many labels: lead '" << lead->GetName() << "' would need label "
                                               << base - 1 << " (at most 65535)");
       return 0;
     }
-    names->InsertNextValue(std::string(lead->GetName()) + "/insulation");
-    for (int k = 0; k < model->GetNumberOfContacts(); ++k)
+    for (int k = -1; k < solid->GetNumberOfContacts(); ++k)
     {
-      names->InsertNextValue(
-        std::string(lead->GetName()) + "/contact " + model->GetContactName(k));
+      names->InsertNextValue(solid->GetLabelName(k));
     }
     solids.push_back(solid);
   }
@@ -389,7 +311,7 @@ int vtkDBSLeadVoxelizer::RequestData(
   const int S = this->SuperSampling;
   for (size_t l = 0; l < solids.size(); ++l)
   {
-    const LeadSolid& solid = solids[l];
+    const vtkDBSLeadGeometry* solid = solids[l];
     vtkDBSLead* lead = this->GetLead(static_cast<int>(l));
     int box[6];
     if (!IndexBox(grid, solid, 0.0, box))
@@ -410,9 +332,10 @@ int vtkDBSLeadVoxelizer::RequestData(
           for (int i = box[0]; i <= box[1]; ++i)
           {
             const glm::dvec3 p = grid.World(i, j, k);
-            if (solid.Inside(p))
+            const int label = solid->GetLabelAt(glm::value_ptr(p));
+            if (label >= 0)
             {
-              out[Offset(grid.Extent, i, j, k)] = static_cast<unsigned short>(solid.LabelAt(p));
+              out[Offset(grid.Extent, i, j, k)] = static_cast<unsigned short>(label);
               ++count;
             }
           }
@@ -438,7 +361,8 @@ int vtkDBSLeadVoxelizer::RequestData(
           for (int i = wide[0]; i <= wide[1]; ++i)
           {
             const glm::dvec3 p = grid.World(i, j, k);
-            const int side = S == 1 ? (solid.Inside(p) ? 1 : -1) : solid.Classify(p, h);
+            const int side = S == 1 ? (solid->IsInside(glm::value_ptr(p)) ? 1 : -1)
+                                    : solid->ClassifyBall(glm::value_ptr(p), h);
             float f = side > 0 ? 1.0f : 0.0f;
             if (side == 0)
             {
@@ -449,8 +373,9 @@ int vtkDBSLeadVoxelizer::RequestData(
                 {
                   for (int a = 0; a < S; ++a)
                   {
-                    inside += solid.Inside(grid.World(i + (a + 0.5) / S - 0.5,
-                      j + (b + 0.5) / S - 0.5, k + (c + 0.5) / S - 0.5));
+                    const glm::dvec3 q = grid.World(
+                      i + (a + 0.5) / S - 0.5, j + (b + 0.5) / S - 0.5, k + (c + 0.5) / S - 0.5);
+                    inside += solid->IsInside(glm::value_ptr(q));
                   }
                 }
               }

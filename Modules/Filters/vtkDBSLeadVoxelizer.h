@@ -5,19 +5,20 @@
  *          insulation), on top of brain / outside from the input mask.
  *
  * Input: any single-component image (typically the brain mask): a non-zero
- * voxel is brain. Leads: AddLead(). The lead solid is the union of
- *  - the shaft, after the reference's equations: with P1 the centre of the
- *    tip hemisphere (Target + r a) and P2 the entry point, a voxel centre p is
- *    in the shaft when U = (p - P1).(P2 - P1) / |P2 - P1|^2 lies in [0, 1] and
- *    its distance to the axis, |p - P1 - U (P2 - P1)|, is at most r;
- *  - the tip, |p - P1| <= r (the hemisphere beyond P1).
- * A voxel inside a lead gets the label of the contact holding its axial
- * position s = (p - Target).a and its angle about the axis (vtkDBSLead's
- * frame), else the lead's insulation label.
+ * voxel is brain. Leads: AddLead(). The lead solid is vtkDBSLeadGeometry's,
+ * after the reference's equations: with P1 the centre of the tip hemisphere
+ * (Target + r a) and P2 the entry point, a voxel centre p is in the shaft
+ * when U = (p - P1).(P2 - P1) / |P2 - P1|^2 lies in [0, 1] and its distance
+ * to the axis, |p - P1 - U (P2 - P1)|, is at most r; in the tip when
+ * |p - P1| <= r (the hemisphere beyond P1). A voxel inside a lead gets the
+ * label of the contact holding its axial position s = (p - Target).a and its
+ * angle about the axis (vtkDBSLead's frame), else the lead's insulation label
+ * (vtkDBSLeadGeometry::GetLabelAt).
  *
  * Output port 0 (unsigned short, the input's grid: extent, spacing, origin,
- * direction): 0 outside, 1 brain, then per lead in the order added a block of
- * 1 + n labels: insulation, contact 0 .. n-1. The label table is the field
+ * direction): vtkDBSLeadGeometry's label layout: 0 outside, 1 brain, then per
+ * lead in the order added a block of 1 + n labels: insulation, contact
+ * 0 .. n-1. The label table is the field
  * array "LabelNames" (indexed by label value: "outside", "brain",
  * "<lead>/insulation", "<lead>/contact <name>"). Where leads overlap, the lead
  * added last wins.
@@ -44,6 +45,7 @@
 #define vtkDBSLeadVoxelizer_h
 
 #include "vtkDBSFiltersModule.h" // For export macro
+#include "vtkDBSLeadGeometry.h"  // For the label layout
 #include "vtkImageAlgorithm.h"
 
 #include <vector> // For the per-lead counts
@@ -65,12 +67,12 @@ public:
     PartialVolumePort = 1
   };
 
-  /// Fixed labels.
+  /// Fixed labels (vtkDBSLeadGeometry's label layout).
   enum Label
   {
-    Outside = 0,
-    Brain = 1,
-    FirstLeadLabel = 2
+    Outside = vtkDBSLeadGeometry::OutsideLabel,
+    Brain = vtkDBSLeadGeometry::BrainLabel,
+    FirstLeadLabel = vtkDBSLeadGeometry::FirstLeadLabel
   };
 
   ///@{
@@ -82,7 +84,7 @@ public:
   ///@}
 
   /// Label of lead `lead`'s insulation and of its contact k (-1 for k means
-  /// insulation); -1 when out of range.
+  /// insulation); -1 when out of range (vtkDBSLeadGeometry::GetLabel).
   int GetLabel(int lead, int contact);
 
   ///@{

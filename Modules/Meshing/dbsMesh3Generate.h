@@ -49,7 +49,7 @@ struct LabelSizeField
   const Domain* MeshDomain = nullptr;
   const std::array<double, 256>* Sizes = nullptr;
   double Global = 0.0;
-  double Factor = 1.0; // applied to the per-label size (1/10 for distances)
+  double Factor = 1.0; // applied to the per-label size (0.02, i.e. 1/50, for the facet distance)
 
   double Cap(double value, int label) const
   {

@@ -4,6 +4,7 @@
 #include "dbsMesh3.h"
 #include "vtkDBSElectrodeModel.h"
 #include "vtkDBSLead.h"
+#include "vtkDBSLeadGeometry.h"
 
 #include "vtkCellArray.h"
 #include "vtkCellData.h"
@@ -16,18 +17,19 @@
 #include "vtkInformationVector.h"
 #include "vtkIntArray.h"
 #include "vtkMatrix3x3.h"
+#include "vtkNew.h"
 #include "vtkObjectFactory.h"
 #include "vtkPointData.h"
 #include "vtkPoints.h"
 #include "vtkPolyData.h"
 #include "vtkSMPTools.h"
+#include "vtkSmartPointer.h"
 #include "vtkStringArray.h"
 #include "vtkUnstructuredGrid.h"
 #include <vtksys/SystemInformation.hxx>
 
-#include "dbsLeadCapsule.h"
-
 #include <glm/glm.hpp>
+#include <glm/gtc/type_ptr.hpp>
 
 #include <algorithm>
 #include <array>
@@ -42,170 +44,6 @@ vtkStandardNewMacro(vtkDBSTetraMesher);
 
 namespace
 {
-/// One lead's exact solid and labels, world mm (see vtkDBSLeadVoxelizer).
-struct LeadSolid
-{
-  glm::dvec3 Target, Axis, E1, E2, P1;
-  double Radius = 0.0;
-  double ShaftLength = 0.0;
-  double Length = 0.0; // tip (s = 0) to the shaft's end
-  const vtkDBSElectrodeModel* Model = nullptr;
-  int Base = 0;
-  std::string Name;
-
-  bool Inside(const glm::dvec3& p) const
-  {
-    return dbs::InsideLeadCapsule(p, this->P1, this->Axis, this->ShaftLength, this->Radius);
-  }
-
-  int LabelAt(const glm::dvec3& p) const
-  {
-    const glm::dvec3 d = p - this->Target;
-    const double s = glm::dot(d, this->Axis);
-    double angle = glm::degrees(std::atan2(glm::dot(d, this->E2), glm::dot(d, this->E1)));
-    angle = angle < 0.0 ? angle + 360.0 : angle;
-    const int contact = this->Model->FindContact(s, angle);
-    return contact < 0 ? this->Base : this->Base + 1 + contact;
-  }
-
-  /// The solid's radius at axial position s (the tip hemisphere below r).
-  double RadiusAt(double s) const
-  {
-    const double r = this->Radius;
-    return s >= r ? r : std::sqrt(std::max(0.0, r * r - (r - s) * (r - s)));
-  }
-
-  /// World point at axial position s, distance rho from the axis and angle
-  /// (degrees) in the vtkDBSLead frame.
-  glm::dvec3 At(double s, double rho, double angle) const
-  {
-    const double a = glm::radians(angle);
-    return this->Target + s * this->Axis + rho * (std::cos(a) * this->E1 + std::sin(a) * this->E2);
-  }
-
-  /// World point at axial position s and angle (degrees) on the surface.
-  glm::dvec3 Surface(double s, double angle) const
-  {
-    return this->At(s, this->RadiusAt(s), angle);
-  }
-
-  /// Axial position and angle (degrees, [0, 360)) of a world point.
-  void Coordinates(const glm::dvec3& p, double& s, double& angle) const
-  {
-    const glm::dvec3 d = p - this->Target;
-    s = glm::dot(d, this->Axis);
-    angle = glm::degrees(std::atan2(glm::dot(d, this->E2), glm::dot(d, this->E1)));
-    angle = angle < 0.0 ? angle + 360.0 : angle;
-  }
-};
-
-/// A connected part of a lead's solid with one label: an axial interval
-/// between contact boundaries (tip to the first contact, a contact, a gap,
-/// the shaft above the last contact) and, where a ring is segmented, one
-/// angular piece of it (a segment or the insulation between two).
-struct LeadPiece
-{
-  double S0 = 0.0, S1 = 0.0; // axial interval (mm from the tip)
-  double A0 = 0.0, A1 = 360.0; // angles (degrees), A0 < A1 <= A0 + 360
-  int Label = 0;
-
-  double MidS() const { return 0.5 * (this->S0 + this->S1); }
-  double MidAngle() const { return 0.5 * (this->A0 + this->A1); }
-  bool Contains(double s, double angle) const
-  {
-    if (s < this->S0 || s > this->S1)
-    {
-      return false;
-    }
-    double a = angle;
-    while (a < this->A0)
-    {
-      a += 360.0;
-    }
-    return a <= this->A1;
-  }
-};
-
-/// The pieces of a lead, from its catalogue model.
-std::vector<LeadPiece> LeadPieces(const LeadSolid& solid)
-{
-  vtkDBSElectrodeModel* model = const_cast<vtkDBSElectrodeModel*>(solid.Model);
-  std::vector<double> cuts = { 0.0, solid.Length };
-  for (int k = 0; k < model->GetNumberOfContacts(); ++k)
-  {
-    cuts.push_back(model->GetContactStart(k));
-    cuts.push_back(model->GetContactEnd(k));
-  }
-  std::sort(cuts.begin(), cuts.end());
-  cuts.erase(std::unique(cuts.begin(), cuts.end(),
-               [](double a, double b) { return std::abs(a - b) < 1e-9; }),
-    cuts.end());
-  std::vector<LeadPiece> pieces;
-  for (std::size_t i = 0; i + 1 < cuts.size(); ++i)
-  {
-    const double s0 = cuts[i], s1 = std::min(cuts[i + 1], solid.Length);
-    if (s1 - s0 < 1e-9)
-    {
-      continue;
-    }
-    const double mid = 0.5 * (s0 + s1);
-    std::vector<double> bounds;
-    for (int k = 0; k < model->GetNumberOfContacts(); ++k)
-    {
-      if (model->IsContactSegment(k) && model->GetContactStart(k) < mid &&
-        model->GetContactEnd(k) > mid)
-      {
-        for (double a : { model->GetContactAngleStart(k),
-               model->GetContactAngleStart(k) + model->GetContactAngleExtent(k) })
-        {
-          bounds.push_back(std::fmod(std::fmod(a, 360.0) + 360.0, 360.0));
-        }
-      }
-    }
-    std::sort(bounds.begin(), bounds.end());
-    bounds.erase(std::unique(bounds.begin(), bounds.end(),
-                   [](double a, double b) { return std::abs(a - b) < 1e-9; }),
-      bounds.end());
-    if (bounds.empty())
-    {
-      bounds.push_back(0.0);
-    }
-    for (std::size_t j = 0; j < bounds.size(); ++j)
-    {
-      LeadPiece piece;
-      piece.S0 = s0;
-      piece.S1 = s1;
-      piece.A0 = bounds[j];
-      piece.A1 = j + 1 < bounds.size() ? bounds[j + 1] : bounds[0] + 360.0;
-      const double rho = 0.5 * solid.RadiusAt(mid);
-      piece.Label = solid.LabelAt(solid.At(mid, rho, piece.MidAngle()));
-      pieces.push_back(piece);
-    }
-  }
-  return pieces;
-}
-
-/// Human-readable name of a piece ("left/insulation s 0-1.5 mm").
-std::string PieceName(const LeadSolid& solid, const LeadPiece& piece, vtkStringArray* names)
-{
-  std::ostringstream os;
-  if (names && names->GetNumberOfValues() > piece.Label)
-  {
-    os << names->GetValue(piece.Label);
-  }
-  else
-  {
-    os << solid.Name << (piece.Label == solid.Base ? "/insulation" : "/contact");
-  }
-  os << " (label " << piece.Label << ", s " << piece.S0 << "-" << piece.S1 << " mm";
-  if (piece.A1 - piece.A0 < 360.0)
-  {
-    os << ", " << piece.A0 << "-" << piece.A1 << " deg";
-  }
-  os << ")";
-  return os.str();
-}
-
 /// Local frame (Spacing * ijk) <-> world (Origin + Direction * local).
 struct Frame
 {
@@ -379,7 +217,94 @@ double RegularTetrahedronVolume(double radius)
   const double edge = 4.0 * radius / std::sqrt(6.0);
   return edge * edge * edge / (6.0 * std::sqrt(2.0));
 }
+
+/// Human-readable name of a lead piece ("left/insulation (label 2, s 0-1.5 mm)").
+std::string PieceName(vtkDBSLeadGeometry* lead, int piece, vtkStringArray* names)
+{
+  std::ostringstream os;
+  const int label = lead->GetPieceLabel(piece);
+  if (names && names->GetNumberOfValues() > label)
+  {
+    os << names->GetValue(label);
+  }
+  else
+  {
+    os << lead->GetLabelName(lead->GetPieceContact(piece));
+  }
+  const double a0 = lead->GetPieceAngleStart(piece), a1 = lead->GetPieceAngleEnd(piece);
+  os << " (label " << label << ", s " << lead->GetPieceStart(piece) << "-"
+     << lead->GetPieceEnd(piece) << " mm";
+  if (a1 - a0 < 360.0)
+  {
+    os << ", " << a0 << "-" << a1 << " deg";
+  }
+  os << ")";
+  return os.str();
 }
+
+/// World point at axial position s, distance rho from the axis and angle
+/// (degrees) in a lead's frame.
+glm::dvec3 LeadPoint(const vtkDBSLeadGeometry* lead, double s, double rho, double angle)
+{
+  const double coordinates[3] = { s, rho, angle };
+  glm::dvec3 p;
+  lead->LeadToWorld(coordinates, glm::value_ptr(p));
+  return p;
+}
+} // namespace
+
+/// The state of one execution, handed from step to step of RequestData.
+struct vtkDBSTetraMesher::Work
+{
+  vtkImageData* Image = nullptr;
+  int Dimensions[3] = { 0, 0, 0 };
+  double Spacing[3] = { 1.0, 1.0, 1.0 };
+  vtkIdType NumberOfVoxels = 0;
+  Frame World;
+  /// The labels the domain uses (lead voxels replaced by their tissue), and
+  /// their voxel counts.
+  std::vector<std::uint8_t> Labels;
+  std::array<vtkIdType, 256> Counts{};
+  /// The input's "LabelNames" (may be null).
+  vtkStringArray* Names = nullptr;
+  /// The exact leads and the labels they use.
+  std::vector<vtkSmartPointer<vtkDBSLeadGeometry>> Leads;
+  int FirstLeadLabel = vtkDBSLeadGeometry::FirstLeadLabel;
+  int LastLeadLabel = vtkDBSLeadGeometry::FirstLeadLabel - 1;
+  dbs::mesh3::Input In;
+  dbs::mesh3::Output Out;
+
+  bool IsLeadLabel(int label) const
+  {
+    return !this->Leads.empty() && label >= this->FirstLeadLabel && label <= this->LastLeadLabel;
+  }
+
+  /// The size bound (mm) inside label l: its own bound capped by CellSize.
+  double SizeOf(int l) const
+  {
+    return this->In.LabelSize[l] > 0.0 ? std::min(this->In.LabelSize[l], this->In.CellSize)
+                                       : this->In.CellSize;
+  }
+
+  /// The domain's image label at the voxel nearest to a world point (0
+  /// outside the image).
+  int LabelAtWorld(const glm::dvec3& w) const
+  {
+    const std::array<double, 3> q = this->World.Local(w);
+    int ijk[3];
+    for (int a = 0; a < 3; ++a)
+    {
+      ijk[a] = static_cast<int>(std::lround(q[a] / this->Spacing[a])) - this->In.ExtentMin[a];
+      if (ijk[a] < 0 || ijk[a] >= this->Dimensions[a])
+      {
+        return 0;
+      }
+    }
+    return this->Labels[ijk[0] +
+      static_cast<vtkIdType>(this->Dimensions[0]) *
+        (ijk[1] + static_cast<vtkIdType>(this->Dimensions[1]) * ijk[2])];
+  }
+};
 
 vtkDBSTetraMesher::vtkDBSTetraMesher()
   : Leads(vtkCollection::New())
@@ -493,6 +418,7 @@ vtkMTimeType vtkDBSTetraMesher::GetMTime()
   return t;
 }
 
+//------------------------------------------------------------------------------
 int vtkDBSTetraMesher::RequestData(
   vtkInformation*, vtkInformationVector** inputVector, vtkInformationVector* outputVector)
 {
@@ -507,8 +433,32 @@ int vtkDBSTetraMesher::RequestData(
     vtkErrorMacro("no input image or no output");
     return 0;
   }
+  Work work;
+  if (!this->CheckCriteria() || !this->ReadLabelImage(input, work) || !this->AddLeads(work))
+  {
+    return 0;
+  }
+  this->ReplaceLeadVoxels(work);
+  this->SetSizes(work);
+  if (!this->EstimateMemory(work))
+  {
+    return 0;
+  }
+  this->AddExactLeads(work);
+  this->AddInitialPoints(work);
+  if (!this->GenerateMesh(work) || !this->CheckLeadPieces(work) || !this->CheckLabels(work))
+  {
+    return 0;
+  }
+  this->FillOutputs(work, grid, boundary);
+  this->LastStage = "done";
+  this->UpdateProgress(1.0);
+  return 1;
+}
 
-  // --- criteria --------------------------------------------------------------
+//------------------------------------------------------------------------------
+bool vtkDBSTetraMesher::CheckCriteria()
+{
   const std::pair<const char*, double> criteria[] = { { "FacetAngle", this->FacetAngle },
     { "FacetSize", this->FacetSize }, { "FacetDistance", this->FacetDistance },
     { "CellRadiusEdgeRatio", this->CellRadiusEdgeRatio }, { "CellSize", this->CellSize } };
@@ -518,83 +468,87 @@ int vtkDBSTetraMesher::RequestData(
     {
       vtkErrorMacro(<< c.first << " is " << c.second
                     << ": every meshing criterion must be > 0 (negative values clamp to 0)");
-      return 0;
+      return false;
     }
   }
+  return true;
+}
 
-  // --- the image ---------------------------------------------------------------
+//------------------------------------------------------------------------------
+bool vtkDBSTetraMesher::ReadLabelImage(vtkImageData* input, Work& work)
+{
+  work.Image = input;
   vtkDataArray* scalars = input->GetPointData()->GetScalars();
-  int dims[3];
+  int* dims = work.Dimensions;
   input->GetDimensions(dims);
   const vtkIdType n = input->GetNumberOfPoints();
+  work.NumberOfVoxels = n;
   if (!scalars || n == 0 || scalars->GetNumberOfTuples() != n)
   {
     vtkErrorMacro("the label image is empty (" << n << " voxels, "
                                                << (scalars ? "" : "no ") << "scalars)");
-    return 0;
+    return false;
   }
   if (scalars->GetNumberOfComponents() != 1)
   {
     vtkErrorMacro("the label image has " << scalars->GetNumberOfComponents()
                                          << " components; it must have 1");
-    return 0;
+    return false;
   }
   if (dims[0] < 2 || dims[1] < 2 || dims[2] < 2)
   {
     vtkErrorMacro("the label image is " << dims[0] << " x " << dims[1] << " x " << dims[2]
                                         << " voxels: meshing needs a 3D image (at least 2 "
                                            "voxels along every axis)");
-    return 0;
+    return false;
   }
-  double spacing[3];
-  input->GetSpacing(spacing);
+  input->GetSpacing(work.Spacing);
   for (int a = 0; a < 3; ++a)
   {
-    if (!(spacing[a] > 0.0) || !std::isfinite(spacing[a]))
+    if (!(work.Spacing[a] > 0.0) || !std::isfinite(work.Spacing[a]))
     {
-      vtkErrorMacro("spacing[" << a << "] is " << spacing[a] << ": it must be finite and > 0");
-      return 0;
+      vtkErrorMacro(
+        "spacing[" << a << "] is " << work.Spacing[a] << ": it must be finite and > 0");
+      return false;
     }
   }
-  Frame frame;
+  Frame& frame = work.World;
+  vtkMatrix3x3* d = input->GetDirectionMatrix();
+  double origin[3];
+  input->GetOrigin(origin);
+  for (int r = 0; r < 3; ++r)
   {
-    vtkMatrix3x3* d = input->GetDirectionMatrix();
-    double origin[3];
-    input->GetOrigin(origin);
-    for (int r = 0; r < 3; ++r)
+    frame.Origin[r] = origin[r];
+    for (int c = 0; c < 3; ++c)
     {
-      frame.Origin[r] = origin[r];
-      for (int c = 0; c < 3; ++c)
-      {
-        frame.Direction[c][r] = d->GetElement(r, c); // glm is column-major
-      }
+      frame.Direction[c][r] = d->GetElement(r, c); // glm is column-major
     }
-    const glm::dmat3 dtd = glm::transpose(frame.Direction) * frame.Direction;
-    for (int r = 0; r < 3; ++r)
+  }
+  const glm::dmat3 dtd = glm::transpose(frame.Direction) * frame.Direction;
+  for (int r = 0; r < 3; ++r)
+  {
+    for (int c = 0; c < 3; ++c)
     {
-      for (int c = 0; c < 3; ++c)
+      if (std::abs(dtd[c][r] - (r == c ? 1.0 : 0.0)) > 1e-6)
       {
-        if (std::abs(dtd[c][r] - (r == c ? 1.0 : 0.0)) > 1e-6)
-        {
-          vtkErrorMacro("the direction matrix is not orthonormal (D^T D differs from the "
-                        "identity by "
-            << std::abs(dtd[c][r] - (r == c ? 1.0 : 0.0)) << ")");
-          return 0;
-        }
+        vtkErrorMacro("the direction matrix is not orthonormal (D^T D differs from the "
+                      "identity by "
+          << std::abs(dtd[c][r] - (r == c ? 1.0 : 0.0)) << ")");
+        return false;
       }
     }
   }
 
-  std::vector<std::uint8_t> labels(n);
+  work.Labels.resize(n);
   double badValue = 0.0;
   vtkIdType bad = -1;
   switch (scalars->GetDataType())
   {
-    vtkTemplateMacro(bad = ToLabels(
-                       static_cast<const VTK_TT*>(scalars->GetVoidPointer(0)), n, labels.data(), badValue));
+    vtkTemplateMacro(bad = ToLabels(static_cast<const VTK_TT*>(scalars->GetVoidPointer(0)), n,
+                       work.Labels.data(), badValue));
     default:
       vtkErrorMacro("unsupported scalar type " << scalars->GetDataTypeAsString());
-      return 0;
+      return false;
   }
   if (bad >= 0)
   {
@@ -604,17 +558,17 @@ int vtkDBSTetraMesher::RequestData(
     vtkErrorMacro("label " << badValue << " at voxel (" << ext[0] + i << ", " << ext[2] + j << ", "
                            << ext[4] + k
                            << ") is out of range: labels must be integers in [0, 255]");
-    return 0;
+    return false;
   }
-  std::array<vtkIdType, 256> counts{};
-  for (std::uint8_t l : labels)
+  work.Counts.fill(0);
+  for (std::uint8_t l : work.Labels)
   {
-    ++counts[l];
+    ++work.Counts[l];
   }
   int distinct = 0, only = 0;
   for (int l = 0; l < 256; ++l)
   {
-    if (counts[l] > 0)
+    if (work.Counts[l] > 0)
     {
       ++distinct;
       only = l;
@@ -625,152 +579,148 @@ int vtkDBSTetraMesher::RequestData(
     vtkErrorMacro("the label image holds the single value " << only
                                                             << ": meshing needs at least two "
                                                                "labels (e.g. 0 outside and 1 brain)");
-    return 0;
+    return false;
   }
+  return true;
+}
 
-  // --- leads -------------------------------------------------------------------
-  vtkStringArray* names =
-    vtkStringArray::SafeDownCast(input->GetFieldData()->GetAbstractArray("LabelNames"));
-  std::vector<LeadSolid> solids;
-  int base = 2; // vtkDBSLeadVoxelizer's numbering
+//------------------------------------------------------------------------------
+bool vtkDBSTetraMesher::AddLeads(Work& work)
+{
+  work.Names =
+    vtkStringArray::SafeDownCast(work.Image->GetFieldData()->GetAbstractArray("LabelNames"));
+  vtkStringArray* names = work.Names;
+  int base = vtkDBSLeadGeometry::FirstLeadLabel; // vtkDBSLeadVoxelizer's numbering
   for (int l = 0; l < this->GetNumberOfLeads(); ++l)
   {
     vtkDBSLead* lead = this->GetLead(l);
-    if (!lead->Validate())
+    auto geometry = vtkSmartPointer<vtkDBSLeadGeometry>::New();
+    if (!lead->Validate() || !geometry->Build(lead, base))
     {
       vtkErrorMacro(<< lead->GetValidationMessage());
-      return 0;
+      return false;
     }
-    vtkDBSElectrodeModel* model = lead->GetModel();
-    const int last = base + model->GetNumberOfContacts();
+    const int last = geometry->GetLastLabel();
     if (last > 255)
     {
       vtkErrorMacro("lead '" << lead->GetName() << "' would need label " << last
                              << ": labels must be <= 255");
-      return 0;
+      return false;
     }
     if (names)
     {
-      const std::string expected = std::string(lead->GetName()) + "/insulation";
+      const std::string expected = geometry->GetLabelName(-1);
       if (names->GetNumberOfValues() <= last || names->GetValue(base) != expected)
       {
         vtkErrorMacro("the input's LabelNames do not match lead '"
           << lead->GetName() << "': label " << base << " should be '" << expected << "' but is '"
           << (names->GetNumberOfValues() > base ? names->GetValue(base) : std::string("(none)"))
           << "' (leads must be added in the voxelizer's order)");
-        return 0;
+        return false;
       }
     }
-    LeadSolid s;
-    double v[3];
-    lead->GetTarget(v);
-    s.Target = glm::dvec3(v[0], v[1], v[2]);
-    lead->GetAxis(v);
-    s.Axis = glm::dvec3(v[0], v[1], v[2]);
-    lead->GetReferenceDirection(v);
-    s.E1 = glm::dvec3(v[0], v[1], v[2]);
-    lead->GetSecondDirection(v);
-    s.E2 = glm::dvec3(v[0], v[1], v[2]);
-    s.Radius = model->GetRadius();
-    s.P1 = s.Target + s.Radius * s.Axis;
-    s.ShaftLength = lead->GetLength() - s.Radius;
-    s.Length = lead->GetLength();
-    s.Model = model;
-    s.Base = base;
-    s.Name = lead->GetName() ? lead->GetName() : "";
-    solids.push_back(s);
+    work.Leads.push_back(geometry);
     base = last + 1;
   }
-  const int firstLeadLabel = 2, lastLeadLabel = base - 1;
-  if (!solids.empty())
+  work.LastLeadLabel = base - 1;
+  return true;
+}
+
+//------------------------------------------------------------------------------
+void vtkDBSTetraMesher::ReplaceLeadVoxels(Work& work)
+{
+  if (work.Leads.empty())
   {
-    // Voxels the image labels as a lead get the tissue around them (the
-    // exact lead replaces them): the most frequent non-lead label among
-    // their 6 neighbours, filled inwards until none is left. A lead voxel
-    // outside the brain thus becomes 0, inside it 1.
-    const vtkIdType sx = 1, sy = dims[0], sz = static_cast<vtkIdType>(dims[0]) * dims[1];
-    auto isLead = [&](std::uint8_t l) { return l >= firstLeadLabel && l <= lastLeadLabel; };
-    std::vector<vtkIdType> pending;
-    for (vtkIdType v = 0; v < n; ++v)
+    return;
+  }
+  // Voxels the image labels as a lead get the tissue around them (the
+  // exact lead replaces them): the most frequent non-lead label among
+  // their 6 neighbours, filled inwards until none is left. A lead voxel
+  // outside the brain thus becomes 0, inside it 1.
+  std::vector<std::uint8_t>& labels = work.Labels;
+  const int* dims = work.Dimensions;
+  const vtkIdType n = work.NumberOfVoxels;
+  const vtkIdType sx = 1, sy = dims[0], sz = static_cast<vtkIdType>(dims[0]) * dims[1];
+  auto isLead = [&](std::uint8_t l) { return work.IsLeadLabel(l); };
+  std::vector<vtkIdType> pending;
+  for (vtkIdType v = 0; v < n; ++v)
+  {
+    if (isLead(labels[v]))
     {
-      if (isLead(labels[v]))
-      {
-        pending.push_back(v);
-      }
-    }
-    while (!pending.empty())
-    {
-      std::vector<std::pair<vtkIdType, std::uint8_t>> resolved;
-      std::vector<vtkIdType> still;
-      for (vtkIdType v : pending)
-      {
-        const vtkIdType i = v % dims[0], j = (v / dims[0]) % dims[1], k = v / sz;
-        std::array<int, 256> votes{};
-        int best = -1, bestVotes = 0;
-        auto vote = [&](bool inside, vtkIdType w) {
-          if (inside && !isLead(labels[w]))
-          {
-            const int c = ++votes[labels[w]];
-            if (c > bestVotes || (c == bestVotes && labels[w] > best))
-            {
-              best = labels[w];
-              bestVotes = c;
-            }
-          }
-        };
-        vote(i > 0, v - sx);
-        vote(i + 1 < dims[0], v + sx);
-        vote(j > 0, v - sy);
-        vote(j + 1 < dims[1], v + sy);
-        vote(k > 0, v - sz);
-        vote(k + 1 < dims[2], v + sz);
-        if (best >= 0)
-        {
-          resolved.emplace_back(v, static_cast<std::uint8_t>(best));
-        }
-        else
-        {
-          still.push_back(v);
-        }
-      }
-      if (resolved.empty())
-      {
-        // Nothing but lead around (the image is all lead): brain.
-        for (vtkIdType v : still)
-        {
-          labels[v] = 1;
-        }
-        break;
-      }
-      for (const auto& r : resolved)
-      {
-        labels[r.first] = r.second;
-      }
-      pending.swap(still);
-    }
-    // The counts now describe the tissue image the domain uses.
-    counts.fill(0);
-    for (std::uint8_t l : labels)
-    {
-      ++counts[l];
+      pending.push_back(v);
     }
   }
+  while (!pending.empty())
+  {
+    std::vector<std::pair<vtkIdType, std::uint8_t>> resolved;
+    std::vector<vtkIdType> still;
+    for (vtkIdType v : pending)
+    {
+      const vtkIdType i = v % dims[0], j = (v / dims[0]) % dims[1], k = v / sz;
+      std::array<int, 256> votes{};
+      int best = -1, bestVotes = 0;
+      auto vote = [&](bool inside, vtkIdType w) {
+        if (inside && !isLead(labels[w]))
+        {
+          const int c = ++votes[labels[w]];
+          if (c > bestVotes || (c == bestVotes && labels[w] > best))
+          {
+            best = labels[w];
+            bestVotes = c;
+          }
+        }
+      };
+      vote(i > 0, v - sx);
+      vote(i + 1 < dims[0], v + sx);
+      vote(j > 0, v - sy);
+      vote(j + 1 < dims[1], v + sy);
+      vote(k > 0, v - sz);
+      vote(k + 1 < dims[2], v + sz);
+      if (best >= 0)
+      {
+        resolved.emplace_back(v, static_cast<std::uint8_t>(best));
+      }
+      else
+      {
+        still.push_back(v);
+      }
+    }
+    if (resolved.empty())
+    {
+      // Nothing but lead around (the image is all lead): brain.
+      for (vtkIdType v : still)
+      {
+        labels[v] = vtkDBSLeadGeometry::BrainLabel;
+      }
+      break;
+    }
+    for (const auto& r : resolved)
+    {
+      labels[r.first] = r.second;
+    }
+    pending.swap(still);
+  }
+  // The counts now describe the tissue image the domain uses.
+  work.Counts.fill(0);
+  for (std::uint8_t l : labels)
+  {
+    ++work.Counts[l];
+  }
+}
 
-  // --- per-label sizes and the memory estimate ---------------------------------
-  dbs::mesh3::Input in;
+//------------------------------------------------------------------------------
+void vtkDBSTetraMesher::SetSizes(Work& work)
+{
+  dbs::mesh3::Input& in = work.In;
+  int ext[6];
+  work.Image->GetExtent(ext);
   for (int a = 0; a < 3; ++a)
   {
-    in.Dimensions[a] = dims[a];
-    in.Spacing[a] = spacing[a];
+    in.Dimensions[a] = work.Dimensions[a];
+    in.Spacing[a] = work.Spacing[a];
+    in.ExtentMin[a] = ext[2 * a];
   }
-  {
-    int ext[6];
-    input->GetExtent(ext);
-    in.ExtentMin[0] = ext[0];
-    in.ExtentMin[1] = ext[2];
-    in.ExtentMin[2] = ext[4];
-  }
-  in.Labels = labels.data();
+  in.Labels = work.Labels.data();
   in.FacetAngle = this->FacetAngle;
   in.FacetSize = this->FacetSize;
   in.FacetDistance = this->FacetDistance;
@@ -778,36 +728,37 @@ int vtkDBSTetraMesher::RequestData(
   in.CellSize = this->CellSize;
   if (this->LeadCellSize > 0.0)
   {
-    for (int l = firstLeadLabel; l <= lastLeadLabel; ++l)
+    for (int l = work.FirstLeadLabel; l <= work.LastLeadLabel; ++l)
     {
       in.LabelSize[l] = this->LeadCellSize;
     }
   }
   if (this->InsulationCellSize > 0.0)
   {
-    for (const LeadSolid& solid : solids)
+    for (const auto& lead : work.Leads)
     {
-      in.LabelSize[solid.Base] = this->InsulationCellSize;
+      in.LabelSize[lead->GetLabelBase()] = this->InsulationCellSize;
     }
   }
   for (const auto& entry : this->LabelCellSizes)
   {
     in.LabelSize[entry.first] = entry.second;
   }
-  auto sizeOf = [&](int l) {
-    return in.LabelSize[l] > 0.0 ? std::min(in.LabelSize[l], this->CellSize) : this->CellSize;
-  };
+}
+
+//------------------------------------------------------------------------------
+bool vtkDBSTetraMesher::EstimateMemory(Work& work)
+{
+  const double* spacing = work.Spacing;
   const double voxel = spacing[0] * spacing[1] * spacing[2];
   double cells = 0.0;
   for (int l = 1; l < 256; ++l)
   {
-    cells += counts[l] * voxel / RegularTetrahedronVolume(sizeOf(l));
+    cells += work.Counts[l] * voxel / RegularTetrahedronVolume(work.SizeOf(l));
   }
-  for (const LeadSolid& s : solids)
+  for (const auto& lead : work.Leads)
   {
-    const double r = s.Radius;
-    const double volume = M_PI * r * r * s.ShaftLength + 2.0 / 3.0 * M_PI * r * r * r;
-    cells += volume / RegularTetrahedronVolume(sizeOf(s.Base));
+    cells += lead->GetVolume() / RegularTetrahedronVolume(work.SizeOf(lead->GetLabelBase()));
   }
   // Refinement leaves cells well below the size bound near surfaces: twice
   // the regular-tetrahedron count, about 1 KiB per cell (CGAL's cells and
@@ -827,210 +778,220 @@ int vtkDBSTetraMesher::RequestData(
                                                << " cells estimated) but " << limit
                                                << " MiB are available: raise CellSize or the "
                                                   "per-label cell sizes");
-    return 0;
+    return false;
   }
+  return true;
+}
 
-  // --- the exact leads and their edges -----------------------------------------
-  if (!solids.empty())
+//------------------------------------------------------------------------------
+void vtkDBSTetraMesher::AddExactLeads(Work& work)
+{
+  dbs::mesh3::Input& in = work.In;
+  if (!work.Leads.empty())
   {
-    in.Override = [&solids, &frame](const double local[3]) -> int {
-      const glm::dvec3 p = frame.World(local);
+    const Work& job = work;
+    in.Override = [&job](const double local[3]) -> int {
+      const glm::dvec3 p = job.World.World(local);
       int label = -1;
-      for (const LeadSolid& s : solids)
+      for (const auto& lead : job.Leads)
       {
-        if (s.Inside(p))
+        const int l = lead->GetLabelAt(glm::value_ptr(p));
+        if (l >= 0)
         {
-          label = s.LabelAt(p); // the lead added last wins, as in the voxelizer
+          label = l; // the lead added last wins, as in the voxelizer
         }
       }
       return label;
     };
   }
-  auto labelAtWorld = [&](const glm::dvec3& w) -> int {
-    const std::array<double, 3> q = frame.Local(w);
-    int ijk[3];
-    for (int a = 0; a < 3; ++a)
-    {
-      ijk[a] = static_cast<int>(std::lround(q[a] / spacing[a])) - in.ExtentMin[a];
-      if (ijk[a] < 0 || ijk[a] >= dims[a])
-      {
-        return 0;
-      }
-    }
-    return labels[ijk[0] + static_cast<vtkIdType>(dims[0]) * (ijk[1] + static_cast<vtkIdType>(dims[1]) * ijk[2])];
-  };
   double edgeSize = this->FacetSize;
-  for (const LeadSolid& s : solids)
+  for (const auto& lead : work.Leads)
   {
-    edgeSize = std::min(edgeSize, sizeOf(s.Base));
-    for (int k = 0; k < s.Model->GetNumberOfContacts(); ++k)
+    for (int k = -1; k < lead->GetNumberOfContacts(); ++k)
     {
-      edgeSize = std::min(edgeSize, sizeOf(s.Base + 1 + k));
+      edgeSize = std::min(edgeSize, work.SizeOf(lead->GetLabel(k)));
     }
   }
-  if (this->ProtectLeadEdges)
+  in.EdgeSize = edgeSize;
+  if (!this->ProtectLeadEdges)
   {
-    for (const LeadSolid& s : solids)
+    return;
+  }
+  // The contacts' edges: rings where a contact meets insulation, and the
+  // side lines of segments.
+  for (const auto& lead : work.Leads)
+  {
+    vtkDBSElectrodeModel* model = lead->GetModel();
+    auto surface = [&lead](double s, double angle) {
+      glm::dvec3 p;
+      lead->GetSurfacePoint(s, angle, glm::value_ptr(p));
+      return p;
+    };
+    for (int k = 0; k < model->GetNumberOfContacts(); ++k)
     {
-      vtkDBSElectrodeModel* model = const_cast<vtkDBSElectrodeModel*>(s.Model);
-      for (int k = 0; k < model->GetNumberOfContacts(); ++k)
+      const bool segment = model->IsContactSegment(k);
+      const double a0 = segment ? model->GetContactAngleStart(k) : 0.0;
+      const double extent = segment ? model->GetContactAngleExtent(k) : 360.0;
+      std::vector<std::vector<glm::dvec3>> curves;
+      for (double sv : { model->GetContactStart(k), model->GetContactEnd(k) })
       {
-        const bool segment = model->IsContactSegment(k);
-        const double a0 = segment ? model->GetContactAngleStart(k) : 0.0;
-        const double extent = segment ? model->GetContactAngleExtent(k) : 360.0;
-        std::vector<std::vector<glm::dvec3>> curves;
-        for (double sv : { model->GetContactStart(k), model->GetContactEnd(k) })
+        // No edge at the very tip (a contact that starts at s = 0).
+        if (sv < 1e-6 * lead->GetRadius())
         {
-          // No edge at the very tip (a contact that starts at s = 0).
-          if (sv < 1e-6 * s.Radius)
-          {
-            continue;
-          }
-          // Fine polylines: their chords are the feature geometry.
-          const int steps = std::max(8, static_cast<int>(std::ceil(extent / 2.0)));
-          std::vector<glm::dvec3> arc;
+          continue;
+        }
+        // Fine polylines: their chords are the feature geometry.
+        const int steps = std::max(8, static_cast<int>(std::ceil(extent / 2.0)));
+        std::vector<glm::dvec3> arc;
+        for (int i = 0; i <= steps; ++i)
+        {
+          // The last angle exactly a0 + extent: it must be the very point
+          // where the segment's side line ends (a shared corner).
+          arc.push_back(surface(sv, i == steps ? a0 + extent : a0 + extent * i / steps));
+        }
+        if (!segment)
+        {
+          arc.back() = arc.front(); // closed: the first point repeated
+        }
+        curves.push_back(arc);
+      }
+      if (segment)
+      {
+        for (double angle : { a0, a0 + extent })
+        {
+          const double s0 = model->GetContactStart(k), s1 = model->GetContactEnd(k);
+          std::vector<glm::dvec3> line;
+          const int steps = std::max(2, static_cast<int>(std::ceil((s1 - s0) / 0.05)));
           for (int i = 0; i <= steps; ++i)
           {
-            // The last angle exactly a0 + extent: it must be the very point
-            // where the segment's side line ends (a shared corner).
-            arc.push_back(s.Surface(sv, i == steps ? a0 + extent : a0 + extent * i / steps));
+            line.push_back(
+              surface(i == 0 ? s0 : (i == steps ? s1 : s0 + (s1 - s0) * i / steps), angle));
           }
-          if (!segment)
-          {
-            arc.back() = arc.front(); // closed: the first point repeated
-          }
-          curves.push_back(arc);
+          curves.push_back(line);
         }
-        if (segment)
+      }
+      for (const auto& curve : curves)
+      {
+        // Only curves wholly inside the image's non-zero labels.
+        bool inside = true;
+        for (const auto& p : curve)
         {
-          for (double angle : { a0, a0 + extent })
-          {
-            const double s0 = model->GetContactStart(k), s1 = model->GetContactEnd(k);
-            std::vector<glm::dvec3> line;
-            const int steps = std::max(2, static_cast<int>(std::ceil((s1 - s0) / 0.05)));
-            for (int i = 0; i <= steps; ++i)
-            {
-              line.push_back(
-                s.Surface(i == 0 ? s0 : (i == steps ? s1 : s0 + (s1 - s0) * i / steps), angle));
-            }
-            curves.push_back(line);
-          }
+          inside = inside && work.LabelAtWorld(p) != 0;
         }
-        for (const auto& curve : curves)
+        if (!inside)
         {
-          // Only curves wholly inside the image's non-zero labels.
-          bool inside = true;
-          for (const auto& p : curve)
-          {
-            inside = inside && labelAtWorld(p) != 0;
-          }
-          if (!inside)
-          {
-            continue;
-          }
-          std::vector<std::array<double, 3>> local;
-          for (const auto& p : curve)
-          {
-            local.push_back(frame.Local(p));
-          }
-          in.Features.push_back(local);
+          continue;
         }
+        std::vector<std::array<double, 3>> local;
+        for (const auto& p : curve)
+        {
+          local.push_back(work.World.Local(p));
+        }
+        in.Features.push_back(local);
       }
     }
   }
-  // --- initial points on every part ---------------------------------------------
+}
+
+//------------------------------------------------------------------------------
+void vtkDBSTetraMesher::AddInitialPoints(Work& work)
+{
   // CGAL's initial points (random rays from the box centre) can miss a part
   // much smaller than the box; a part without a vertex on its surface is
   // meshed as its surroundings. Every lead piece and every connected
   // component of the image gets segments whose surface crossings become
   // initial vertices (dbs::mesh3::InsertSeeds).
-  std::vector<std::vector<LeadPiece>> pieces;
-  for (const LeadSolid& solid : solids)
-  {
-    pieces.push_back(LeadPieces(solid));
-  }
+  dbs::mesh3::Input& in = work.In;
   double smallestSize = this->CellSize;
   for (int l = 1; l < 256; ++l)
   {
-    smallestSize = std::min(smallestSize, sizeOf(l));
+    smallestSize = std::min(smallestSize, work.SizeOf(l));
   }
   in.SeedSpacing = 0.05 * smallestSize;
   this->NumberOfImageComponents = 0;
-  if (this->SeedEveryPart)
+  if (!this->SeedEveryPart)
   {
-    auto add = [&](const glm::dvec3& a, const glm::dvec3& b) {
-      in.SeedSegments.push_back({ frame.Local(a), frame.Local(b) });
-    };
-    for (std::size_t l = 0; l < solids.size(); ++l)
+    return;
+  }
+  auto add = [&](const glm::dvec3& a, const glm::dvec3& b) {
+    in.SeedSegments.push_back({ work.World.Local(a), work.World.Local(b) });
+  };
+  for (const auto& lead : work.Leads)
+  {
+    const vtkDBSLeadGeometry* g = lead;
+    for (int piece = 0; piece < g->GetNumberOfPieces(); ++piece)
     {
-      const LeadSolid& solid = solids[l];
-      for (const LeadPiece& piece : pieces[l])
+      const double s0 = g->GetPieceStart(piece), s1 = g->GetPieceEnd(piece);
+      const double a0 = g->GetPieceAngleStart(piece), a1 = g->GetPieceAngleEnd(piece);
+      const double mid = 0.5 * (s0 + s1), rho = g->GetRadiusAt(mid), r = g->GetRadius();
+      const double midAngle = 0.5 * (a0 + a1);
+      const double arc = a1 - a0;
+      std::vector<double> around, along;
+      if (arc >= 360.0)
       {
-        const double mid = piece.MidS(), rho = solid.RadiusAt(mid), r = solid.Radius;
-        const double arc = piece.A1 - piece.A0;
-        std::vector<double> around, along;
-        if (arc >= 360.0)
+        around = { 0.0, 60.0, 120.0, 180.0, 240.0, 300.0 };
+        along = { 30.0, 150.0, 270.0 };
+      }
+      else
+      {
+        around.push_back(midAngle);
+        for (double a = a0 + 30.0; a < a1 - 29.0; a += 60.0)
         {
-          around = { 0.0, 60.0, 120.0, 180.0, 240.0, 300.0 };
-          along = { 30.0, 150.0, 270.0 };
-        }
-        else
-        {
-          around.push_back(piece.MidAngle());
-          for (double a = piece.A0 + 30.0; a < piece.A1 - 29.0; a += 60.0)
+          if (std::abs(a - midAngle) > 15.0)
           {
-            if (std::abs(a - piece.MidAngle()) > 15.0)
-            {
-              around.push_back(a);
-            }
-          }
-          along.push_back(piece.MidAngle());
-        }
-        // Out through the lead's surface.
-        for (double a : around)
-        {
-          add(solid.At(mid, 0.5 * rho, a), solid.At(mid, 1.5 * r, a));
-        }
-        // Across the interface above (into the middle of the next interval,
-        // or beyond the shaft's end) and, for the tip piece, out through the
-        // tip.
-        double above = piece.S1 + r;
-        for (const LeadPiece& other : pieces[l])
-        {
-          if (std::abs(other.S0 - piece.S1) < 1e-9)
-          {
-            above = other.MidS();
+            around.push_back(a);
           }
         }
-        for (double a : along)
+        along.push_back(midAngle);
+      }
+      // Out through the lead's surface.
+      for (double a : around)
+      {
+        add(LeadPoint(g, mid, 0.5 * rho, a), LeadPoint(g, mid, 1.5 * r, a));
+      }
+      // Across the interface above (into the middle of the next interval,
+      // or beyond the shaft's end) and, for the tip piece, out through the
+      // tip.
+      double above = s1 + r;
+      for (int other = 0; other < g->GetNumberOfPieces(); ++other)
+      {
+        if (std::abs(g->GetPieceStart(other) - s1) < 1e-9)
         {
-          add(solid.At(mid, 0.5 * rho, a), solid.At(above, 0.5 * rho, a));
-          if (piece.S0 < 1e-9)
-          {
-            add(solid.At(mid, 0.5 * rho, a), solid.At(-0.5 * r, 0.5 * rho, a));
-          }
-        }
-        // Across the sides of a segment (or of the insulation between two).
-        if (arc < 360.0)
-        {
-          const double d = std::min(10.0, 0.25 * arc);
-          add(solid.At(mid, 0.6 * rho, piece.A0 + d), solid.At(mid, 0.6 * rho, piece.A0 - d));
-          add(solid.At(mid, 0.6 * rho, piece.A1 - d), solid.At(mid, 0.6 * rho, piece.A1 + d));
+          above = 0.5 * (g->GetPieceStart(other) + g->GetPieceEnd(other));
         }
       }
+      for (double a : along)
+      {
+        add(LeadPoint(g, mid, 0.5 * rho, a), LeadPoint(g, above, 0.5 * rho, a));
+        if (s0 < 1e-9)
+        {
+          add(LeadPoint(g, mid, 0.5 * rho, a), LeadPoint(g, -0.5 * r, 0.5 * rho, a));
+        }
+      }
+      // Across the sides of a segment (or of the insulation between two).
+      if (arc < 360.0)
+      {
+        const double d = std::min(10.0, 0.25 * arc);
+        add(LeadPoint(g, mid, 0.6 * rho, a0 + d), LeadPoint(g, mid, 0.6 * rho, a0 - d));
+        add(LeadPoint(g, mid, 0.6 * rho, a1 - d), LeadPoint(g, mid, 0.6 * rho, a1 + d));
+      }
     }
-    AddComponentSeeds(labels, dims, spacing, in.ExtentMin, in.SeedSegments,
-      this->NumberOfImageComponents);
   }
+  AddComponentSeeds(work.Labels, work.Dimensions, work.Spacing, in.ExtentMin, in.SeedSegments,
+    this->NumberOfImageComponents);
+}
+
+//------------------------------------------------------------------------------
+bool vtkDBSTetraMesher::GenerateMesh(Work& work)
+{
+  dbs::mesh3::Input& in = work.In;
   in.Parallel = this->Parallel;
   if (this->Parallel && !dbs::mesh3::ParallelAvailable())
   {
     vtkErrorMacro("Parallel is on but DBSPlan was built without TBB (install libtbb-dev and "
                   "reconfigure): turn Parallel off");
-    return 0;
+    return false;
   }
-
-  in.EdgeSize = edgeSize;
   in.ErrorBound = this->ErrorBound;
   in.Lloyd = this->Lloyd;
   in.Odt = this->Odt;
@@ -1043,141 +1004,155 @@ int vtkDBSTetraMesher::RequestData(
     this->UpdateProgress(fraction);
   };
 
-  // --- mesh --------------------------------------------------------------------
   this->UpdateProgress(0.0);
-  dbs::mesh3::Output out;
+  dbs::mesh3::Output& out = work.Out;
   if (!dbs::mesh3::Generate(in, out))
   {
     vtkErrorMacro("meshing failed after stage '" << this->LastStage << "': " << out.Error);
-    return 0;
+    return false;
   }
   this->RefinementTime = out.RefinementSeconds;
   this->NumberOfSeedPoints = static_cast<vtkIdType>(out.SeedPoints);
   this->OptimisationTime = out.OptimisationSeconds;
-  const vtkIdType nTets = static_cast<vtkIdType>(out.TetrahedronLabels.size());
-  if (nTets == 0)
+  if (out.TetrahedronLabels.empty())
   {
     vtkErrorMacro("CGAL made no tetrahedron: the criteria (CellSize " << this->CellSize
                                                                      << ", FacetSize " << this->FacetSize
                                                                      << ") cannot resolve the labels");
-    return 0;
+    return false;
   }
+  return true;
+}
+
+//------------------------------------------------------------------------------
+bool vtkDBSTetraMesher::CheckLeadPieces(Work& work)
+{
+  // Every lead piece whose centre lies in the domain must hold cells of its
+  // label (a piece can go missing while its label exists elsewhere, as the
+  // tip insulation below the first contact did before the seeding).
+  if (work.Leads.empty())
+  {
+    return true;
+  }
+  const dbs::mesh3::Output& out = work.Out;
+  const vtkIdType nTets = static_cast<vtkIdType>(out.TetrahedronLabels.size());
+  std::vector<std::vector<char>> found(work.Leads.size());
+  for (std::size_t l = 0; l < work.Leads.size(); ++l)
+  {
+    found[l].assign(work.Leads[l]->GetNumberOfPieces(), 0);
+  }
+  for (vtkIdType c = 0; c < nTets; ++c)
+  {
+    const int label = out.TetrahedronLabels[c];
+    if (label < work.FirstLeadLabel || label > work.LastLeadLabel)
+    {
+      continue;
+    }
+    double centroid[3] = { 0.0, 0.0, 0.0 };
+    for (int v = 0; v < 4; ++v)
+    {
+      for (int a = 0; a < 3; ++a)
+      {
+        centroid[a] += 0.25 * out.Points[3 * out.Tetrahedra[4 * c + v] + a];
+      }
+    }
+    const glm::dvec3 w = work.World.World(centroid);
+    for (std::size_t l = 0; l < work.Leads.size(); ++l)
+    {
+      const vtkDBSLeadGeometry* lead = work.Leads[l];
+      if (label < lead->GetLabelBase() || label > lead->GetLastLabel())
+      {
+        continue;
+      }
+      double coordinates[3]; // s, distance from the axis, angle
+      lead->WorldToLead(glm::value_ptr(w), coordinates);
+      // A cell's centroid may lie a little outside the piece its
+      // circumcentre (which set its label) is in.
+      const double margin = 0.5 * work.SizeOf(label);
+      const double angleMargin = glm::degrees(margin / lead->GetRadius());
+      for (int k = 0; k < lead->GetNumberOfPieces(); ++k)
+      {
+        if (lead->GetPieceLabel(k) == label &&
+          lead->PieceContains(k, coordinates[0], coordinates[2], margin, angleMargin))
+        {
+          found[l][k] = 1;
+        }
+      }
+    }
+  }
+  for (std::size_t l = 0; l < work.Leads.size(); ++l)
+  {
+    vtkDBSLeadGeometry* lead = work.Leads[l];
+    for (int k = 0; k < lead->GetNumberOfPieces(); ++k)
+    {
+      glm::dvec3 centre;
+      lead->GetPieceCentre(k, glm::value_ptr(centre));
+      const std::array<double, 3> local = work.World.Local(centre);
+      const bool inDomain =
+        work.LabelAtWorld(centre) != 0 && work.In.Override(local.data()) == lead->GetPieceLabel(k);
+      if (inDomain && !found[l][k])
+      {
+        vtkErrorMacro("lead piece " << PieceName(lead, k, work.Names)
+                                    << " has no tetrahedron in the mesh: CGAL did not find this "
+                                       "part of the lead (lower LeadCellSize)");
+        return false;
+      }
+    }
+  }
+  return true;
+}
+
+//------------------------------------------------------------------------------
+bool vtkDBSTetraMesher::CheckLabels(Work& work)
+{
   // Every label the input holds (and every lead label whose region the
   // domain holds) must carry cells; a missing one is a label CGAL failed on.
   std::array<vtkIdType, 256> meshed{};
-  for (int l : out.TetrahedronLabels)
+  for (int l : work.Out.TetrahedronLabels)
   {
     ++meshed[l & 255];
   }
   std::array<bool, 256> expected{};
   for (int l = 1; l < 256; ++l)
   {
-    expected[l] = counts[l] > 0 && !(solids.size() && l >= firstLeadLabel && l <= lastLeadLabel);
+    expected[l] = work.Counts[l] > 0 && !work.IsLeadLabel(l);
   }
-  for (const LeadSolid& s : solids)
+  for (const auto& lead : work.Leads)
   {
-    for (int k = 0; k < s.Model->GetNumberOfContacts(); ++k)
+    vtkDBSElectrodeModel* model = lead->GetModel();
+    for (int k = 0; k < lead->GetNumberOfContacts(); ++k)
     {
-      vtkDBSElectrodeModel* model = const_cast<vtkDBSElectrodeModel*>(s.Model);
+      // On the axis, mid-contact: inside the lead.
       const double mid = 0.5 * (model->GetContactStart(k) + model->GetContactEnd(k));
-      const glm::dvec3 centre = s.Target + mid * s.Axis; // on the axis: inside the lead
-      if (labelAtWorld(centre) != 0)
+      if (work.LabelAtWorld(LeadPoint(lead, mid, 0.0, 0.0)) != 0)
       {
-        expected[s.Base + 1 + k] = true;
+        expected[lead->GetLabel(k)] = true;
       }
     }
   }
-  // Every lead piece whose centre lies in the domain must hold cells of its
-  // label (a piece can go missing while its label exists elsewhere, as the
-  // tip insulation below the first contact did before the seeding).
-  if (!solids.empty())
-  {
-    std::vector<std::vector<char>> found(solids.size());
-    for (std::size_t l = 0; l < solids.size(); ++l)
-    {
-      found[l].assign(pieces[l].size(), 0);
-    }
-    for (vtkIdType c = 0; c < nTets; ++c)
-    {
-      const int label = out.TetrahedronLabels[c];
-      if (label < firstLeadLabel || label > lastLeadLabel)
-      {
-        continue;
-      }
-      double centroid[3] = { 0.0, 0.0, 0.0 };
-      for (int v = 0; v < 4; ++v)
-      {
-        for (int a = 0; a < 3; ++a)
-        {
-          centroid[a] += 0.25 * out.Points[3 * out.Tetrahedra[4 * c + v] + a];
-        }
-      }
-      const glm::dvec3 w = frame.World(centroid);
-      for (std::size_t l = 0; l < solids.size(); ++l)
-      {
-        const LeadSolid& solid = solids[l];
-        if (label < solid.Base || label > solid.Base + solid.Model->GetNumberOfContacts())
-        {
-          continue;
-        }
-        double sAxial, angle;
-        solid.Coordinates(w, sAxial, angle);
-        // A cell's centroid may lie a little outside the piece its
-        // circumcentre (which set its label) is in.
-        const double margin = 0.5 * sizeOf(label);
-        const double angleMargin = glm::degrees(margin / solid.Radius);
-        for (std::size_t k = 0; k < pieces[l].size(); ++k)
-        {
-          LeadPiece wide = pieces[l][k];
-          wide.S0 -= margin;
-          wide.S1 += margin;
-          if (wide.A1 - wide.A0 < 360.0)
-          {
-            wide.A0 -= angleMargin;
-            wide.A1 += angleMargin;
-          }
-          if (wide.Label == label && wide.Contains(sAxial, angle))
-          {
-            found[l][k] = 1;
-          }
-        }
-      }
-    }
-    for (std::size_t l = 0; l < solids.size(); ++l)
-    {
-      for (std::size_t k = 0; k < pieces[l].size(); ++k)
-      {
-        const LeadPiece& piece = pieces[l][k];
-        const LeadSolid& solid = solids[l];
-        const glm::dvec3 centre =
-          solid.At(piece.MidS(), 0.5 * solid.RadiusAt(piece.MidS()), piece.MidAngle());
-        const std::array<double, 3> local = frame.Local(centre);
-        const bool inDomain = labelAtWorld(centre) != 0 && in.Override(local.data()) == piece.Label;
-        if (inDomain && !found[l][k])
-        {
-          vtkErrorMacro("lead piece " << PieceName(solid, piece, names)
-                                      << " has no tetrahedron in the mesh: CGAL did not find this "
-                                         "part of the lead (lower LeadCellSize)");
-          return 0;
-        }
-      }
-    }
-  }
+  vtkStringArray* names = work.Names;
   for (int l = 1; l < 256; ++l)
   {
     if (expected[l] && meshed[l] == 0)
     {
       std::string name = names && names->GetNumberOfValues() > l ? names->GetValue(l) : "";
       vtkErrorMacro("label " << l << (name.empty() ? "" : " ('" + name + "')")
-                             << " has no tetrahedron in the mesh (" << counts[l]
+                             << " has no tetrahedron in the mesh (" << work.Counts[l]
                              << " voxels): the criteria cannot resolve it; lower CellSize or "
                                 "set a smaller cell size for this label");
-      return 0;
+      return false;
     }
   }
+  return true;
+}
 
-  // --- outputs -------------------------------------------------------------------
+//------------------------------------------------------------------------------
+void vtkDBSTetraMesher::FillOutputs(Work& work, vtkUnstructuredGrid* grid, vtkPolyData* boundary)
+{
+  const dbs::mesh3::Output& out = work.Out;
+  const Frame& frame = work.World;
   const vtkIdType nPoints = static_cast<vtkIdType>(out.Points.size() / 3);
+  const vtkIdType nTets = static_cast<vtkIdType>(out.TetrahedronLabels.size());
   vtkNew<vtkPoints> points;
   points->SetDataTypeToDouble();
   points->SetNumberOfPoints(nPoints);
@@ -1217,7 +1192,7 @@ int vtkDBSTetraMesher::RequestData(
   }
   grid->GetCellData()->AddArray(cellLabels);
   grid->GetCellData()->SetActiveScalars("label");
-  grid->GetFieldData()->DeepCopy(input->GetFieldData());
+  grid->GetFieldData()->DeepCopy(work.Image->GetFieldData());
 
   boundary->Initialize();
   boundary->SetPoints(points);
@@ -1231,11 +1206,9 @@ int vtkDBSTetraMesher::RequestData(
     pairs->SetValue(static_cast<vtkIdType>(i), out.TriangleLabels[i]);
   }
   boundary->GetCellData()->AddArray(pairs);
-  boundary->GetFieldData()->DeepCopy(input->GetFieldData());
-  this->LastStage = "done";
-  this->UpdateProgress(1.0);
-  return 1;
+  boundary->GetFieldData()->DeepCopy(work.Image->GetFieldData());
 }
+
 
 void vtkDBSTetraMesher::PrintSelf(ostream& os, vtkIndent indent)
 {

@@ -12,7 +12,7 @@
  * label whose indicator function, trilinearly interpolated, is largest
  * (smooth interfaces halfway between voxel centres). Inside each lead added
  * with AddLead() (and where the image is not 0) f is the lead's exact label:
- * the capsule of vtkDBSLeadVoxelizer (shaft: distance to the axis <= r for
+ * vtkDBSLeadGeometry's solid (shaft: distance to the axis <= r for
  * 0 <= t <= |P2 - P1|, tip: |p - P1| <= r) split into contacts by the
  * catalogue's axial intervals and arcs in the vtkDBSLead frame. The edges of
  * every contact (rings where contact meets insulation, segment sides) are
@@ -59,7 +59,15 @@
  * gets vertices on its surface before the refinement: the first crossing
  * of the labelling along short segments from inside the part outwards
  * (SeedEveryPart). After meshing, every lead piece whose centre is in the
- * domain must carry tetrahedra of its label (else an error names it).
+ * domain must carry tetrahedra of its label (else an error names it). The
+ * pieces are vtkDBSLeadGeometry's.
+ *
+ * RequestData runs these steps in order, each a private method: check the
+ * criteria, read the label image, add the leads (their geometry and
+ * labels), replace the image's lead voxels by their tissue, set the
+ * per-label sizes, estimate the memory, add the exact leads (labelling and
+ * protected edges), add the initial points, generate the mesh (CGAL), check
+ * the lead pieces and the labels, fill the outputs.
  *
  * Sequential (CGAL::Sequential_tag) by default: for a given Seed the mesh is
  * the same on every run. Parallel (CGAL::Parallel_tag, TBB) when built with
@@ -85,7 +93,9 @@
 
 class vtkCollection;
 class vtkDBSLead;
+class vtkImageData;
 class vtkPolyData;
+class vtkUnstructuredGrid;
 
 class VTKDBSMESHING_EXPORT vtkDBSTetraMesher : public vtkUnstructuredGridAlgorithm
 {
@@ -241,6 +251,26 @@ protected:
 private:
   vtkDBSTetraMesher(const vtkDBSTetraMesher&) = delete;
   void operator=(const vtkDBSTetraMesher&) = delete;
+
+  /// The state of one execution, handed from step to step (the .cxx).
+  struct Work;
+
+  ///@{
+  /// The steps of RequestData, in order; those returning bool report an
+  /// error and return false when the execution must stop.
+  bool CheckCriteria();
+  bool ReadLabelImage(vtkImageData* input, Work& work);
+  bool AddLeads(Work& work);
+  void ReplaceLeadVoxels(Work& work);
+  void SetSizes(Work& work);
+  bool EstimateMemory(Work& work);
+  void AddExactLeads(Work& work);
+  void AddInitialPoints(Work& work);
+  bool GenerateMesh(Work& work);
+  bool CheckLeadPieces(Work& work);
+  bool CheckLabels(Work& work);
+  void FillOutputs(Work& work, vtkUnstructuredGrid* grid, vtkPolyData* boundary);
+  ///@}
 
   double FacetAngle = 30.0;
   double FacetSize = 3.0;

@@ -1,9 +1,12 @@
-"""The electrode catalogue: one JSON file per lead model in Resources/Electrodes."""
+"""The electrode catalogue: one JSON file per lead model in Resources/Electrodes,
+parsed and checked by the C++ vtkDBSElectrodeModel (DBS::Core); this module
+holds its figures as plain Python values."""
 from dataclasses import dataclass
 from functools import lru_cache
 from typing import Dict, List, Optional, Tuple
 
-from .resources import load_json, resource
+from .resources import resource
+from .vtkDBSCore import vtkDBSElectrodeModel
 
 
 @dataclass(frozen=True)
@@ -41,63 +44,33 @@ class CatalogueError(ValueError):
     """A catalogue file breaks the rules of Resources/Electrodes/README.md."""
 
 
-def _check(model: ElectrodeModel, path) -> None:
-    """The same rules vtkDBSElectrodeModel checks in C++ (README.md of the catalogue)."""
-    def fail(message):
-        raise CatalogueError(f"{path}: {model.name}: {message}")
-    r = model.radius_mm
-    if not model.diameter_mm > 0:
-        fail(f"diameter_mm must be positive, got {model.diameter_mm}")
-    if model.tip_shape != "hemisphere":
-        fail(f"tip.shape {model.tip_shape!r} is not supported (only 'hemisphere')")
-    if not model.contacts:
-        fail("has no contacts")
-    intervals: Dict[Tuple[float, float], list] = {}
-    for (name, start, length), segment in zip(model.contacts, model.segments):
-        if not length > 0 or start < 0:
-            fail(f"contact {name}: start_mm {start} / length_mm {length} must be >= 0 / > 0")
-        if start != 0 and start < r:
-            fail(f"contact {name}: start_mm {start} lies on the tip cap (radius {r})")
-        if start == 0 and length < r:
-            fail(f"contact {name}: an active tip must be at least the radius ({r}) long")
-        if segment is not None and not 0 < segment[1] < 360:
-            fail(f"contact {name}: angle_extent_deg {segment[1]} must be in (0, 360)")
-        intervals.setdefault((start, start + length), []).append((name, segment))
-    spans = sorted(intervals)
-    for (a0, a1), (b0, b1) in zip(spans, spans[1:]):
-        if b0 < a1:
-            fail(f"contacts overlap along the axis: [{a0}, {a1}] and [{b0}, {b1}] mm")
-    for (a0, a1), members in intervals.items():
-        rings = [n for n, seg in members if seg is None]
-        if rings and len(members) > 1:
-            fail(f"ring contact {rings[0]} shares [{a0}, {a1}] mm with other contacts")
-        if not rings and len(members) != model.segments_per_ring:
-            fail(f"[{a0}, {a1}] mm holds {len(members)} segments, segments_per_ring is "
-                 f"{model.segments_per_ring}")
-        arcs = sorted((seg[0] % 360.0, seg[1]) for _, seg in members if seg is not None)
-        for i, (start, extent) in enumerate(arcs):
-            following = arcs[(i + 1) % len(arcs)][0] + (360.0 if i + 1 == len(arcs) else 0.0)
-            if len(arcs) > 1 and start + extent > following + 1e-9:
-                fail(f"segments at [{a0}, {a1}] mm overlap in angle")
+def _from_cxx(cxx) -> ElectrodeModel:
+    """The figures of a loaded vtkDBSElectrodeModel as an ElectrodeModel."""
+    n = cxx.GetNumberOfContacts()
+    return ElectrodeModel(
+        name=cxx.GetName(),
+        manufacturer=cxx.GetManufacturer(),
+        diameter_mm=cxx.GetDiameter(),
+        tip_shape=cxx.GetTipShape(),
+        tip_length_mm=cxx.GetTipLength(),
+        contacts=tuple((cxx.GetContactName(k), cxx.GetContactStart(k), cxx.GetContactLength(k))
+                       for k in range(n)),
+        source=cxx.GetSource(),
+        segments=tuple((cxx.GetContactAngleStart(k), cxx.GetContactAngleExtent(k))
+                       if cxx.IsContactSegment(k) else None for k in range(n)),
+        segments_per_ring=cxx.GetSegmentsPerRing(),
+    )
 
 
 def load_model(path) -> ElectrodeModel:
-    data = load_json(path)
-    contacts = data["contacts"]
-    model = ElectrodeModel(
-        name=data["name"],
-        manufacturer=data["manufacturer"],
-        diameter_mm=float(data["diameter_mm"]),
-        tip_shape=data["tip"]["shape"],
-        tip_length_mm=float(data["tip"]["length_mm"]),
-        contacts=tuple((c["name"], float(c["start_mm"]), float(c["length_mm"])) for c in contacts),
-        source=data["source"],
-        segments=tuple((float(c["angle_start_deg"]), float(c["angle_extent_deg"]))
-                       if "angle_extent_deg" in c else None for c in contacts),
-        segments_per_ring=int(data.get("segments_per_ring", 1)),
-    )
-    _check(model, path)
-    return model
+    """One catalogue file, read and checked by vtkDBSElectrodeModel (the rules
+    of Resources/Electrodes/README.md); a broken file raises CatalogueError."""
+    cxx = vtkDBSElectrodeModel()
+    # The message is raised here, not printed by VTK.
+    cxx.AddObserver("ErrorEvent", lambda obj, event: None)
+    if not cxx.LoadFile(str(path)):
+        raise CatalogueError(cxx.GetErrorMessage())
+    return _from_cxx(cxx)
 
 
 @lru_cache(maxsize=1)

@@ -26,11 +26,13 @@ from vtkmodules.vtkCommonDataModel import vtkImageData
 
 from . import imageio
 from .resources import load_json, resource
+from .vtkDBSCore import vtkDBSLeadGeometry
 
-#: Label of the tissue in the field domain (vtkDBSLeadVoxelizer's numbering:
-#: 0 outside, 1 brain, then the lead's insulation and contacts).
-BRAIN = 1
-INSULATION = 2
+#: Label of the tissue in the field domain and of the lead's insulation
+#: (vtkDBSLeadGeometry's label layout: 0 outside, 1 brain, then the lead's
+#: insulation and contacts).
+BRAIN = vtkDBSLeadGeometry.BrainLabel
+INSULATION = vtkDBSLeadGeometry.FirstLeadLabel
 #: The same tissue within FieldOptions.near_radius of the active contacts: its
 #: own label only so that the mesher can give it finer cells (where the VTA
 #: surface lies); it has the tissue's conductivity. Above every lead label.
@@ -191,9 +193,12 @@ def solve_lead(lead, options: FieldOptions = None, progress=None, mesh=None) -> 
     solver.SetVTAThreshold(options.vta_threshold)
     solver.SetLabelConductivity(BRAIN, table[options.tissue])
     solver.SetLabelConductivity(NEAR, table[options.tissue])
-    solver.SetLabelConductivity(INSULATION, table["insulation"])
+    geometry = vtkDBSLeadGeometry()
+    if not geometry.Build(lead, INSULATION):
+        raise FieldError(lead.GetValidationMessage())
+    solver.SetLabelConductivity(geometry.GetLabel(-1), table["insulation"])
     for k in range(lead.GetNumberOfContacts()):
-        label = INSULATION + 1 + k
+        label = geometry.GetLabel(k)
         state = lead.GetContactState(k)
         if state == vtkDBSLead.Off:
             if options.inactive == "floating":
@@ -212,7 +217,7 @@ def solve_lead(lead, options: FieldOptions = None, progress=None, mesh=None) -> 
     for k in range(lead.GetNumberOfContacts()):
         if lead.GetContactState(k) == vtkDBSLead.Off:
             continue
-        label = INSULATION + 1 + k
+        label = geometry.GetLabel(k)
         contacts.append(ContactResult(k, names.get(lead.GetContactState(k), "on"),
                                       solver.GetContactPotential(label),
                                       solver.GetContactCurrent(label),

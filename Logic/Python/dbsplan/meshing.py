@@ -31,6 +31,7 @@ import numpy as np
 from vtkmodules.util.numpy_support import vtk_to_numpy
 
 from . import catalogue, imageio
+from .vtkDBSCore import vtkDBSLeadGeometry
 
 #: Radius-edge histogram bin edges (the regular tetrahedron is at 0.612).
 RADIUS_EDGE_BINS = [0.6, 0.7, 0.8, 1.0, 1.5, 2.0, 3.0, 5.0, math.inf]
@@ -196,34 +197,6 @@ def image_components(label_image, value) -> int:
     return int(f.GetNumberOfExtractedRegions())
 
 
-def lead_pieces(vtk_lead) -> List[dict]:
-    """The connected parts of a lead's solid with one label each, from its
-    catalogue model (as vtkDBSTetraMesher seeds and checks them): axial
-    intervals between contact boundaries, split into angular pieces where a
-    ring is segmented. Angles in degrees in the vtkDBSLead frame."""
-    model = vtk_lead.GetModel()
-    length = vtk_lead.GetLength()
-    nc = model.GetNumberOfContacts()
-    cuts = sorted({0.0, length, *[model.GetContactStart(k) for k in range(nc)],
-                   *[model.GetContactEnd(k) for k in range(nc)]})
-    pieces = []
-    for s0, s1 in zip(cuts[:-1], cuts[1:]):
-        s1 = min(s1, length)
-        if s1 - s0 < 1e-9:
-            continue
-        mid = 0.5 * (s0 + s1)
-        bounds = sorted({(a % 360.0) for k in range(nc) if model.IsContactSegment(k)
-                         and model.GetContactStart(k) < mid < model.GetContactEnd(k)
-                         for a in (model.GetContactAngleStart(k),
-                                   model.GetContactAngleStart(k) + model.GetContactAngleExtent(k))})
-        bounds = bounds or [0.0]
-        for j, a0 in enumerate(bounds):
-            a1 = bounds[j + 1] if j + 1 < len(bounds) else bounds[0] + 360.0
-            contact = model.FindContact(mid, (0.5 * (a0 + a1)) % 360.0)
-            pieces.append({"s0": s0, "s1": s1, "a0": a0, "a1": a1, "contact": contact})
-    return pieces
-
-
 def _lead_frame(vtk_lead):
     frame = {"target": np.array(vtk_lead.GetTarget(), float)}
     for key, getter in (("axis", vtk_lead.GetAxis), ("e1", vtk_lead.GetReferenceDirection),
@@ -252,7 +225,8 @@ def _label_at(label_image, points):
 
 
 def lead_piece_report(points, tets, labels, names, leads, label_image=None) -> List[dict]:
-    """Every catalogue piece of every lead: its label, whether its centre is
+    """Every piece of every lead (vtkDBSLeadGeometry's, as vtkDBSTetraMesher
+    seeds and checks them): its label, whether its centre is
     in the meshed domain (the image is not 0 there) and how many tetrahedra of
     its label have their centroid in it (within half the label's median edge)."""
     from . import leads as lead_module
@@ -265,8 +239,12 @@ def lead_piece_report(points, tets, labels, names, leads, label_image=None) -> L
             continue  # not a lead of this mesh, or no geometry to check against
         vlead = lead_module.vtk_lead(lead)
         f = _lead_frame(vlead)
-        for piece in lead_pieces(vlead):
-            label = base if piece["contact"] < 0 else base + 1 + piece["contact"]
+        geometry = vtkDBSLeadGeometry()
+        geometry.Build(vlead, base)
+        for i in range(geometry.GetNumberOfPieces()):
+            piece = {"s0": geometry.GetPieceStart(i), "s1": geometry.GetPieceEnd(i),
+                     "a0": geometry.GetPieceAngleStart(i), "a1": geometry.GetPieceAngleEnd(i)}
+            label = geometry.GetPieceLabel(i)
             mask = labels == label
             cells = tets[mask]
             if len(cells):
@@ -282,11 +260,8 @@ def lead_piece_report(points, tets, labels, names, leads, label_image=None) -> L
                 slack = np.degrees(margin / f["radius"])
                 rel = (angle - (piece["a0"] - slack)) % 360.0
                 inside &= rel <= (piece["a1"] - piece["a0"] + 2 * slack)
-            mid = 0.5 * (piece["s0"] + piece["s1"])
-            r = f["radius"]
-            rho = 0.5 * (r if mid >= r else math.sqrt(max(0.0, r * r - (r - mid) ** 2)))
-            a = math.radians(0.5 * (piece["a0"] + piece["a1"]))
-            centre = f["target"] + mid * f["axis"] + rho * (math.cos(a) * f["e1"] + math.sin(a) * f["e2"])
+            centre = [0.0, 0.0, 0.0]
+            geometry.GetPieceCentre(i, centre)
             in_domain = bool(_label_at(label_image, centre)[0] != 0) if label_image is not None else True
             name = names[label] if label < len(names) else str(label)
             arc = "" if piece["a1"] - piece["a0"] >= 360.0 else f", {piece['a0']:g}–{piece['a1']:g}°"
