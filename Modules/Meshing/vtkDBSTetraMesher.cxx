@@ -105,6 +105,21 @@ void AddComponentSeeds(const std::vector<std::uint8_t>& labels, const int dims[3
     c[1] = static_cast<int>((v / nx) % ny);
     c[2] = static_cast<int>(v / (nx * ny));
   };
+  // The 6 neighbours of voxel v inside the image, in a fixed order.
+  auto forNeighbours = [&](vtkIdType v, auto&& visit) {
+    int c[3];
+    ijk(v, c);
+    for (int a = 0; a < 3; ++a)
+    {
+      for (int d : { -1, 1 })
+      {
+        if (c[a] + d >= 0 && c[a] + d < dims[a])
+        {
+          visit(v + d * strides[a]);
+        }
+      }
+    }
+  };
   constexpr std::uint16_t unset = 0xFFFF;
   std::vector<std::uint16_t> depth(static_cast<std::size_t>(n), unset);
   std::vector<vtkIdType> queue;
@@ -127,24 +142,13 @@ void AddComponentSeeds(const std::vector<std::uint8_t>& labels, const int dims[3
   for (std::size_t head = 0; head < queue.size(); ++head)
   {
     const vtkIdType v = queue[head];
-    int c[3];
-    ijk(v, c);
-    for (int a = 0; a < 3; ++a)
-    {
-      for (int d : { -1, 1 })
+    forNeighbours(v, [&](vtkIdType w) {
+      if (depth[w] == unset && labels[w] == labels[v])
       {
-        if (c[a] + d < 0 || c[a] + d >= dims[a])
-        {
-          continue;
-        }
-        const vtkIdType w = v + d * strides[a];
-        if (depth[w] == unset && labels[w] == labels[v])
-        {
-          depth[w] = static_cast<std::uint16_t>(std::min<int>(depth[v] + 1, unset - 1));
-          queue.push_back(w);
-        }
+        depth[w] = static_cast<std::uint16_t>(std::min<int>(depth[v] + 1, unset - 1));
+        queue.push_back(w);
       }
-    }
+    });
   }
   std::vector<std::int32_t> component(static_cast<std::size_t>(n), -1);
   std::vector<vtkIdType> stack;
@@ -167,24 +171,13 @@ void AddComponentSeeds(const std::vector<std::uint8_t>& labels, const int dims[3
       {
         deepest = v;
       }
-      int c[3];
-      ijk(v, c);
-      for (int a = 0; a < 3; ++a)
-      {
-        for (int d : { -1, 1 })
+      forNeighbours(v, [&](vtkIdType w) {
+        if (component[w] < 0 && labels[w] == labels[start])
         {
-          if (c[a] + d < 0 || c[a] + d >= dims[a])
-          {
-            continue;
-          }
-          const vtkIdType w = v + d * strides[a];
-          if (component[w] < 0 && labels[w] == labels[start])
-          {
-            component[w] = id;
-            stack.push_back(w);
-          }
+          component[w] = id;
+          stack.push_back(w);
         }
-      }
+      });
     }
     int c[3];
     ijk(deepest, c);
