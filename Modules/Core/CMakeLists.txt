@@ -1,11 +1,11 @@
 set(classes
   vtkDBSElectrodeModel
   vtkDBSLead
+  vtkDBSLeadGeometry
   vtkDBSResources)
 
 vtk_module_add_module(DBS::Core
-  CLASSES ${classes}
-  PRIVATE_HEADERS dbsLeadCapsule.h) # inline C++ only: the wrapper chews on glm for minutes
+  CLASSES ${classes})
 
 # No path into the source tree is compiled in: vtkDBSResources finds the
 # resources relative to this library, through the install layout that the
@@ -14,5 +14,6 @@ vtk_module_definitions(DBS::Core PRIVATE
   "DBSPLAN_RESOURCES_FROM_LIBDIR=\"${DBSPLAN_RESOURCES_FROM_LIBDIR}\"")
 vtk_module_link(DBS::Core PRIVATE ${CMAKE_DL_LIBS})
 
-# GLM for the lead frame, in .cxx files and private headers only.
+# GLM for the lead frame and the lead solid, inside the .cxx files only: no
+# public header names a glm type (they stay quick for vtkWrapPython).
 vtk_module_link(DBS::Core PRIVATE glm::glm)
