@@ -17,6 +17,7 @@ set(dbs_cxx_tests
   TestImageIO
   TestElectrodeModel
   TestFieldSolver
+  TestLeadGeometry
   TestLeadSource
   TestLeadVoxelizer
   TestSkullStrip)
