@@ -110,14 +110,20 @@ def test_run_writes_the_quad_view(tmp_path, small_case):
 
 def test_run_writes_lead_labels(tmp_path, small_case):
     """The lead_labels output on a phantom case with 1.5 mm voxels: the
-    lead's insulation and its contacts appear over the brain, and a lead
-    outside the image is a note of the run."""
+    lead's insulation and its contacts appear over the brain; a lead whose
+    target lies outside the image is refused before any work (the lead and
+    the image's bounds named)."""
     from dbsplan import imageio
+    from dbsplan.errors import CaseError
     from dbsplan.pipeline import Plan
     small_case["inputs"]["phantom"] = {"dimensions": [40, 40, 40], "spacing": [1.5, 1.5, 1.5]}
     small_case["outputs"] = ["lead_labels"]
-    small_case["leads"].append({"name": "far", "model": "Medtronic 3389", "target": [200, 0, 0],
-                                "entry": [230, 0, 40]})
+    far = dict(small_case, leads=small_case["leads"] + [
+        {"name": "far", "model": "Medtronic 3389", "target": [200, 0, 0], "entry": [230, 0, 40]}])
+    with pytest.raises(CaseError, match=r"leads\[1\]\.target: lead 'far'.*outside the phantom MRI"):
+        Plan(load_case(write_case(tmp_path, far, "far.json")), tmp_path / "far",
+             show_progress=False).run()
+    assert not (tmp_path / "far").exists()
     case = load_case(write_case(tmp_path, small_case))
     summary = Plan(case, tmp_path / "out", show_progress=False).run()
     image = imageio.read_image(summary.outputs["lead_labels"])
@@ -125,4 +131,4 @@ def test_run_writes_lead_labels(tmp_path, small_case):
     assert set(values.ravel()) >= {1, 2}  # brain (the 60 mm field is inside it), insulation
     # The 3389 contacts (labels 3..6) are 1.5 mm long: at 1.5 mm voxels most show.
     assert len(set(values.ravel()) & {3, 4, 5, 6}) >= 2
-    assert any("lead 'far' lies entirely outside the image" in note for note in summary.notes)
+    assert not any("entirely outside" in note for note in summary.notes)
