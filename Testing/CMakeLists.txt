@@ -20,10 +20,11 @@ set(dbs_cxx_tests
   TestLeadGeometry
   TestLeadSource
   TestLeadVoxelizer
-  TestSkullStrip)
+  TestSkullStrip
+  TestTetraMesherAbort)
 foreach (test IN LISTS dbs_cxx_tests)
   add_executable(${test} Cxx/${test}.cxx)
-  target_link_libraries(${test} PRIVATE DBS::Core DBS::IO DBS::Rendering DBS::Filters DBS::Field DBS::TestingSupport
+  target_link_libraries(${test} PRIVATE DBS::Core DBS::IO DBS::Rendering DBS::Filters DBS::Field DBS::Meshing DBS::TestingSupport
     VTK::CommonCore VTK::CommonDataModel VTK::CommonMath VTK::FiltersCore VTK::IOImage VTK::vtksys)
   target_include_directories(${test} PRIVATE "${CMAKE_CURRENT_SOURCE_DIR}/Cxx")
   add_test(NAME ${test} COMMAND ${test} "${dbs_test_temp}")

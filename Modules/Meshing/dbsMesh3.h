@@ -77,6 +77,11 @@ struct Input
 
   /// Called between the stages with a fraction in [0, 1] and the stage name.
   std::function<void(double, const char*)> Progress;
+  /// Whether to stop (the filter's AbortExecute): asked between the stages,
+  /// and every StopPollSeconds during the refinement from a watcher thread,
+  /// which stops CGAL through its stop flag. Must be thread-safe.
+  std::function<bool()> Stop;
+  double StopPollSeconds = 0.02;
 };
 
 struct Output
@@ -87,6 +92,8 @@ struct Output
   std::vector<std::int64_t> Triangles;  // 3 per boundary/interface facet
   std::vector<int> TriangleLabels;      // 2 per facet: (higher, lower); normal points from the first to the second
   std::string Error;
+  /// Input::Stop said stop: no mesh (Error says at which stage).
+  bool Aborted = false;
   double RefinementSeconds = 0.0;
   double OptimisationSeconds = 0.0;
   std::size_t SeedPoints = 0; // initial points inserted from the seed segments

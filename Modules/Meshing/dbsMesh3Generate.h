@@ -21,11 +21,13 @@
 #include <CGAL/refine_mesh_3.h>
 
 #include <algorithm>
+#include <atomic>
 #include <chrono>
 #include <cmath>
 #include <cstring>
 #include <exception>
 #include <functional>
+#include <thread>
 #include <unordered_map>
 
 namespace dbs
@@ -82,6 +84,60 @@ void Report(const Input& input, double fraction, const char* stage)
   {
     input.Progress(fraction, stage);
   }
+}
+
+/// While alive, asks Input::Stop every StopPollSeconds from its own thread
+/// and raises the flag CGAL's refinement checks between its steps.
+class StopWatcher
+{
+public:
+  explicit StopWatcher(const Input& input)
+  {
+    if (!input.Stop)
+    {
+      return;
+    }
+    const auto poll = std::chrono::duration<double>(std::max(1e-3, input.StopPollSeconds));
+    this->Thread = std::thread([this, &input, poll] {
+      while (!this->Done.load())
+      {
+        if (input.Stop())
+        {
+          this->Flag.store(true);
+          return;
+        }
+        std::this_thread::sleep_for(poll);
+      }
+    });
+  }
+  ~StopWatcher()
+  {
+    this->Done.store(true);
+    if (this->Thread.joinable())
+    {
+      this->Thread.join();
+    }
+  }
+  StopWatcher(const StopWatcher&) = delete;
+  StopWatcher& operator=(const StopWatcher&) = delete;
+
+  std::atomic<bool> Flag{ false };
+
+private:
+  std::atomic<bool> Done{ false };
+  std::thread Thread;
+};
+
+/// True (and the output marked aborted) when Input::Stop says stop.
+bool Stopped(const Input& input, Output& output, const char* stage)
+{
+  if (input.Stop && input.Stop())
+  {
+    output.Aborted = true;
+    output.Error = std::string("aborted (AbortExecute) at stage '") + stage + "'";
+    return true;
+  }
+  return false;
 }
 
 template <class VertexHandle>
@@ -292,10 +348,25 @@ bool GenerateWith(const Input& input, Output& output)
       CGAL::Mesh_3::internal::init_c3t3(c3t3, domain, criteria, -1);
     }
     Report(input, 0.1, "initial points");
+    if (Stopped(input, output, "initial points"))
+    {
+      return false;
+    }
     // Refinement only; the optimisers run one by one below, so that each is
     // a run-time choice (not a template instantiation) and reports progress.
-    CGAL::refine_mesh_3(c3t3, domain, criteria, p::no_perturb(), p::no_exude(), p::no_lloyd(),
-      p::no_odt(), p::no_reset_c3t3());
+    // A watcher stops it through CGAL's stop flag when Input::Stop says so.
+    {
+      StopWatcher watcher(input);
+      CGAL::refine_mesh_3(c3t3, domain, criteria, p::no_perturb(), p::no_exude(), p::no_lloyd(),
+        p::no_odt(), p::no_reset_c3t3(),
+        p::mesh_3_options(p::pointer_to_stop_atomic_boolean = &watcher.Flag));
+      if (watcher.Flag.load())
+      {
+        output.Aborted = true;
+        output.Error = "aborted (AbortExecute) during the refinement";
+        return false;
+      }
+    }
     const auto refined = std::chrono::steady_clock::now();
     output.RefinementSeconds = std::chrono::duration<double>(refined - start).count();
     Report(input, 0.6, "refinement");
@@ -307,16 +378,28 @@ bool GenerateWith(const Input& input, Output& output)
       CGAL::lloyd_optimize_mesh_3(c3t3, domain, p::time_limit = limit);
     }
     Report(input, 0.65, "lloyd");
+    if (Stopped(input, output, "lloyd"))
+    {
+      return false;
+    }
     if (input.Odt)
     {
       CGAL::odt_optimize_mesh_3(c3t3, domain, p::time_limit = limit);
     }
     Report(input, 0.7, "odt");
+    if (Stopped(input, output, "odt"))
+    {
+      return false;
+    }
     if (input.Perturb)
     {
       CGAL::perturb_mesh_3(c3t3, domain, p::time_limit = limit);
     }
     Report(input, 0.8, "perturb");
+    if (Stopped(input, output, "perturb"))
+    {
+      return false;
+    }
     if (input.Exude)
     {
       CGAL::exude_mesh_3(c3t3, p::time_limit = limit);
@@ -324,6 +407,10 @@ bool GenerateWith(const Input& input, Output& output)
     output.OptimisationSeconds =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - refined).count();
     Report(input, 0.9, "exude");
+    if (Stopped(input, output, "exude"))
+    {
+      return false;
+    }
 
     // Export: vertices in first-use order, cells positively oriented.
     std::unordered_map<typename Tr::Vertex_handle, std::int64_t> ids;

@@ -996,11 +996,19 @@ bool vtkDBSTetraMesher::GenerateMesh(Work& work)
     this->LastStage = stage;
     this->UpdateProgress(fraction);
   };
+  // A progress observer (between the stages) or another thread (at any time,
+  // the refinement included) may set AbortExecute: CGAL then stops.
+  in.Stop = [this]() { return this->AbortExecute != 0; };
 
   this->UpdateProgress(0.0);
   dbs::mesh3::Output& out = work.Out;
   if (!dbs::mesh3::Generate(in, out))
   {
+    if (out.Aborted)
+    {
+      vtkErrorMacro("meshing " << out.Error << "; no mesh is returned");
+      return false;
+    }
     vtkErrorMacro("meshing failed after stage '" << this->LastStage << "': " << out.Error);
     return false;
   }

@@ -80,6 +80,14 @@
  * interpolation makes them: their volume errors are the voxelization's.
  * Memory is estimated from the label volumes and the size bounds, a rough
  * (about 2x) figure.
+ *
+ * Abort: AbortExecute, set by a progress observer (asked between CGAL's
+ * stages) or by another thread at any time (a watcher stops CGAL's
+ * refinement through its stop flag within 20 ms), makes RequestData fail
+ * with an error that says "aborted" and return no mesh.
+ * @warning CGAL's optimisers (Lloyd, ODT, perturb, exude) have no stop flag:
+ * an abort while one runs takes effect when it ends (exude is most of the
+ * meshing time at the default criteria).
  */
 
 #ifndef vtkDBSTetraMesher_h
