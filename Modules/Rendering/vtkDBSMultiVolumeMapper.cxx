@@ -11,10 +11,13 @@
 #include "vtkAlgorithmOutput.h"
 #include "vtkImageData.h"
 #include "vtkInformation.h"
+#include "vtkInformationObjectBaseVectorKey.h"
 #include "vtkMath.h"
 #include "vtkMatrix4x4.h"
 #include "vtkObjectFactory.h"
+#include "vtkOpenGLFramebufferObject.h"
 #include "vtkOpenGLQuadHelper.h"
+#include "vtkOpenGLRenderPass.h"
 #include "vtkOpenGLRenderWindow.h"
 #include "vtkOpenGLShaderCache.h"
 #include "vtkOpenGLState.h"
@@ -31,6 +34,8 @@
 
 #include <algorithm>
 #include <cmath>
+#include <sstream>
+#include <string>
 
 vtkStandardNewMacro(vtkDBSMultiVolumeMapper);
 
@@ -77,8 +82,191 @@ struct vtkDBSMultiVolumeMapper::Internals
   vtkSmartPointer<vtkTextureObject> SkipGrid;
   int SkipGridVersion = -1; // the occupancy grid's version in SkipGrid
   vtkSmartPointer<vtkTextureObject> Depth;
+  vtkSmartPointer<vtkOpenGLFramebufferObject> DepthCopy; // Depth as its depth attachment
+  int DepthFormat = -1; // the vtkTextureObject depth format of Depth (-1: depth + stencil)
   std::unique_ptr<vtkOpenGLQuadHelper> Quad;
+
+  bool CaptureDepth(vtkOpenGLRenderWindow* window, const int origin[2], const int size[2],
+    std::string& why);
 };
+
+namespace
+{
+// The depth buffer of the framebuffer bound for drawing, as glBlitFramebuffer
+// needs to match it (depth bits, fixed or float, stencil bits).
+struct DepthBufferFormat
+{
+  GLint Bits = 0;
+  GLint Type = GL_NONE; // GL_UNSIGNED_NORMALIZED or GL_FLOAT
+  GLint StencilBits = 0;
+};
+
+bool QueryDrawDepthFormat(unsigned int framebuffer, DepthBufferFormat& format)
+{
+  // The window system's framebuffer names its buffers GL_DEPTH / GL_STENCIL.
+  const GLenum depth = framebuffer ? GL_DEPTH_ATTACHMENT : GL_DEPTH;
+  const GLenum stencil = framebuffer ? GL_STENCIL_ATTACHMENT : GL_STENCIL;
+  GLint objectType = GL_NONE;
+  glGetFramebufferAttachmentParameteriv(
+    GL_DRAW_FRAMEBUFFER, depth, GL_FRAMEBUFFER_ATTACHMENT_OBJECT_TYPE, &objectType);
+  if (objectType == GL_NONE)
+  {
+    return false;
+  }
+  glGetFramebufferAttachmentParameteriv(
+    GL_DRAW_FRAMEBUFFER, depth, GL_FRAMEBUFFER_ATTACHMENT_DEPTH_SIZE, &format.Bits);
+  glGetFramebufferAttachmentParameteriv(
+    GL_DRAW_FRAMEBUFFER, depth, GL_FRAMEBUFFER_ATTACHMENT_COMPONENT_TYPE, &format.Type);
+  GLint stencilType = GL_NONE;
+  glGetFramebufferAttachmentParameteriv(
+    GL_DRAW_FRAMEBUFFER, stencil, GL_FRAMEBUFFER_ATTACHMENT_OBJECT_TYPE, &stencilType);
+  if (stencilType != GL_NONE)
+  {
+    glGetFramebufferAttachmentParameteriv(
+      GL_DRAW_FRAMEBUFFER, stencil, GL_FRAMEBUFFER_ATTACHMENT_STENCIL_SIZE, &format.StencilBits);
+  }
+  return format.Bits > 0;
+}
+
+std::string Describe(const DepthBufferFormat& format)
+{
+  std::ostringstream text;
+  text << format.Bits << "-bit " << (format.Type == GL_FLOAT ? "float" : "fixed-point")
+       << " depth";
+  if (format.StencilBits > 0)
+  {
+    text << " with " << format.StencilBits << "-bit stencil";
+  }
+  return text.str();
+}
+
+// The vtkTextureObject depth format with the same layout (-1: 24-bit depth +
+// 8-bit stencil; -2: none that vtkTextureObject allocates).
+int TextureDepthFormat(const DepthBufferFormat& format)
+{
+  if (format.StencilBits > 0)
+  {
+    return format.StencilBits == 8 && format.Bits == 24 && format.Type != GL_FLOAT ? -1 : -2;
+  }
+  if (format.Type == GL_FLOAT)
+  {
+    return format.Bits == 32 ? vtkTextureObject::Float32 : -2;
+  }
+  switch (format.Bits)
+  {
+    case 16:
+      return vtkTextureObject::Fixed16;
+    case 24:
+      return vtkTextureObject::Fixed24;
+    case 32:
+      return vtkTextureObject::Fixed32;
+    default:
+      return -2;
+  }
+}
+} // namespace
+
+// The depth of the opaque geometry drawn so far in the renderer's viewport,
+// copied into Depth. A multisampled framebuffer cannot be read by
+// glCopyTexImage2D (GL_INVALID_OPERATION, which left the texture at depth 0
+// and every ray empty), so the depth is blitted, which resolves the samples,
+// into a single-sampled texture of the same format as the framebuffer's
+// depth buffer (a blit of depth needs matching formats).
+bool vtkDBSMultiVolumeMapper::Internals::CaptureDepth(
+  vtkOpenGLRenderWindow* window, const int origin[2], const int size[2], std::string& why)
+{
+  vtkOpenGLState* state = window->GetState();
+  unsigned int drawFramebuffer = 0, drawBuffer = 0;
+  state->GetCurrentDrawFramebufferState(drawFramebuffer, drawBuffer);
+  DepthBufferFormat format;
+  if (!QueryDrawDepthFormat(drawFramebuffer, format))
+  {
+    why = "the framebuffer being drawn into has no depth buffer";
+    return false;
+  }
+  const int textureFormat = TextureDepthFormat(format);
+  if (textureFormat == -2)
+  {
+    why = "the framebuffer being drawn into has a " + Describe(format) +
+      " buffer, which cannot be copied into a depth texture here";
+    return false;
+  }
+  if (!this->Depth || this->Depth->GetContext() != window || this->DepthFormat != textureFormat ||
+    static_cast<int>(this->Depth->GetWidth()) != size[0] ||
+    static_cast<int>(this->Depth->GetHeight()) != size[1])
+  {
+    if (this->DepthCopy)
+    {
+      this->DepthCopy->ReleaseGraphicsResources(window);
+    }
+    this->DepthCopy = nullptr;
+    this->Depth = vtkSmartPointer<vtkTextureObject>::New();
+    this->Depth->SetContext(window);
+    this->Depth->SetWrapS(vtkTextureObject::ClampToEdge);
+    this->Depth->SetWrapT(vtkTextureObject::ClampToEdge);
+    this->Depth->SetMinificationFilter(vtkTextureObject::Nearest);
+    this->Depth->SetMagnificationFilter(vtkTextureObject::Nearest);
+    const bool allocated = textureFormat == -1
+      ? this->Depth->AllocateDepthStencil(size[0], size[1])
+      : this->Depth->AllocateDepth(size[0], size[1], textureFormat);
+    if (!allocated)
+    {
+      this->Depth = nullptr;
+      why = "this OpenGL context cannot allocate a " + std::to_string(size[0]) + " x " +
+        std::to_string(size[1]) + " " + Describe(format) + " texture";
+      return false;
+    }
+    this->DepthFormat = textureFormat;
+  }
+  if (!this->DepthCopy)
+  {
+    this->DepthCopy = vtkSmartPointer<vtkOpenGLFramebufferObject>::New();
+    this->DepthCopy->SetContext(window);
+    state->PushDrawFramebufferBinding();
+    this->DepthCopy->Bind(GL_DRAW_FRAMEBUFFER);
+    this->DepthCopy->AddDepthAttachment(this->Depth);
+    const char* status = nullptr;
+    const bool complete =
+      vtkOpenGLFramebufferObject::GetFrameBufferStatus(GL_DRAW_FRAMEBUFFER, status);
+    state->PopDrawFramebufferBinding();
+    if (!complete)
+    {
+      this->DepthCopy = nullptr;
+      why = std::string("the depth-copy framebuffer is incomplete (") + (status ? status : "") +
+        ")";
+      return false;
+    }
+  }
+
+  // Blit the viewport's depth from the framebuffer being drawn into; the
+  // scissor box (the viewport) would clip the destination, which starts at 0.
+  while (glGetError() != GL_NO_ERROR)
+  {
+  }
+  state->PushFramebufferBindings();
+  state->vtkglBindFramebuffer(GL_READ_FRAMEBUFFER, drawFramebuffer);
+  this->DepthCopy->Bind(GL_DRAW_FRAMEBUFFER);
+  {
+    vtkOpenGLState::ScopedglEnableDisable scissorSaved(state, GL_SCISSOR_TEST);
+    state->vtkglDisable(GL_SCISSOR_TEST);
+    state->vtkglBlitFramebuffer(origin[0], origin[1], origin[0] + size[0], origin[1] + size[1], 0,
+      0, size[0], size[1], GL_DEPTH_BUFFER_BIT, GL_NEAREST);
+  }
+  const GLenum error = glGetError();
+  state->PopFramebufferBindings();
+  if (error != GL_NO_ERROR)
+  {
+    std::ostringstream text;
+    text << "copying the " << Describe(format) << " buffer of the framebuffer being drawn into ("
+         << (window->GetMultiSamples() > 1
+                ? std::to_string(window->GetMultiSamples()) + " samples"
+                : std::string("single-sampled"))
+         << ") failed with OpenGL error 0x" << std::hex << error;
+    why = text.str();
+    return false;
+  }
+  return true;
+}
 
 vtkDBSMultiVolumeMapper::vtkDBSMultiVolumeMapper()
   : Internal(new Internals)
@@ -440,26 +628,13 @@ void vtkDBSMultiVolumeMapper::Render(vtkRenderer* renderer, vtkVolume* volume)
   // The depth of the opaque geometry drawn so far.
   int size[2], origin[2];
   renderer->GetTiledSizeAndOrigin(size, size + 1, origin, origin + 1);
-  if (!in.Depth || in.Depth->GetContext() != window ||
-    static_cast<int>(in.Depth->GetWidth()) != size[0] ||
-    static_cast<int>(in.Depth->GetHeight()) != size[1])
+  std::string why;
+  if (!in.CaptureDepth(window, origin, size, why))
   {
-    in.Depth = vtkSmartPointer<vtkTextureObject>::New();
-    in.Depth->SetContext(window);
-    in.Depth->SetWrapS(vtkTextureObject::ClampToEdge);
-    in.Depth->SetWrapT(vtkTextureObject::ClampToEdge);
-    in.Depth->SetMinificationFilter(vtkTextureObject::Nearest);
-    in.Depth->SetMagnificationFilter(vtkTextureObject::Nearest);
-    if (!in.Depth->AllocateDepth(size[0], size[1], vtkTextureObject::Float32))
-    {
-      vtkErrorMacro("this OpenGL context cannot allocate a " << size[0] << " x " << size[1]
-                                                             << " depth texture");
-      in.Depth = nullptr;
-      return;
-    }
+    vtkErrorMacro("cannot read the depth of the opaque geometry: " << why << "; nothing was drawn");
+    return;
   }
   in.Depth->Activate();
-  in.Depth->CopyFromFrameBuffer(origin[0], origin[1], 0, 0, size[0], size[1]);
 
   // The program, generated again only when the scene's shader text changes.
   vtkDBSMultiVolumeShaderComposer* composer = in.Composer;
@@ -668,6 +843,11 @@ void vtkDBSMultiVolumeMapper::ReleaseGraphicsResources(vtkWindow* window)
   {
     in.SkipGrid->ReleaseGraphicsResources(window);
     in.SkipGrid = nullptr;
+  }
+  if (in.DepthCopy)
+  {
+    in.DepthCopy->ReleaseGraphicsResources(window);
+    in.DepthCopy = nullptr;
   }
   if (in.Depth)
   {
