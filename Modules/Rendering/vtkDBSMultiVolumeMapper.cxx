@@ -535,6 +535,29 @@ void vtkDBSMultiVolumeMapper::Render(vtkRenderer* renderer, vtkVolume* volume)
     vtkErrorMacro("Render needs an OpenGL render window (vtkOpenGLRenderWindow)");
     return;
   }
+  // A vtkOpenGLRenderPass that is active while the volume draws (the dual
+  // depth peeling of volumes, vtkRenderer::UseDepthPeelingForVolumes with
+  // translucent geometry in the scene, or a custom pass) expects the mapper to
+  // put its own code into the shader and to draw into its peeling targets,
+  // which this ray caster does not do.
+  if (vtkInformation* keys = volume ? volume->GetPropertyKeys() : nullptr)
+  {
+    if (keys->Has(vtkOpenGLRenderPass::RenderPasses()) &&
+      keys->Length(vtkOpenGLRenderPass::RenderPasses()) > 0)
+    {
+      vtkObjectBase* pass = keys->Get(vtkOpenGLRenderPass::RenderPasses(), 0);
+      const std::string name = pass ? pass->GetClassName() : "vtkOpenGLRenderPass";
+      vtkErrorMacro("the volume is drawn inside a render pass ("
+        << name
+        << (pass && pass->IsA("vtkDualDepthPeelingPass")
+               ? ": depth peeling of volumes, vtkRenderer::UseDepthPeelingForVolumes, "
+                 "with translucent geometry"
+               : "")
+        << "), which this mapper does not support; switch UseDepthPeelingForVolumes off "
+           "(depth peeling of the translucent geometry alone is supported); nothing was drawn");
+      return;
+    }
+  }
   const bool interactive = window->GetDesiredUpdateRate() >= 1.0;
   Internals& in = *this->Internal;
   Scene scene;
