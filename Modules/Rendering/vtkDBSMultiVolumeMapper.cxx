@@ -238,8 +238,10 @@ bool vtkDBSMultiVolumeMapper::Internals::CaptureDepth(
     }
   }
 
-  // Blit the viewport's depth from the framebuffer being drawn into; the
-  // scissor box (the viewport) would clip the destination, which starts at 0.
+  // Blit the viewport's depth from the framebuffer being drawn into. A blit
+  // is clipped by the scissor box, which a host may leave on (at the
+  // viewport, while the destination starts at 0): off during the copy.
+  // Errors raised before are not this copy's.
   while (glGetError() != GL_NO_ERROR)
   {
   }
