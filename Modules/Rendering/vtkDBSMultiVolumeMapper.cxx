@@ -242,7 +242,7 @@ bool vtkDBSMultiVolumeMapper::Internals::CaptureDepth(
   // is clipped by the scissor box, which a host may leave on (at the
   // viewport, while the destination starts at 0): off during the copy.
   // Errors raised before are not this copy's.
-  while (glGetError() != GL_NO_ERROR)
+  for (int pending = 0; pending < 32 && glGetError() != GL_NO_ERROR; ++pending)
   {
   }
   state->PushFramebufferBindings();

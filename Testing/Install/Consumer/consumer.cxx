@@ -96,13 +96,16 @@ int main(int argc, char* argv[])
   renderer->AddActor(leadActor);
   renderer->ResetCamera();
   vtkNew<vtkRenderWindow> window;
-  // The fused mapper does not yet draw into a multisampled window (issue:
-  // host-ready views); a host switches multisampling off for it.
-  window->SetMultiSamples(0);
   window->SetSize(200, 200);
   window->SetOffScreenRendering(1);
   window->AddRenderer(renderer);
   window->Render();
+  // vtkRenderWindow's default multisampling (8 asked, what the context grants).
+  std::printf("multisamples: %d\n", window->GetMultiSamples());
+  if (!mapper->GetLastRenderSucceeded())
+  {
+    return Fail("the fused mapper reported a failed render");
+  }
 
   vtkNew<vtkUnsignedCharArray> pixels;
   window->GetRGBACharPixelData(0, 0, 199, 199, 0, pixels);
