@@ -89,6 +89,11 @@
  * modes; every input needs at least 2 voxels along each axis. Needs OpenGL 3.2
  * (float 3D textures); Render reports an error and leaves the frame alone
  * when the context cannot run the shader (GetLastRenderSucceeded() is false).
+ * Draws in multisampled and single-sampled windows alike (the opaque depth is
+ * blitted, which resolves the samples, into a texture of the framebuffer's
+ * depth format), in any viewport, with depth peeling of translucent geometry;
+ * refuses, with an error, a volume drawn inside a vtkOpenGLRenderPass such as
+ * the volume peeling of vtkDualDepthPeelingPass (UseDepthPeelingForVolumes).
  */
 #ifndef vtkDBSMultiVolumeMapper_h
 #define vtkDBSMultiVolumeMapper_h
