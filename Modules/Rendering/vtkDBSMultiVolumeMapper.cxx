@@ -167,11 +167,13 @@ int TextureDepthFormat(const DepthBufferFormat& format)
 } // namespace
 
 // The depth of the opaque geometry drawn so far in the renderer's viewport,
-// copied into Depth. A multisampled framebuffer cannot be read by
-// glCopyTexImage2D (GL_INVALID_OPERATION, which left the texture at depth 0
-// and every ray empty), so the depth is blitted, which resolves the samples,
-// into a single-sampled texture of the same format as the framebuffer's
-// depth buffer (a blit of depth needs matching formats).
+// copied into Depth. vtkTextureObject::CopyFromFrameBuffer fails in a
+// multisampled window with GL_INVALID_OPERATION (VTK 9.1 resolves through a
+// blit into a 24-bit depth buffer, which does not match the window's 32-bit
+// one), which left the texture at depth 0 and every ray empty. So the depth
+// is blitted here, which resolves the samples, into a single-sampled texture
+// of the same format as the framebuffer's depth buffer (a blit of depth needs
+// matching formats).
 bool vtkDBSMultiVolumeMapper::Internals::CaptureDepth(
   vtkOpenGLRenderWindow* window, const int origin[2], const int size[2], std::string& why)
 {
