@@ -5,4 +5,6 @@ set(classes
   vtkDBSQuadView)
 
 vtk_module_add_module(DBS::Widgets
-  CLASSES ${classes})
+  CLASSES ${classes}
+  SOURCES dbsViewAnnotation.cxx
+  PRIVATE_HEADERS dbsViewAnnotation.h)

@@ -2,8 +2,16 @@
 #include "vtkDBSQuadView.h"
 
 #include "dbsAtomicFile.h"
+#include "dbsViewAnnotation.h"
 
+#include "vtkActor.h"
 #include "vtkCamera.h"
+#include "vtkCellArray.h"
+#include "vtkDBSElectrodeModel.h"
+#include "vtkMath.h"
+#include "vtkPoints.h"
+#include "vtkPolyData.h"
+#include "vtkPolyDataMapper.h"
 #include "vtkColorTransferFunction.h"
 #include "vtkDBSLead.h"
 #include "vtkDBSLeadActor.h"
@@ -46,19 +54,30 @@ VTK_MODULE_INIT(vtkRenderingVolumeOpenGL2);
 VTK_MODULE_INIT(vtkRenderingFreeType);
 
 #include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <sstream>
 #include <string>
 
 vtkStandardNewMacro(vtkDBSQuadView);
 
 namespace
 {
+// 3D Slicer's four-up layout, as fractions of the view's rectangle.
 const double ViewportBounds[4][4] = {
   { 0.0, 0.5, 0.5, 1.0 }, // axial, upper left
-  { 0.5, 0.5, 1.0, 1.0 }, // sagittal, upper right
-  { 0.0, 0.0, 0.5, 0.5 }, // MRI 3D, lower left
-  { 0.5, 0.0, 1.0, 0.5 }  // scene with leads, lower right
+  { 0.0, 0.0, 0.5, 0.5 }, // sagittal, lower left
+  { 0.5, 0.0, 1.0, 0.5 }, // coronal, lower right
+  { 0.5, 0.5, 1.0, 1.0 }  // 3D scene, upper right
 };
-const char* const Captions[4] = { "axial", "sagittal", "MRI 3D", "leads 3D" };
+const char* const Captions[4] = { "Axial", "Sagittal", "Coronal", "3D" };
+// Slicer's view colours: red, yellow, green.
+const double CaptionColours[4][3] = { { 0.95, 0.45, 0.4 }, { 0.95, 0.85, 0.35 },
+  { 0.45, 0.8, 0.4 }, { 0.92, 0.92, 0.92 } };
+// Camera distance from the focus (mm): outside any head.
+const double CameraDistance = 500.0;
+// Margin around the head in the slice views at zoom 1.
+const double HeadMargin = 1.05;
 
 vtkSmartPointer<vtkTextActor> Caption(const char* text)
 {
@@ -71,29 +90,112 @@ vtkSmartPointer<vtkTextActor> Caption(const char* text)
   actor->GetPositionCoordinate()->SetValue(0.03, 0.97);
   return actor;
 }
+
+/// Three axes (R red, A green, S blue) with their letters, for the corner renderer.
+void BuildAxes(vtkRenderer* renderer)
+{
+  const double colours[3][3] = { { 0.95, 0.3, 0.3 }, { 0.3, 0.9, 0.3 }, { 0.35, 0.55, 1.0 } };
+  const char* const letters[3] = { "R", "A", "S" };
+  for (int axis = 0; axis < 3; ++axis)
+  {
+    vtkNew<vtkPoints> points;
+    points->InsertNextPoint(0.0, 0.0, 0.0);
+    double end[3] = { 0.0, 0.0, 0.0 };
+    end[axis] = 1.0;
+    points->InsertNextPoint(end);
+    vtkNew<vtkCellArray> line;
+    const vtkIdType ids[2] = { 0, 1 };
+    line->InsertNextCell(2, ids);
+    vtkNew<vtkPolyData> poly;
+    poly->SetPoints(points);
+    poly->SetLines(line);
+    vtkNew<vtkPolyDataMapper> mapper;
+    mapper->SetInputData(poly);
+    vtkNew<vtkActor> actor;
+    actor->SetMapper(mapper);
+    actor->GetProperty()->SetColor(colours[axis][0], colours[axis][1], colours[axis][2]);
+    actor->GetProperty()->SetLineWidth(3.0);
+    actor->GetProperty()->LightingOff();
+    renderer->AddViewProp(actor);
+    vtkNew<vtkTextActor> label;
+    label->SetInput(letters[axis]);
+    label->GetTextProperty()->SetFontSize(13);
+    label->GetTextProperty()->BoldOn();
+    label->GetTextProperty()->SetColor(colours[axis][0], colours[axis][1], colours[axis][2]);
+    label->GetTextProperty()->SetJustificationToCentered();
+    label->GetTextProperty()->SetVerticalJustificationToCentered();
+    label->GetPositionCoordinate()->SetCoordinateSystemToWorld();
+    end[axis] = 1.3;
+    label->GetPositionCoordinate()->SetValue(end);
+    renderer->AddViewProp(label);
+  }
+}
+
+std::string Amplitude(double value, int unit)
+{
+  char text[64];
+  std::snprintf(text, sizeof(text), "%+.1f %s", value, unit == vtkDBSLead::MilliAmpere ? "mA" : "V");
+  return text;
+}
 } // namespace
 
 //------------------------------------------------------------------------------
 vtkDBSQuadView::vtkDBSQuadView()
 {
-  this->Window->SetSize(800, 800);
-  this->Window->SetMultiSamples(0); // deterministic pixels for baselines
   for (int v = 0; v < 4; ++v)
   {
-    this->Renderers[v]->SetViewport(ViewportBounds[v][0], ViewportBounds[v][1],
-      ViewportBounds[v][2], ViewportBounds[v][3]);
-    this->Renderers[v]->SetBackground(v < 2 ? 0.0 : 0.08, v < 2 ? 0.0 : 0.09, v < 2 ? 0.0 : 0.12);
-    this->Renderers[v]->AddViewProp(Caption(Captions[v]));
-    this->Window->AddRenderer(this->Renderers[v]);
+    this->Renderers[v] = vtkSmartPointer<vtkRenderer>::New();
+    this->Renderers[v]->SetBackground(
+      v < 3 ? 0.0 : 0.08, v < 3 ? 0.0 : 0.09, v < 3 ? 0.0 : 0.12);
   }
-  // The two 3D views share one camera.
-  this->Renderers[Scene3D]->SetActiveCamera(this->Renderers[Volume3D]->GetActiveCamera());
+  for (int v = 0; v < 3; ++v)
+  {
+    this->Annotations[v].reset(new dbs::SliceAnnotation);
+    this->Annotations[v]->SetCaption(Captions[v], CaptionColours[v]);
+  }
   this->AxialPlane->SetNormal(0.0, 0.0, 1.0);
   this->SagittalPlane->SetNormal(1.0, 0.0, 0.0);
+  this->CoronalPlane->SetNormal(0.0, 1.0, 0.0);
   this->CutPlane->SetNormal(0.0, -1.0, 0.0);
+  // The orientation marker: drawn over the scene's corner, never picked.
+  BuildAxes(this->Marker);
+  this->Marker->SetPreserveColorBuffer(1);
+  this->Marker->InteractiveOff();
+  this->Marker->GetActiveCamera()->ParallelProjectionOn();
+  this->Legend = vtkSmartPointer<vtkTextActor>::New();
+  this->Legend->GetTextProperty()->SetFontSize(11);
+  this->Legend->GetTextProperty()->SetColor(0.92, 0.92, 0.92);
+  this->Legend->GetTextProperty()->SetVerticalJustificationToTop();
+  this->Legend->GetTextProperty()->ShadowOn();
+  this->Legend->GetPositionCoordinate()->SetCoordinateSystemToNormalizedViewport();
+  this->Legend->GetPositionCoordinate()->SetValue(0.03, 0.91);
+  this->SetDisplayConvention(Radiological);
 }
 
-vtkDBSQuadView::~vtkDBSQuadView() = default;
+vtkDBSQuadView::~vtkDBSQuadView()
+{
+  this->SetInteractor(nullptr);
+  this->ClearProps();
+  for (auto& annotation : this->Annotations)
+  {
+    annotation->Detach();
+  }
+  if (this->SceneTag)
+  {
+    this->Renderers[Scene3D]->RemoveObserver(this->SceneTag);
+  }
+  if (this->Window)
+  {
+    for (int v = 0; v < 4; ++v)
+    {
+      if (!this->HostRenderer[v])
+      {
+        this->Window->RemoveRenderer(this->Renderers[v]);
+      }
+    }
+    this->Window->RemoveRenderer(this->Marker);
+  }
+}
 
 //------------------------------------------------------------------------------
 void vtkDBSQuadView::SetImage(vtkImageData* image)
@@ -119,17 +221,16 @@ int vtkDBSQuadView::AddLead(vtkDBSLead* lead)
   auto actor = vtkSmartPointer<vtkDBSLeadActor>::New();
   actor->SetLead(lead);
   this->LeadActors.push_back(actor);
-  this->Renderers[Scene3D]->AddViewProp(actor);
-  vtkPlane* planes[2] = { this->AxialPlane, this->SagittalPlane };
-  for (int v = 0; v < 2; ++v)
+  vtkPlane* planes[3] = { this->AxialPlane, this->SagittalPlane, this->CoronalPlane };
+  for (int v = 0; v < 3; ++v)
   {
     auto overlay = vtkSmartPointer<vtkDBSLeadSliceOverlay>::New();
     overlay->SetLeadActor(actor);
     overlay->SetSlicePlane(planes[v]);
     overlay->SetSlabThickness(this->SlabThickness);
-    overlay->AddToRenderer(this->Renderers[v]);
     this->Overlays.push_back(overlay);
   }
+  this->Built = false;
   if (this->Interactor)
   {
     this->SetInteractor(this->Interactor); // widgets and a button for the new lead
@@ -145,8 +246,8 @@ vtkDBSLeadActor* vtkDBSQuadView::GetLeadActor(int index)
 
 vtkDBSLeadSliceOverlay* vtkDBSQuadView::GetSliceOverlay(int lead, int viewport)
 {
-  const size_t index = static_cast<size_t>(2 * lead + viewport);
-  return lead >= 0 && (viewport == Axial || viewport == Sagittal) && index < this->Overlays.size()
+  const size_t index = static_cast<size_t>(3 * lead + viewport);
+  return lead >= 0 && viewport >= Axial && viewport <= Coronal && index < this->Overlays.size()
     ? this->Overlays[index].Get()
     : nullptr;
 }
@@ -158,11 +259,74 @@ void vtkDBSQuadView::SetFocus(double x, double y, double z)
   this->Focus[2] = z;
   this->AxialPlane->SetOrigin(this->Focus);
   this->SagittalPlane->SetOrigin(this->Focus);
+  this->CoronalPlane->SetOrigin(this->Focus);
   this->CutPlane->SetOrigin(this->Focus);
   if (this->Built)
   {
     this->PlaceCameras();
   }
+  this->Modified();
+}
+
+void vtkDBSQuadView::SetSliceZoom(double zoom)
+{
+  if (!(zoom >= 0.1 && zoom <= 100.0))
+  {
+    vtkErrorMacro("SetSliceZoom: " << zoom << " is outside [0.1, 100]");
+    return;
+  }
+  this->SliceZoom = zoom;
+  if (this->Built)
+  {
+    this->PlaceCameras();
+  }
+  this->Modified();
+}
+
+void vtkDBSQuadView::SetDisplayConvention(int convention)
+{
+  if (convention != Radiological && convention != Neurological)
+  {
+    vtkErrorMacro("SetDisplayConvention: " << convention << " is neither Radiological (0) nor "
+                                           << "Neurological (1)");
+    return;
+  }
+  this->DisplayConvention = convention;
+  const char* note = convention == Radiological
+    ? "RADIOLOGICAL\npatient R on screen left"
+    : "NEUROLOGICAL\npatient R on screen right";
+  this->Annotations[Axial]->SetNote(note);
+  this->Annotations[Coronal]->SetNote(note);
+  this->Annotations[Sagittal]->SetNote("");
+  if (this->Built)
+  {
+    this->PlaceCameras();
+  }
+  this->Modified();
+}
+
+void vtkDBSQuadView::SetWindowPercentiles(double low, double high)
+{
+  if (!(low >= 0.0 && high <= 100.0 && low < high))
+  {
+    vtkErrorMacro("SetWindowPercentiles: need 0 <= low < high <= 100, got " << low << ", " << high);
+    return;
+  }
+  this->WindowPercentiles[0] = low;
+  this->WindowPercentiles[1] = high;
+  this->Built = false;
+  this->Modified();
+}
+
+void vtkDBSQuadView::SetBackgroundFraction(double fraction)
+{
+  if (!(fraction >= 0.0 && fraction < 1.0))
+  {
+    vtkErrorMacro("SetBackgroundFraction: " << fraction << " is outside [0, 1)");
+    return;
+  }
+  this->BackgroundFraction = fraction;
+  this->Built = false;
   this->Modified();
 }
 
@@ -174,6 +338,12 @@ void vtkDBSQuadView::SetSliceWindow(double low, double high)
   this->Modified();
 }
 
+void vtkDBSQuadView::GetSliceWindow(double window[2])
+{
+  window[0] = this->GreyWindow[0];
+  window[1] = this->GreyWindow[1];
+}
+
 void vtkDBSQuadView::SetVolumeProperty(vtkVolumeProperty* property)
 {
   this->VolumeProperty = property;
@@ -181,19 +351,147 @@ void vtkDBSQuadView::SetVolumeProperty(vtkVolumeProperty* property)
   this->Modified();
 }
 
-void vtkDBSQuadView::SetSize(int width, int height)
+//------------------------------------------------------------------------------
+void vtkDBSQuadView::SetRenderWindow(vtkRenderWindow* window)
 {
-  this->Window->SetSize(width, height);
+  if (window && window == this->Window.Get())
+  {
+    return;
+  }
+  if (this->Window)
+  {
+    for (int v = 0; v < 4; ++v)
+    {
+      if (!this->HostRenderer[v])
+      {
+        this->Window->RemoveRenderer(this->Renderers[v]);
+      }
+    }
+    this->Window->RemoveRenderer(this->Marker);
+  }
+  this->Window = window;
+  this->HostWindow = window != nullptr;
+  if (window)
+  {
+    this->LayoutViewports();
+  }
+  if (this->Interactor)
+  {
+    this->SetInteractor(this->Interactor);
+  }
+  this->Modified();
 }
 
 vtkRenderWindow* vtkDBSQuadView::GetRenderWindow()
 {
+  if (!this->Window)
+  {
+    // The view's own window: multisampling off, so that the fused mapper
+    // draws and the baselines' pixels do not depend on the driver.
+    this->Window = vtkSmartPointer<vtkRenderWindow>::New();
+    this->Window->SetSize(800, 800);
+    this->Window->SetMultiSamples(0);
+    this->HostWindow = false;
+    this->LayoutViewports();
+  }
   return this->Window;
+}
+
+void vtkDBSQuadView::SetViewportRectangle(double xmin, double ymin, double xmax, double ymax)
+{
+  if (!(xmin >= 0.0 && ymin >= 0.0 && xmax <= 1.0 && ymax <= 1.0 && xmin < xmax && ymin < ymax))
+  {
+    vtkErrorMacro("SetViewportRectangle: (" << xmin << ", " << ymin << ", " << xmax << ", " << ymax
+                                            << ") is not a rectangle inside the window [0, 1]^2");
+    return;
+  }
+  this->ViewportRectangle[0] = xmin;
+  this->ViewportRectangle[1] = ymin;
+  this->ViewportRectangle[2] = xmax;
+  this->ViewportRectangle[3] = ymax;
+  if (this->Window)
+  {
+    this->LayoutViewports();
+  }
+  this->Modified();
+}
+
+void vtkDBSQuadView::SetRenderer(int viewport, vtkRenderer* renderer)
+{
+  if (viewport < Axial || viewport > Scene3D)
+  {
+    vtkErrorMacro("SetRenderer: no viewport " << viewport);
+    return;
+  }
+  if (renderer == this->Renderers[viewport].Get())
+  {
+    return;
+  }
+  this->ClearProps();
+  if (viewport == Scene3D && this->SceneTag)
+  {
+    this->Renderers[Scene3D]->RemoveObserver(this->SceneTag);
+    this->SceneTag = 0;
+  }
+  if (this->Window && !this->HostRenderer[viewport])
+  {
+    this->Window->RemoveRenderer(this->Renderers[viewport]);
+  }
+  this->HostRenderer[viewport] = renderer != nullptr;
+  this->Renderers[viewport] = renderer ? renderer : vtkSmartPointer<vtkRenderer>::New().Get();
+  if (!renderer)
+  {
+    this->Renderers[viewport]->SetBackground(
+      viewport < 3 ? 0.0 : 0.08, viewport < 3 ? 0.0 : 0.09, viewport < 3 ? 0.0 : 0.12);
+  }
+  if (this->Window)
+  {
+    this->LayoutViewports();
+  }
+  this->Built = false;
+  if (this->Interactor)
+  {
+    this->SetInteractor(this->Interactor);
+  }
+  this->Modified();
 }
 
 vtkRenderer* vtkDBSQuadView::GetRenderer(int viewport)
 {
   return viewport >= 0 && viewport < 4 ? this->Renderers[viewport].Get() : nullptr;
+}
+
+void vtkDBSQuadView::LayoutViewports()
+{
+  const double* r = this->ViewportRectangle;
+  const double w = r[2] - r[0], h = r[3] - r[1];
+  for (int v = 0; v < 4; ++v)
+  {
+    if (!this->HostRenderer[v])
+    {
+      this->Renderers[v]->SetViewport(r[0] + w * ViewportBounds[v][0],
+        r[1] + h * ViewportBounds[v][1], r[0] + w * ViewportBounds[v][2],
+        r[1] + h * ViewportBounds[v][3]);
+    }
+    if (!this->Window->HasRenderer(this->Renderers[v]))
+    {
+      this->Window->AddRenderer(this->Renderers[v]);
+    }
+  }
+  // The marker draws after the scene (same layer, colour buffer kept).
+  this->Window->RemoveRenderer(this->Marker);
+  this->Window->AddRenderer(this->Marker);
+  this->UpdateMarker();
+}
+
+void vtkDBSQuadView::SetSize(int width, int height)
+{
+  if (this->HostWindow)
+  {
+    vtkWarningMacro("SetSize: the host's window keeps its size");
+    return;
+  }
+  this->GetRenderWindow()->SetSize(width, height);
 }
 
 vtkPlane* vtkDBSQuadView::GetAxialPlane()
@@ -206,12 +504,119 @@ vtkPlane* vtkDBSQuadView::GetSagittalPlane()
   return this->SagittalPlane;
 }
 
+vtkPlane* vtkDBSQuadView::GetCoronalPlane()
+{
+  return this->CoronalPlane;
+}
+
 vtkCamera* vtkDBSQuadView::GetSceneCamera()
 {
   return this->Renderers[Scene3D]->GetActiveCamera();
 }
 
+std::string vtkDBSQuadView::GetOrientationLetters(int viewport, int edge)
+{
+  return viewport >= Axial && viewport <= Coronal ? this->Annotations[viewport]->GetLetter(edge)
+                                                  : "";
+}
+
+double vtkDBSQuadView::GetScaleBarLength(int viewport)
+{
+  return viewport >= Axial && viewport <= Coronal
+    ? this->Annotations[viewport]->GetScaleBarLength()
+    : 0.0;
+}
+
+std::string vtkDBSQuadView::GetLegendText()
+{
+  this->UpdateLegend();
+  return this->Legend->GetInput() ? this->Legend->GetInput() : "";
+}
+
 //------------------------------------------------------------------------------
+namespace
+{
+void Placement(vtkImageData* image, vtkMatrix4x4* placement)
+{
+  vtkMatrix3x3* d = image->GetDirectionMatrix();
+  const double* origin = image->GetOrigin();
+  placement->Identity();
+  for (int r = 0; r < 3; ++r)
+  {
+    for (int c = 0; c < 3; ++c)
+    {
+      placement->SetElement(r, c, d->GetElement(r, c));
+    }
+    placement->SetElement(r, 3, origin[r]);
+  }
+}
+
+/// The eight corners of the image's voxel box in world mm.
+void WorldCorners(vtkImageData* image, double corners[8][3])
+{
+  int extent[6];
+  image->GetExtent(extent);
+  for (int k = 0; k < 8; ++k)
+  {
+    const double ijk[3] = { static_cast<double>(extent[(k & 1) ? 1 : 0]),
+      static_cast<double>(extent[(k & 2) ? 3 : 2]), static_cast<double>(extent[(k & 4) ? 5 : 4]) };
+    image->TransformContinuousIndexToPhysicalPoint(ijk, corners[k]);
+  }
+}
+} // namespace
+
+void vtkDBSQuadView::ComputeSliceWindow()
+{
+  if (this->SliceHigh > this->SliceLow)
+  {
+    this->GreyWindow[0] = this->SliceLow;
+    this->GreyWindow[1] = this->SliceHigh;
+    return;
+  }
+  // Robust percentiles of the tissue: the background (air) is the voxels
+  // below BackgroundFraction of the 99.5th percentile of the whole image.
+  vtkDataArray* scalars = this->Image->GetPointData()->GetScalars();
+  const vtkIdType n = scalars->GetNumberOfTuples();
+  // At most about 2 million samples (every k-th voxel) keep this quick.
+  const vtkIdType stride = std::max<vtkIdType>(1, n / 2000000);
+  std::vector<double> values;
+  values.reserve(static_cast<size_t>(n / stride + 1));
+  for (vtkIdType i = 0; i < n; i += stride)
+  {
+    values.push_back(scalars->GetComponent(i, 0));
+  }
+  auto percentile = [](std::vector<double>& v, double p) {
+    const size_t k = static_cast<size_t>(std::llround(p / 100.0 * (v.size() - 1)));
+    std::nth_element(v.begin(), v.begin() + k, v.end());
+    return v[k];
+  };
+  double range[2];
+  scalars->GetRange(range, 0);
+  const double top = percentile(values, 99.5);
+  const double background = range[0] + this->BackgroundFraction * (top - range[0]);
+  std::vector<double> tissue;
+  tissue.reserve(values.size());
+  for (double v : values)
+  {
+    if (v > background)
+    {
+      tissue.push_back(v);
+    }
+  }
+  if (tissue.size() < 2)
+  {
+    tissue = values;
+  }
+  double low = percentile(tissue, this->WindowPercentiles[0]);
+  double high = percentile(tissue, this->WindowPercentiles[1]);
+  if (!(high > low))
+  {
+    high = low + 1.0; // a constant image: any window shows it
+  }
+  this->GreyWindow[0] = low;
+  this->GreyWindow[1] = high;
+}
+
 vtkSmartPointer<vtkImageSlice> vtkDBSQuadView::MakeSlice(vtkPlane* plane)
 {
   vtkNew<vtkImageResliceMapper> mapper;
@@ -221,30 +626,13 @@ vtkSmartPointer<vtkImageSlice> vtkDBSQuadView::MakeSlice(vtkPlane* plane)
   mapper->SliceAtFocalPointOff();
   auto slice = vtkSmartPointer<vtkImageSlice>::New();
   slice->SetMapper(mapper);
-  double low = this->SliceLow, high = this->SliceHigh;
-  if (!(high > low))
-  {
-    double range[2];
-    this->Image->GetScalarRange(range);
-    low = range[0];
-    high = range[1] > range[0] ? range[1] : range[0] + 1.0;
-  }
+  const double low = this->GreyWindow[0], high = this->GreyWindow[1];
   slice->GetProperty()->SetColorWindow(high - low);
   slice->GetProperty()->SetColorLevel(0.5 * (high + low));
   slice->GetProperty()->SetInterpolationTypeToLinear();
   vtkNew<vtkMatrix4x4> placement;
-  vtkMatrix3x3* d = this->Image->GetDirectionMatrix();
-  const double* origin = this->Image->GetOrigin();
-  for (int r = 0; r < 3; ++r)
-  {
-    for (int c = 0; c < 3; ++c)
-    {
-      placement->SetElement(r, c, d->GetElement(r, c));
-    }
-    placement->SetElement(r, 3, origin[r]);
-  }
+  Placement(this->Image, placement);
   slice->SetUserMatrix(placement);
-  this->Slices.push_back(slice);
   return slice;
 }
 
@@ -289,22 +677,39 @@ vtkSmartPointer<vtkVolume> vtkDBSQuadView::MakeVolume()
   }
   volume->SetProperty(this->VolumeProperty);
   vtkNew<vtkMatrix4x4> placement;
-  vtkMatrix3x3* d = this->Image->GetDirectionMatrix();
-  const double* origin = this->Image->GetOrigin();
-  for (int r = 0; r < 3; ++r)
-  {
-    for (int c = 0; c < 3; ++c)
-    {
-      placement->SetElement(r, c, d->GetElement(r, c));
-    }
-    placement->SetElement(r, 3, origin[r]);
-  }
+  Placement(this->Image, placement);
   volume->SetUserMatrix(placement);
   return volume;
 }
 
-void vtkDBSQuadView::Build()
+void vtkDBSQuadView::AddProp(int viewport, vtkProp* prop)
 {
+  this->Renderers[viewport]->AddViewProp(prop);
+  this->Props[viewport].emplace_back(prop);
+}
+
+void vtkDBSQuadView::ClearProps()
+{
+  for (int v = 0; v < 4; ++v)
+  {
+    for (auto& prop : this->Props[v])
+    {
+      this->Renderers[v]->RemoveViewProp(prop);
+    }
+    this->Props[v].clear();
+  }
+  this->Built = false;
+}
+
+bool vtkDBSQuadView::Build()
+{
+  if (!this->Image || !this->Image->GetPointData()->GetScalars())
+  {
+    vtkErrorMacro("no image to show (SetImage)");
+    return false;
+  }
+  this->GetRenderWindow(); // the view's own one if the host gave none
+  this->ClearProps();
   // The mappers see an axis-aligned copy at the origin; the direction and
   // origin go into each prop's matrix, so oblique images are placed right.
   this->Plain = vtkSmartPointer<vtkImageData>::New();
@@ -312,34 +717,32 @@ void vtkDBSQuadView::Build()
   this->Plain->SetOrigin(0.0, 0.0, 0.0);
   vtkNew<vtkMatrix3x3> identity;
   this->Plain->SetDirectionMatrix(identity);
-  for (auto& slice : this->Slices)
+  this->ComputeSliceWindow();
+  vtkPlane* planes[3] = { this->AxialPlane, this->SagittalPlane, this->CoronalPlane };
+  for (int v = 0; v < 3; ++v)
   {
-    for (int v = 0; v < 4; ++v)
+    this->AddProp(v, this->MakeSlice(planes[v]));
+    for (size_t l = 0; l < this->LeadActors.size(); ++l)
     {
-      this->Renderers[v]->RemoveViewProp(slice);
+      vtkDBSLeadSliceOverlay* overlay = this->Overlays[3 * l + v];
+      overlay->SetSlabThickness(this->SlabThickness);
+      this->AddProp(v, overlay->GetSlabActor());
+      this->AddProp(v, overlay->GetOutlineActor());
     }
+    this->Annotations[v]->Attach(this->Renderers[v]);
   }
-  this->Slices.clear();
-  for (int v = Volume3D; v <= Scene3D; ++v)
-  {
-    this->Renderers[v]->RemoveAllViewProps();
-    this->Renderers[v]->AddViewProp(Caption(Captions[v]));
-  }
-  this->Renderers[Axial]->AddViewProp(this->MakeSlice(this->AxialPlane));
-  this->Renderers[Sagittal]->AddViewProp(this->MakeSlice(this->SagittalPlane));
-  this->Renderers[Volume3D]->AddViewProp(this->MakeVolume());
-  // Cut open like the MRI volume, so the leads inside the brain show.
+  // The 3D scene: cut open by the coronal plane, so the leads inside show.
   this->SceneProp = this->SceneVolume ? this->SceneVolume : this->MakeVolume();
   this->UpdateSceneClipping();
-  this->Renderers[Scene3D]->AddViewProp(this->SceneProp);
+  this->AddProp(Scene3D, this->SceneProp);
+  this->AddProp(Scene3D, Caption(Captions[Scene3D]));
+  this->AddProp(Scene3D, this->Legend);
   // In 3D the slice's background (air, below 5 % of the grey window) is
   // transparent, so the slice does not hide the head below it.
   vtkSmartPointer<vtkImageSlice> slice3D = this->MakeSlice(this->AxialPlane);
-  const double window = slice3D->GetProperty()->GetColorWindow();
-  const double level = slice3D->GetProperty()->GetColorLevel();
   vtkNew<vtkLookupTable> grey;
   grey->SetNumberOfTableValues(256);
-  grey->SetRange(level - 0.5 * window, level + 0.5 * window);
+  grey->SetRange(this->GreyWindow[0], this->GreyWindow[1]);
   for (int i = 0; i < 256; ++i)
   {
     const double g = i / 255.0;
@@ -348,42 +751,162 @@ void vtkDBSQuadView::Build()
   grey->Build();
   slice3D->GetProperty()->SetLookupTable(grey);
   slice3D->GetProperty()->UseLookupTableScalarRangeOn();
-  this->Renderers[Scene3D]->AddViewProp(slice3D);
+  this->AddProp(Scene3D, slice3D);
   for (auto& actor : this->LeadActors)
   {
-    this->Renderers[Scene3D]->AddViewProp(actor);
+    this->AddProp(Scene3D, actor);
+  }
+  if (!this->SceneTag)
+  {
+    vtkNew<vtkCallbackCommand> started;
+    started->SetCallback(&vtkDBSQuadView::SceneStarted);
+    started->SetClientData(this);
+    this->SceneTag = this->Renderers[Scene3D]->AddObserver(vtkCommand::StartEvent, started);
   }
   this->Built = true;
   this->PlaceCameras();
+  this->UpdateLegend();
+  return true;
 }
 
 void vtkDBSQuadView::PlaceCameras()
 {
   const double* f = this->Focus;
-  // Axial from superior with anterior up; sagittal from the right with
-  // superior up.
-  const double positions[2][3] = { { f[0], f[1], f[2] + 300.0 }, { f[0] + 300.0, f[1], f[2] } };
-  const double up[2][3] = { { 0.0, 1.0, 0.0 }, { 0.0, 0.0, 1.0 } };
-  for (int v = 0; v < 2; ++v)
+  // Slicer's slice orientations. Radiological: axial seen from below and
+  // coronal from the front (patient right on screen left); neurological:
+  // from above and from behind. Sagittal from the left, anterior on the
+  // left of the screen. Each row: view direction (camera to focus), view up.
+  const bool radiological = this->DisplayConvention == Radiological;
+  const double views[3][2][3] = {
+    { { 0.0, 0.0, radiological ? 1.0 : -1.0 }, { 0.0, 1.0, 0.0 } },
+    { { 1.0, 0.0, 0.0 }, { 0.0, 0.0, 1.0 } },
+    { { 0.0, radiological ? -1.0 : 1.0, 0.0 }, { 0.0, 0.0, 1.0 } },
+  };
+  double corners[8][3];
+  WorldCorners(this->Image, corners);
+  double centre[3] = { 0.0, 0.0, 0.0 };
+  for (const auto& c : corners)
   {
+    for (int i = 0; i < 3; ++i)
+    {
+      centre[i] += c[i] / 8.0;
+    }
+  }
+  for (int v = 0; v < 3; ++v)
+  {
+    const double* dop = views[v][0];
+    const double* up = views[v][1];
+    double right[3];
+    vtkMath::Cross(dop, up, right);
+    // The head's half extents on screen, about its centre.
+    double halfWidth = 0.0, halfHeight = 0.0;
+    for (const auto& c : corners)
+    {
+      const double d[3] = { c[0] - centre[0], c[1] - centre[1], c[2] - centre[2] };
+      halfWidth = std::max(halfWidth, std::fabs(vtkMath::Dot(d, right)));
+      halfHeight = std::max(halfHeight, std::fabs(vtkMath::Dot(d, up)));
+    }
+    double aspect = 1.0;
+    const int* size = this->Window ? this->Window->GetSize() : nullptr;
+    if (size && size[0] > 0 && size[1] > 0)
+    {
+      const double* vp = this->Renderers[v]->GetViewport();
+      aspect = (vp[2] - vp[0]) * size[0] / std::max(1e-9, (vp[3] - vp[1]) * size[1]);
+    }
+    const double scale = HeadMargin * std::max(halfHeight, halfWidth / aspect);
+    // Zoom about the focus: the in-plane offset of the head's centre from
+    // the focus shrinks by the zoom, so the focus keeps its screen place.
+    double toCentre[3] = { centre[0] - f[0], centre[1] - f[1], centre[2] - f[2] };
+    const double along = vtkMath::Dot(toCentre, dop);
+    double look[3];
+    for (int i = 0; i < 3; ++i)
+    {
+      look[i] = f[i] + (toCentre[i] - along * dop[i]) / this->SliceZoom;
+    }
     vtkCamera* camera = this->Renderers[v]->GetActiveCamera();
     camera->ParallelProjectionOn();
-    camera->SetFocalPoint(f[0], f[1], f[2]);
-    camera->SetPosition(positions[v][0], positions[v][1], positions[v][2]);
-    camera->SetViewUp(up[v][0], up[v][1], up[v][2]);
-    camera->SetParallelScale(0.5 * this->SliceFieldOfView);
+    camera->SetFocalPoint(look);
+    camera->SetPosition(look[0] - CameraDistance * dop[0], look[1] - CameraDistance * dop[1],
+      look[2] - CameraDistance * dop[2]);
+    camera->SetViewUp(up[0], up[1], up[2]);
+    camera->SetParallelScale(scale / this->SliceZoom);
     this->Renderers[v]->ResetCameraClippingRange();
+    this->Annotations[v]->Update();
   }
-  // 3D: from anterior-right-superior, the whole head in view, centred on the focus.
+  // 3D: from anterior-right-superior, the whole head in view, turning about the focus.
   vtkCamera* camera = this->GetSceneCamera();
   camera->SetFocalPoint(f[0], f[1], f[2]);
   camera->SetPosition(f[0] + 0.45 * 400.0, f[1] + 1.0 * 400.0, f[2] + 0.5 * 400.0);
   camera->SetViewUp(0.0, 0.0, 1.0);
-  this->Renderers[Volume3D]->ResetCamera();
+  this->Renderers[Scene3D]->ResetCamera(this->SceneProp ? this->SceneProp->GetBounds() : nullptr);
   camera->SetFocalPoint(f[0], f[1], f[2]);
-  camera->Zoom(1.4);
-  this->Renderers[Volume3D]->ResetCameraClippingRange();
+  camera->Zoom(1.15);
   this->Renderers[Scene3D]->ResetCameraClippingRange();
+  this->UpdateMarker();
+}
+
+void vtkDBSQuadView::UpdateLegend()
+{
+  std::ostringstream text;
+  for (size_t l = 0; l < this->Leads.size(); ++l)
+  {
+    vtkDBSLead* lead = this->Leads[l];
+    const double* t = lead->GetTarget();
+    char target[96];
+    std::snprintf(target, sizeof(target), "(%.1f, %.1f, %.1f)", t[0], t[1], t[2]);
+    text << (l ? "\n" : "") << lead->GetName() << ": "
+         << (lead->GetModel() ? lead->GetModel()->GetName() : "no model") << ", target "
+         << target << " mm";
+    bool any = false;
+    for (int k = 0; k < lead->GetNumberOfContacts(); ++k)
+    {
+      const int state = lead->GetContactState(k);
+      if (state == vtkDBSLead::Off)
+      {
+        continue;
+      }
+      text << (any ? ", " : "\n   ") << "C" << k << " "
+           << (state == vtkDBSLead::Cathode ? "cathode" : "anode") << " "
+           << Amplitude(lead->GetContactAmplitude(k), lead->GetContactUnit(k));
+      any = true;
+    }
+    if (!any)
+    {
+      text << "\n   no active contact";
+    }
+  }
+  this->Legend->SetInput(text.str().c_str());
+}
+
+void vtkDBSQuadView::UpdateMarker()
+{
+  // A square in the lower right corner of the 3D scene viewport.
+  const double* vp = this->Renderers[Scene3D]->GetViewport();
+  double side = 0.22 * std::min(vp[2] - vp[0], vp[3] - vp[1]);
+  const int* size = this->Window ? this->Window->GetSize() : nullptr;
+  double sx = side, sy = side;
+  if (size && size[0] > 0 && size[1] > 0)
+  {
+    // Square in pixels.
+    const double pixels = side * std::min(size[0], size[1]);
+    sx = pixels / size[0];
+    sy = pixels / size[1];
+  }
+  this->Marker->SetViewport(vp[2] - sx, vp[1], vp[2], vp[1] + sy);
+  vtkCamera* scene = this->Renderers[Scene3D]->GetActiveCamera();
+  double dop[3];
+  scene->GetDirectionOfProjection(dop);
+  vtkCamera* camera = this->Marker->GetActiveCamera();
+  camera->SetFocalPoint(0.0, 0.0, 0.0);
+  camera->SetPosition(-10.0 * dop[0], -10.0 * dop[1], -10.0 * dop[2]);
+  camera->SetViewUp(scene->GetViewUp());
+  camera->SetParallelScale(1.6);
+  camera->SetClippingRange(1.0, 20.0);
+}
+
+void vtkDBSQuadView::SceneStarted(vtkObject*, unsigned long, void* self, void*)
+{
+  static_cast<vtkDBSQuadView*>(self)->UpdateMarker();
 }
 
 //------------------------------------------------------------------------------
@@ -409,7 +932,10 @@ void vtkDBSQuadView::SetInteractor(vtkRenderWindowInteractor* interactor)
   {
     return;
   }
-  interactor->SetRenderWindow(this->Window);
+  if (interactor->GetRenderWindow() != this->GetRenderWindow())
+  {
+    interactor->SetRenderWindow(this->Window);
+  }
   this->ClipWidget = vtkSmartPointer<vtkImplicitPlaneWidget2>::New();
   vtkNew<vtkImplicitPlaneRepresentation> clipRep;
   clipRep->SetScaleEnabled(false);
@@ -426,16 +952,15 @@ void vtkDBSQuadView::SetInteractor(vtkRenderWindowInteractor* interactor)
   this->Buttons = vtkSmartPointer<vtkDBSLeadToggleButtons>::New();
   this->Buttons->SetInteractor(interactor);
   this->Buttons->SetRenderer(this->Renderers[Scene3D]);
-  vtkPlane* planes[3] = { this->AxialPlane, this->SagittalPlane, nullptr };
-  const int viewports[3] = { Axial, Sagittal, Scene3D };
+  vtkPlane* planes[4] = { this->AxialPlane, this->SagittalPlane, this->CoronalPlane, nullptr };
   for (size_t l = 0; l < this->Leads.size(); ++l)
   {
-    for (int v = 0; v < 3; ++v)
+    for (int v = 0; v < 4; ++v)
     {
       auto widget = vtkSmartPointer<vtkDBSLeadWidget>::New();
       widget->SetInteractor(interactor);
-      widget->SetDefaultRenderer(this->Renderers[viewports[v]]);
-      widget->SetCurrentRenderer(this->Renderers[viewports[v]]);
+      widget->SetDefaultRenderer(this->Renderers[v]);
+      widget->SetCurrentRenderer(this->Renderers[v]);
       widget->SetLead(this->Leads[l]);
       widget->SetConstraintPlane(planes[v]);
       this->Widgets.push_back(widget);
@@ -451,6 +976,11 @@ void vtkDBSQuadView::EnableInteraction()
     vtkErrorMacro("EnableInteraction: set an interactor first (SetInteractor)");
     return;
   }
+  // Cameras first: the widgets place their handles through them.
+  if (!this->Built && !this->Build())
+  {
+    return;
+  }
   for (auto& widget : this->Widgets)
   {
     widget->On();
@@ -458,10 +988,6 @@ void vtkDBSQuadView::EnableInteraction()
   this->Buttons->On();
   if (this->ClipPlaneWidgetEnabled)
   {
-    if (!this->Built)
-    {
-      this->Build();
-    }
     auto* rep = vtkImplicitPlaneRepresentation::SafeDownCast(this->ClipWidget->GetRepresentation());
     double bounds[6];
     this->SceneProp->GetBounds(bounds);
@@ -541,9 +1067,10 @@ void vtkDBSQuadView::ClipWidgetMoved(vtkObject* caller, unsigned long, void* sel
 
 vtkDBSLeadWidget* vtkDBSQuadView::GetLeadWidget(int lead, int viewport)
 {
-  const int slot = viewport == Axial ? 0 : (viewport == Sagittal ? 1 : (viewport == Scene3D ? 2 : -1));
-  const size_t index = static_cast<size_t>(3 * lead + slot);
-  return lead >= 0 && slot >= 0 && index < this->Widgets.size() ? this->Widgets[index].Get() : nullptr;
+  const size_t index = static_cast<size_t>(4 * lead + viewport);
+  return lead >= 0 && viewport >= Axial && viewport <= Scene3D && index < this->Widgets.size()
+    ? this->Widgets[index].Get()
+    : nullptr;
 }
 
 vtkDBSLeadToggleButtons* vtkDBSQuadView::GetToggleButtons()
@@ -554,20 +1081,19 @@ vtkDBSLeadToggleButtons* vtkDBSQuadView::GetToggleButtons()
 //------------------------------------------------------------------------------
 void vtkDBSQuadView::Render()
 {
-  if (!this->Image || !this->Image->GetPointData()->GetScalars())
+  if (!this->Built && !this->Build())
   {
-    vtkErrorMacro("no image to show (SetImage)");
     return;
-  }
-  if (!this->Built)
-  {
-    this->Build();
   }
   for (auto& overlay : this->Overlays)
   {
     overlay->SetSlabThickness(this->SlabThickness);
   }
-  this->Window->SetOffScreenRendering(this->OffScreen ? 1 : 0);
+  this->UpdateLegend();
+  if (!this->HostWindow)
+  {
+    this->Window->SetOffScreenRendering(this->OffScreen ? 1 : 0);
+  }
   this->Window->Render();
 }
 
@@ -608,8 +1134,19 @@ void vtkDBSQuadView::PrintSelf(ostream& os, vtkIndent indent)
   this->Superclass::PrintSelf(os, indent);
   os << indent << "Focus: (" << this->Focus[0] << ", " << this->Focus[1] << ", " << this->Focus[2]
      << ") mm\n";
-  os << indent << "SliceFieldOfView: " << this->SliceFieldOfView << " mm\n";
+  os << indent << "SliceZoom: " << this->SliceZoom << "\n";
+  os << indent << "DisplayConvention: "
+     << (this->DisplayConvention == Radiological ? "Radiological" : "Neurological") << "\n";
   os << indent << "SlabThickness: " << this->SlabThickness << " mm\n";
+  os << indent << "WindowPercentiles: " << this->WindowPercentiles[0] << ", "
+     << this->WindowPercentiles[1] << "\n";
+  os << indent << "BackgroundFraction: " << this->BackgroundFraction << "\n";
+  os << indent << "SliceWindow in use: " << this->GreyWindow[0] << " .. " << this->GreyWindow[1]
+     << "\n";
+  os << indent << "ViewportRectangle: (" << this->ViewportRectangle[0] << ", "
+     << this->ViewportRectangle[1] << ", " << this->ViewportRectangle[2] << ", "
+     << this->ViewportRectangle[3] << ")\n";
+  os << indent << "HostWindow: " << this->HostWindow << "\n";
   os << indent << "Leads: " << this->Leads.size() << "\n";
   os << indent << "OffScreen: " << this->OffScreen << "\n";
 }

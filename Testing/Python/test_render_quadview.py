@@ -1,6 +1,7 @@
-"""Render baseline of vtkDBSQuadView: the phantom with two leads (axial and
-sagittal slices through the right target with slab-clipped leads, the MRI in
-3D and the 3D scene with the leads), and the links between the views."""
+"""Render baselines of vtkDBSQuadView: the phantom with two leads in Slicer's
+four-up layout (axial, 3D, sagittal, coronal; letters, scale bars, legend,
+display convention), the view embedded in a host's window beside a host
+renderer, and the links between the views."""
 import pytest
 
 import conftest
@@ -30,8 +31,7 @@ def mri():
 
 
 def test_quad_view_of_the_phantom_with_two_leads(mri):
-    view = leadviews.quad_view(mri, LEADS, [12.0, -1.0, 0.0], (600, 600))
-    view.SetSliceFieldOfView(60.0)
+    view = leadviews.quad_view(mri, LEADS, [12.0, -1.0, 0.0], (600, 600), zoom=1.5)
     view.Render()
     testing.compare_with_baseline(view.GetRenderWindow(), "QuadViewPhantom", THRESHOLD)
 
@@ -39,11 +39,11 @@ def test_quad_view_of_the_phantom_with_two_leads(mri):
 def test_views_are_linked(mri, tmp_path):
     view = leadviews.quad_view(mri, LEADS, [12.0, -1.0, 0.0], (200, 200))
     view.Render()
-    # The two 3D viewports share one camera; the slices share the planes.
-    assert view.GetRenderer(2).GetActiveCamera() is view.GetRenderer(3).GetActiveCamera()
+    # The slices share the planes.
     view.SetFocus(0.0, 10.0, 20.0)
     assert view.GetAxialPlane().GetOrigin() == (0.0, 10.0, 20.0)
     assert view.GetSagittalPlane().GetOrigin() == (0.0, 10.0, 20.0)
+    assert view.GetCoronalPlane().GetOrigin() == (0.0, 10.0, 20.0)
     assert view.GetSceneCamera().GetFocalPoint() == pytest.approx((0.0, 10.0, 20.0))
     # The leads' slabs follow the slice planes.
     overlay_near = view.GetRenderer(0).GetActors()
@@ -62,7 +62,7 @@ def test_write_png_reports_a_bad_path(mri):
 
 
 def scene_pixels(view):
-    """RGB of the 3D scene viewport (lower right quarter) as floats."""
+    """RGB of the 3D scene viewport (upper right quarter) as floats."""
     import numpy as np
     from vtkmodules.util.numpy_support import vtk_to_numpy
     grab = offscreen.grabber(view.GetRenderWindow())
@@ -71,7 +71,7 @@ def scene_pixels(view):
     out = grab.GetOutput()
     w, h, _ = out.GetDimensions()
     rgb = vtk_to_numpy(out.GetPointData().GetScalars()).reshape(h, w, -1)[:, :, :3]
-    return rgb[: h // 2, w // 2:].astype(float)
+    return rgb[h // 2:, w // 2:].astype(float)
 
 
 def test_clip_plane_widget_moves_the_fused_cut():
@@ -126,10 +126,10 @@ def test_clip_plane_widget_moves_the_fused_cut():
     view.Render()
     moved = scene_pixels(view)
     assert np.sqrt(((moved - fixed) ** 2).mean()) > 2.0, "moving the plane changes the fused picture"
-    # A pick in the 3D scene viewport (lower right, its pixels offset in the
+    # A pick in the 3D scene viewport (upper right, its pixels offset in the
     # window) lands on the cut face, which now lies on the moved plane.
     point, normal = [0.0] * 3, [0.0] * 3
-    x, y = 300, 100
+    x, y = 300, 300
     assert mapper.PickFirstHit(renderer, volume, x, y, point, normal)
     renderer.SetWorldPoint(*point, 1.0)
     renderer.WorldToDisplay()
@@ -140,3 +140,125 @@ def test_clip_plane_widget_moves_the_fused_cut():
     assert planes.IsItemPresent(plane) == 0 and planes.GetNumberOfItems() == 1
     view.Render()
     assert np.abs(scene_pixels(view) - fixed).max() == 0, "the coronal cut is back"
+
+
+def test_annotations_follow_the_camera_and_the_convention(mri):
+    # Radiological (the default, as 3D Slicer): patient right on screen left
+    # in the axial and coronal views; neurological: on the right. Sagittal:
+    # anterior on the left either way. Letters are read from the cameras.
+    view = leadviews.quad_view(mri, LEADS, [12.0, -1.0, 0.0], (400, 400))
+    view.Render()
+    letters = lambda v: [view.GetOrientationLetters(v, edge) for edge in range(4)]
+    assert view.GetDisplayConvention() == view.Radiological
+    assert letters(0) == ["R", "L", "A", "P"]
+    assert letters(1) == ["A", "P", "S", "I"]
+    assert letters(2) == ["R", "L", "S", "I"]
+    view.SetDisplayConventionToNeurological()
+    view.Render()
+    assert letters(0) == ["L", "R", "A", "P"]
+    assert letters(2) == ["L", "R", "S", "I"]
+    # The right lead (x = +12) is drawn on the screen side its letter says.
+    renderer = view.GetRenderer(0)
+    renderer.SetWorldPoint(12.0, -3.0, 0.0, 1.0)
+    renderer.WorldToDisplay()
+    x = renderer.GetDisplayPoint()[0]
+    centre = 0.5 * (renderer.GetViewport()[0] + renderer.GetViewport()[2]) * 400
+    assert x > centre, "neurological: patient right on screen right"
+    # Whole head at zoom 1: a 50 mm bar on a ~216 mm head; zoomed, shorter.
+    assert view.GetScaleBarLength(0) == 50.0
+    view.SetSliceZoom(4.0)
+    view.Render()
+    assert view.GetScaleBarLength(0) == 10.0
+    # The focus keeps its place on screen while zooming.
+    renderer.SetWorldPoint(12.0, -1.0, 0.0, 1.0)
+    renderer.WorldToDisplay()
+    zoomed = renderer.GetDisplayPoint()[:2]
+    view.SetSliceZoom(1.0)
+    view.Render()
+    renderer.SetWorldPoint(12.0, -1.0, 0.0, 1.0)
+    renderer.WorldToDisplay()
+    assert renderer.GetDisplayPoint()[:2] == pytest.approx(zoomed, abs=0.5)
+    # The legend names each lead, its model and its active contacts.
+    legend = view.GetLegendText()
+    assert "right: Medtronic 3389" in legend and "C2 cathode -3.0 V" in legend
+    assert "C3 anode +1.0 V" in legend and "left: Medtronic SenSight B33005" in legend
+
+
+def test_window_from_tissue_percentiles(mri):
+    import numpy as np
+    from dbsplan import imageio
+    view = leadviews.quad_view(mri, [], [12.0, -1.0, 0.0], (100, 100))
+    view.Render()
+    window = [0.0, 0.0]
+    view.GetSliceWindow(window)
+    values = imageio.scalars(mri).astype(float)
+    top = np.percentile(values, 99.5)
+    tissue = values[values > values.min() + 0.1 * (top - values.min())]
+    expected = np.percentile(tissue, [1.0, 99.0])
+    assert window == pytest.approx(expected, rel=0.02)
+    view.SetWindowPercentiles(5.0, 95.0)
+    view.Render()
+    view.GetSliceWindow(window)
+    assert window == pytest.approx(np.percentile(tissue, [5.0, 95.0]), rel=0.02)
+    view.SetSliceWindow(10.0, 20.0)
+    view.Render()
+    view.GetSliceWindow(window)
+    assert window == [10.0, 20.0]
+
+
+def test_embedded_in_a_host_window_with_its_own_renderer(mri):
+    # A host's window (default multisampling is the host's business; off here
+    # for stable pixels) holding a renderer of its own on the left third; the
+    # view takes the right two thirds, and the host's interactor. Enabling
+    # interaction before the first Render raises no error (cameras first).
+    import numpy as np
+    from vtkmodules.vtkCommonCore import vtkOutputWindow, vtkStringOutputWindow
+    from vtkmodules.vtkRenderingCore import (vtkRenderWindow, vtkRenderWindowInteractor,
+                                             vtkRenderer)
+    import vtkmodules.vtkInteractionStyle  # noqa: F401
+    log = vtkStringOutputWindow()
+    previous = vtkOutputWindow.GetInstance()
+    vtkOutputWindow.SetInstance(log)
+    try:
+        window = vtkRenderWindow()
+        window.SetOffScreenRendering(1)
+        window.SetMultiSamples(0)
+        window.SetSize(750, 500)
+        host = vtkRenderer()
+        host.SetViewport(0.0, 0.0, 1.0 / 3.0, 1.0)
+        host.SetBackground(0.6, 0.1, 0.1)
+        window.AddRenderer(host)
+        interactor = vtkRenderWindowInteractor()
+        interactor.SetRenderWindow(window)
+        view = leadviews.quad_view(mri, LEADS, [12.0, -1.0, 0.0], None, zoom=1.5)
+        view.SetRenderWindow(window)
+        view.SetViewportRectangle(1.0 / 3.0, 0.0, 1.0, 1.0)
+        view.SetInteractor(interactor)
+        interactor.Initialize()
+        view.EnableInteraction()
+        assert "ERROR" not in log.GetOutput(), log.GetOutput()
+        view.Render()
+        assert "ERROR" not in log.GetOutput(), log.GetOutput()
+    finally:
+        vtkOutputWindow.SetInstance(previous)
+    assert view.GetRenderWindow() is window and interactor.GetRenderWindow() is window
+    assert window.GetRenderers().IsItemPresent(host)
+    assert window.GetSize() == (750, 500), "the host's window keeps its size"
+    assert view.GetRenderer(0).GetViewport() == pytest.approx((1 / 3, 0.5, 2 / 3, 1.0))
+    assert view.GetRenderer(3).GetViewport() == pytest.approx((2 / 3, 0.5, 1.0, 1.0))
+    assert view.GetLeadWidget(1, 0).GetEnabled()
+    image = offscreen.capture(window)
+    w, h, _ = image.GetDimensions()
+    rgb = offscreen.numpy_view(image).reshape(h, w, -1)[:, :, :3]
+    # The host's renderer still shows its background on the left third.
+    left = rgb[:, : 240].reshape(-1, 3).astype(float).mean(axis=0)
+    assert left == pytest.approx([0.6 * 255, 0.1 * 255, 0.1 * 255], abs=2.0)
+    testing.compare_with_baseline(window, "QuadViewEmbedded", THRESHOLD)
+    # A host renderer given for one viewport keeps the host's layout.
+    mine = vtkRenderer()
+    mine.SetViewport(0.0, 0.0, 1.0 / 3.0, 0.5)
+    view.SetRenderer(1, mine)
+    view.Render()
+    assert view.GetRenderer(1) is mine and mine.GetViewport() == pytest.approx((0, 0, 1 / 3, 0.5))
+    assert window.GetRenderers().IsItemPresent(mine)
+    assert view.GetOrientationLetters(1, 0) == "A"

@@ -160,7 +160,7 @@ def test_quad_view_drag_in_the_axial_view_moves_the_lead_in_every_view():
     mri.DeepCopy(source.GetMRIOutput())
     # Oblique, so that in the axial view the entry handle is not on top of the target.
     lead = Lead(name="right", model="Medtronic 3389", target=[12.0, -3.0, 0.0], entry=[30.0, 20.0, 50.0])
-    view = leadviews.quad_view(mri, [lead], [12.0, -3.0, 0.0], (400, 400), field_mm=40.0)
+    view = leadviews.quad_view(mri, [lead], [12.0, -3.0, 0.0], (400, 400), zoom=5.0)
     interactor = vtkRenderWindowInteractor()
     view.SetInteractor(interactor)
     interactor.Initialize()
@@ -173,7 +173,8 @@ def test_quad_view_drag_in_the_axial_view_moves_the_lead_in_every_view():
     drag(interactor, start, (start[0] + 25, start[1] + 15))
     target = np.array(vtk_lead.GetTarget())
     assert target[2] == pytest.approx(0.0, abs=1e-9), "kept on the axial plane"
-    assert target[0] > 14.0 and target[1] > -1.0, f"moved right and anterior: {target}"
+    # Radiological display: a drag to screen right moves the lead to patient left.
+    assert target[0] < 10.0 and target[1] > -1.0, f"moved left and anterior: {target}"
     # The 3D scene's widget follows the lead.
     scene_handle = view.GetLeadWidget(0, 3).GetLeadRepresentation().GetPoint1WorldPosition()
     assert np.asarray(scene_handle) == pytest.approx(target)

@@ -21,7 +21,7 @@ from ..leads import STATES, vtk_lead
 from ..vtkDBSCore import vtkDBSLead
 from ..vtkDBSRendering import vtkDBSLeadActor, vtkDBSLeadSliceOverlay
 from ..vtkDBSWidgets import vtkDBSQuadView
-from .presets import INSULATION_COLOUR, STATE_COLOURS, intensity_window, volume_property
+from .presets import INSULATION_COLOUR, STATE_COLOURS, volume_property
 
 #: Slice normals and camera view-up vectors (RAS: +x right, +y anterior, +z superior).
 ORIENTATIONS = {
@@ -128,23 +128,38 @@ def model_close_up(model_name: str, states: Sequence[tuple] = ()) -> vtkDBSLead:
     return lead
 
 
-def quad_view(mri: vtkImageData, leads, focus, size=(800, 800), field_mm: float = 50.0,
-              scene_volume=None):
-    """vtkDBSQuadView of `mri` with the case leads, focused on `focus`:
-    slices `field_mm` wide, greyed over the 1st..99.9th percentile (widened by
-    40 % so white matter is not clipped), 3D views with the t1-cutaway preset;
-    `scene_volume` (e.g. dbsplan.views.fusion.fused_volume) replaces the MRI in the
-    3D scene viewport."""
+#: The display convention of the quad view: 3D Slicer's default, radiological
+#: (patient right on screen left in the axial and coronal views).
+DISPLAY_CONVENTION = "radiological"
+
+
+def quad_view(mri: vtkImageData, leads, focus, size=(800, 800), zoom: float = 1.0,
+              scene_volume=None, convention: str = DISPLAY_CONVENTION, window=None):
+    """vtkDBSQuadView of `mri` with the case leads, focused on `focus`, in
+    Slicer's four-up layout: the whole head at `zoom` 1, zoomed about the
+    focus above; the grey window from the tissue's 1st..99th percentiles
+    (the view's automatic window) unless `window` (low, high) is given; the
+    3D scene with the t1-cutaway preset; `convention` "radiological" or
+    "neurological"; `scene_volume` (e.g. dbsplan.views.fusion.fused_volume)
+    replaces the MRI in the 3D scene. `size` is the view's own window; pass
+    None to embed it (then give it a window with SetRenderWindow)."""
     view = vtkDBSQuadView()
     view.SetImage(mri)
-    low, high = intensity_window(mri, 1.0, 99.9)
-    view.SetSliceWindow(low, high + 0.4 * (high - low))
+    if window is not None:
+        view.SetSliceWindow(*window)
     view.SetVolumeProperty(volume_property(mri, "t1-cutaway"))
     for lead in leads:
         view.AddLead(lead if isinstance(lead, vtkDBSLead) else vtk_lead(lead))
     view.SetFocus(*focus)
-    view.SetSliceFieldOfView(field_mm)
-    view.SetSize(*size)
+    view.SetSliceZoom(zoom)
+    if convention == "radiological":
+        view.SetDisplayConventionToRadiological()
+    elif convention == "neurological":
+        view.SetDisplayConventionToNeurological()
+    else:
+        raise ValueError(f"display convention '{convention}': radiological or neurological")
+    if size is not None:
+        view.SetSize(*size)
     if scene_volume is not None:
         view.SetSceneVolume(scene_volume)
     return view
