@@ -113,10 +113,10 @@ def test_clip_plane_widget_moves_the_fused_cut():
     rep = widget.GetRepresentation()
     before = np.array(plane.GetOrigin())
     renderer = view.GetRenderer(3)
-    # Press on the plane 25 mm above its origin (away from the origin handle
-    # and the lead widgets at the target) and drag up: the plane is pushed
-    # along its normal.
-    start = np.array(display(renderer, before + np.array([0.0, 0.0, 25.0])))
+    # Press on the plane 50 mm above its origin (away from the origin handle
+    # and the lead widgets at the target; the whole head is in view) and drag
+    # up: the plane is pushed along its normal.
+    start = np.array(display(renderer, before + np.array([0.0, 0.0, 50.0])))
     drag(interactor, start, start + np.array([0.0, 25.0]), steps=5)
     after = np.array(plane.GetOrigin())
     assert abs(after[1] - before[1]) > 5.0, f"the plane did not move: {before} -> {after}"
