@@ -2,7 +2,8 @@ set(classes
   vtkDBSLeadRepresentation
   vtkDBSLeadToggleButtons
   vtkDBSLeadWidget
-  vtkDBSQuadView)
+  vtkDBSQuadView
+  vtkDBSTrajectoryView)
 
 vtk_module_add_module(DBS::Widgets
   CLASSES ${classes}

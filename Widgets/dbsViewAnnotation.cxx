@@ -6,6 +6,11 @@
 #include "vtkCamera.h"
 #include "vtkCellArray.h"
 #include "vtkCoordinate.h"
+#include "vtkDataArray.h"
+#include "vtkImageData.h"
+#include "vtkMatrix3x3.h"
+#include "vtkMatrix4x4.h"
+#include "vtkPointData.h"
 #include "vtkMath.h"
 #include "vtkPoints.h"
 #include "vtkPolyData.h"
@@ -19,6 +24,7 @@
 #include <array>
 #include <cmath>
 #include <sstream>
+#include <vector>
 
 namespace
 {
@@ -42,6 +48,65 @@ vtkSmartPointer<vtkTextActor> Text(int size, double x, double y, int horizontal,
 
 namespace dbs
 {
+void TissueWindow(vtkImageData* image, double lowPercentile, double highPercentile,
+  double backgroundFraction, double window[2])
+{
+  vtkDataArray* scalars = image->GetPointData()->GetScalars();
+  const vtkIdType n = scalars->GetNumberOfTuples();
+  const vtkIdType stride = std::max<vtkIdType>(1, n / 2000000);
+  std::vector<double> values;
+  values.reserve(static_cast<size_t>(n / stride + 1));
+  for (vtkIdType i = 0; i < n; i += stride)
+  {
+    values.push_back(scalars->GetComponent(i, 0));
+  }
+  auto percentile = [](std::vector<double>& v, double p) {
+    const size_t k = static_cast<size_t>(std::llround(p / 100.0 * (v.size() - 1)));
+    std::nth_element(v.begin(), v.begin() + k, v.end());
+    return v[k];
+  };
+  double range[2];
+  scalars->GetRange(range, 0);
+  const double top = percentile(values, 99.5);
+  const double background = range[0] + backgroundFraction * (top - range[0]);
+  std::vector<double> tissue;
+  tissue.reserve(values.size());
+  for (double v : values)
+  {
+    if (v > background)
+    {
+      tissue.push_back(v);
+    }
+  }
+  if (tissue.size() < 2)
+  {
+    tissue = values;
+  }
+  const double low = percentile(tissue, lowPercentile);
+  double high = percentile(tissue, highPercentile);
+  if (!(high > low))
+  {
+    high = low + 1.0; // a constant image: any window shows it
+  }
+  window[0] = low;
+  window[1] = high;
+}
+
+void ImagePlacement(vtkImageData* image, vtkMatrix4x4* placement)
+{
+  vtkMatrix3x3* d = image->GetDirectionMatrix();
+  const double* origin = image->GetOrigin();
+  placement->Identity();
+  for (int r = 0; r < 3; ++r)
+  {
+    for (int c = 0; c < 3; ++c)
+    {
+      placement->SetElement(r, c, d->GetElement(r, c));
+    }
+    placement->SetElement(r, 3, origin[r]);
+  }
+}
+
 std::string OrientationLetters(const double direction[3])
 {
   static const char* const positive[3] = { "R", "A", "S" };

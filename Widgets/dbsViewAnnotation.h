@@ -15,8 +15,8 @@
  *  - sizes the scale bar: the longest of 1, 2, 5, 10, 20, 50, 100 mm that
  *    fits in a quarter of the viewport width, drawn at the lower left with
  *    its length written above it.
- * The quad view and the trajectory view share it (one place for the
- * concept).
+ * The quad view and the trajectory view share it, and the tissue window
+ * and image placement below (one place for each concept).
  */
 #ifndef dbsViewAnnotation_h
 #define dbsViewAnnotation_h
@@ -33,8 +33,23 @@ class vtkPoints;
 class vtkRenderer;
 class vtkTextActor;
 
+class vtkImageData;
+class vtkMatrix4x4;
+
 namespace dbs
 {
+/// The grey window of a head image from robust percentiles of its tissue:
+/// the voxels above `backgroundFraction` of the way from the minimum to the
+/// 99.5th percentile are the tissue; `window` gets their `lowPercentile` and
+/// `highPercentile` (0-100). At most about 2 million voxels are sampled
+/// (every k-th). A constant image gets [v, v + 1].
+void TissueWindow(vtkImageData* image, double lowPercentile, double highPercentile,
+  double backgroundFraction, double window[2]);
+
+/// The matrix that places an axis-aligned copy of `image` (origin 0,
+/// identity direction) in world mm: its direction and origin.
+void ImagePlacement(vtkImageData* image, vtkMatrix4x4* placement);
+
 /// The patient-direction letters of a world direction (RAS): "R", "A", "S",
 /// "L", "P", "I", or two of them (dominant first) when the second component
 /// exceeds sin(22.5 degrees).

@@ -536,21 +536,6 @@ std::string vtkDBSQuadView::GetLegendText()
 //------------------------------------------------------------------------------
 namespace
 {
-void Placement(vtkImageData* image, vtkMatrix4x4* placement)
-{
-  vtkMatrix3x3* d = image->GetDirectionMatrix();
-  const double* origin = image->GetOrigin();
-  placement->Identity();
-  for (int r = 0; r < 3; ++r)
-  {
-    for (int c = 0; c < 3; ++c)
-    {
-      placement->SetElement(r, c, d->GetElement(r, c));
-    }
-    placement->SetElement(r, 3, origin[r]);
-  }
-}
-
 /// The eight corners of the image's voxel box in world mm.
 void WorldCorners(vtkImageData* image, double corners[8][3])
 {
@@ -573,48 +558,8 @@ void vtkDBSQuadView::ComputeSliceWindow()
     this->GreyWindow[1] = this->SliceHigh;
     return;
   }
-  // Robust percentiles of the tissue: the background (air) is the voxels
-  // below BackgroundFraction of the 99.5th percentile of the whole image.
-  vtkDataArray* scalars = this->Image->GetPointData()->GetScalars();
-  const vtkIdType n = scalars->GetNumberOfTuples();
-  // At most about 2 million samples (every k-th voxel) keep this quick.
-  const vtkIdType stride = std::max<vtkIdType>(1, n / 2000000);
-  std::vector<double> values;
-  values.reserve(static_cast<size_t>(n / stride + 1));
-  for (vtkIdType i = 0; i < n; i += stride)
-  {
-    values.push_back(scalars->GetComponent(i, 0));
-  }
-  auto percentile = [](std::vector<double>& v, double p) {
-    const size_t k = static_cast<size_t>(std::llround(p / 100.0 * (v.size() - 1)));
-    std::nth_element(v.begin(), v.begin() + k, v.end());
-    return v[k];
-  };
-  double range[2];
-  scalars->GetRange(range, 0);
-  const double top = percentile(values, 99.5);
-  const double background = range[0] + this->BackgroundFraction * (top - range[0]);
-  std::vector<double> tissue;
-  tissue.reserve(values.size());
-  for (double v : values)
-  {
-    if (v > background)
-    {
-      tissue.push_back(v);
-    }
-  }
-  if (tissue.size() < 2)
-  {
-    tissue = values;
-  }
-  double low = percentile(tissue, this->WindowPercentiles[0]);
-  double high = percentile(tissue, this->WindowPercentiles[1]);
-  if (!(high > low))
-  {
-    high = low + 1.0; // a constant image: any window shows it
-  }
-  this->GreyWindow[0] = low;
-  this->GreyWindow[1] = high;
+  dbs::TissueWindow(this->Image, this->WindowPercentiles[0], this->WindowPercentiles[1],
+    this->BackgroundFraction, this->GreyWindow);
 }
 
 vtkSmartPointer<vtkImageSlice> vtkDBSQuadView::MakeSlice(vtkPlane* plane)
@@ -631,7 +576,7 @@ vtkSmartPointer<vtkImageSlice> vtkDBSQuadView::MakeSlice(vtkPlane* plane)
   slice->GetProperty()->SetColorLevel(0.5 * (high + low));
   slice->GetProperty()->SetInterpolationTypeToLinear();
   vtkNew<vtkMatrix4x4> placement;
-  Placement(this->Image, placement);
+  dbs::ImagePlacement(this->Image, placement);
   slice->SetUserMatrix(placement);
   return slice;
 }
@@ -677,7 +622,7 @@ vtkSmartPointer<vtkVolume> vtkDBSQuadView::MakeVolume()
   }
   volume->SetProperty(this->VolumeProperty);
   vtkNew<vtkMatrix4x4> placement;
-  Placement(this->Image, placement);
+  dbs::ImagePlacement(this->Image, placement);
   volume->SetUserMatrix(placement);
   return volume;
 }

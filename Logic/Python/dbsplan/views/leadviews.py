@@ -20,7 +20,7 @@ from .. import imageio
 from ..leads import STATES, vtk_lead
 from ..vtkDBSCore import vtkDBSLead
 from ..vtkDBSRendering import vtkDBSLeadActor, vtkDBSLeadSliceOverlay
-from ..vtkDBSWidgets import vtkDBSQuadView
+from ..vtkDBSWidgets import vtkDBSQuadView, vtkDBSTrajectoryView
 from .presets import INSULATION_COLOUR, STATE_COLOURS, volume_property
 
 #: Slice normals and camera view-up vectors (RAS: +x right, +y anterior, +z superior).
@@ -162,4 +162,29 @@ def quad_view(mri: vtkImageData, leads, focus, size=(800, 800), zoom: float = 1.
         view.SetSize(*size)
     if scene_volume is not None:
         view.SetSceneVolume(scene_volume)
+    return view
+
+
+def trajectory_view(mri: vtkImageData, leads, selected: int = 0, depth: float = 0.0,
+                    size=(900, 300), field_mm: float = 40.0,
+                    convention: str = DISPLAY_CONVENTION, window=None):
+    """vtkDBSTrajectoryView of `mri` following lead `selected` of `leads`:
+    the probe's-eye slice `depth` mm from its target towards its entry
+    (`field_mm` wide) and the two in-line slices holding the trajectory;
+    every lead drawn. `size` None: no own window (give one with
+    SetRenderWindow)."""
+    view = vtkDBSTrajectoryView()
+    view.SetImage(mri)
+    if window is not None:
+        view.SetSliceWindow(*window)
+    for lead in leads:
+        view.AddLead(lead if isinstance(lead, vtkDBSLead) else vtk_lead(lead))
+    view.SetSelectedLead(selected)
+    view.SetDepth(depth)
+    view.SetFieldOfView(field_mm)
+    if convention not in ("radiological", "neurological"):
+        raise ValueError(f"display convention '{convention}': radiological or neurological")
+    view.SetDisplayConvention(0 if convention == "radiological" else 1)
+    if size is not None:
+        view.SetSize(*size)
     return view
