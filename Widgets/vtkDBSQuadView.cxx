@@ -800,7 +800,7 @@ void vtkDBSQuadView::UpdateLegend()
     char target[96];
     std::snprintf(target, sizeof(target), "(%.1f, %.1f, %.1f)", t[0], t[1], t[2]);
     text << (l ? "\n" : "") << lead->GetName() << ": "
-         << (lead->GetModel() ? lead->GetModel()->GetName() : "no model") << ", target "
+         << (lead->GetModel() ? lead->GetModel()->GetName() : "no model") << "\n   target "
          << target << " mm";
     bool any = false;
     for (int k = 0; k < lead->GetNumberOfContacts(); ++k)

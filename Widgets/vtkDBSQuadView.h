@@ -20,9 +20,10 @@
  *    about the focus (the focus keeps its place on screen);
  *  - grey window and level from robust percentiles of the tissue: the
  *    WindowPercentiles (default 1st and 99th) of the voxels above the
- *    background, the background being the voxels below BackgroundFraction
- *    (default 0.1) of the 99.5th percentile of the whole image; or
- *    SetSliceWindow() for a fixed window;
+ *    background, the background being the voxels below min + f (P99.5 - min)
+ *    with f = BackgroundFraction (default 0.1), P99.5 the 99.5th percentile
+ *    of the whole image (dbs::TissueWindow); or SetSliceWindow() for a
+ *    fixed window;
  *  - orientation letters (R/L, A/P, S/I) on every edge of every slice view,
  *    read from the camera at each render, a scale bar in mm in each slice
  *    view, and R/A/S axes in a corner of the 3D scene that turn with it;
@@ -170,7 +171,7 @@ public:
 
   ///@{
   /// Automatic grey window: percentiles (0-100) of the tissue voxels, and
-  /// the background threshold as a fraction of the 99.5th percentile.
+  /// the background threshold f: min + f (P99.5 - min).
   void SetWindowPercentiles(double low, double high);
   vtkGetVector2Macro(WindowPercentiles, double);
   void SetBackgroundFraction(double fraction);
