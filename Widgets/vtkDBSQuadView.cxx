@@ -428,6 +428,11 @@ void vtkDBSQuadView::SetRenderer(int viewport, vtkRenderer* renderer)
     return;
   }
   this->ClearProps();
+  if (viewport < Scene3D)
+  {
+    // Before the old renderer goes: the annotation observes it.
+    this->Annotations[viewport]->Detach();
+  }
   if (viewport == Scene3D && this->SceneTag)
   {
     this->Renderers[Scene3D]->RemoveObserver(this->SceneTag);
