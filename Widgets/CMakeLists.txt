@@ -2,7 +2,10 @@ set(classes
   vtkDBSLeadRepresentation
   vtkDBSLeadToggleButtons
   vtkDBSLeadWidget
-  vtkDBSQuadView)
+  vtkDBSQuadView
+  vtkDBSTrajectoryView)
 
 vtk_module_add_module(DBS::Widgets
-  CLASSES ${classes})
+  CLASSES ${classes}
+  SOURCES dbsViewAnnotation.cxx
+  PRIVATE_HEADERS dbsViewAnnotation.h)
