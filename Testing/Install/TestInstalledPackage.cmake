@@ -4,7 +4,8 @@
 #  2. configures and builds Consumer/ (find_package(DBSPlan)) against it and
 #     runs it: resources from the moved prefix, a catalogue lead, skull strip,
 #     a fused image that is not blank;
-#  3. imports the Python package from the moved prefix and runs its
+#  3. imports the Python package from the moved prefix (catalogue, and the
+#     fused mapper in a default multisampled window) and runs its
 #     bin/dbsplan.
 # Inputs: -DBUILD_DIR= -DSOURCE_DIR= -DWORK_DIR= -DPYTHON=
 foreach (var BUILD_DIR SOURCE_DIR WORK_DIR PYTHON)
@@ -78,6 +79,50 @@ assert folder.startswith(prefix), f"resources {folder} outside the prefix {prefi
 lead = dbsplan.vtkDBSLead()
 assert lead.SetModelName("Medtronic 3389"), "catalogue model not found"
 print("python: resources", folder, "contacts", lead.GetNumberOfContacts())
+
+# The fused mapper in a default (multisampled) window, from Python.
+import vtkmodules.vtkRenderingOpenGL2  # noqa: F401
+import vtkmodules.vtkRenderingVolumeOpenGL2  # noqa: F401
+from vtkmodules.vtkCommonDataModel import vtkPiecewiseFunction
+from vtkmodules.vtkRenderingCore import (vtkColorTransferFunction, vtkRenderWindow, vtkRenderer,
+                                         vtkVolume, vtkVolumeProperty)
+from vtkmodules.util.numpy_support import vtk_to_numpy
+from vtkmodules.vtkCommonCore import vtkUnsignedCharArray
+phantom = dbsplan.vtkDBSHeadPhantomSource()
+phantom.SetDimensions(64, 64, 64)
+phantom.SetSpacing(3.0, 3.0, 3.0)
+phantom.Update(dbsplan.vtkDBSHeadPhantomSource.MRIPort)
+mri = phantom.GetOutput(dbsplan.vtkDBSHeadPhantomSource.MRIPort)
+low, high = mri.GetScalarRange()
+colour = vtkColorTransferFunction()
+colour.AddRGBPoint(low, 0, 0, 0)
+colour.AddRGBPoint(high, 1.0, 0.9, 0.8)
+opacity = vtkPiecewiseFunction()
+opacity.AddPoint(low, 0.0)
+opacity.AddPoint(low + 0.3 * (high - low), 0.0)
+opacity.AddPoint(high, 0.6)
+prop = vtkVolumeProperty()
+prop.SetColor(colour)
+prop.SetScalarOpacity(opacity)
+mapper = dbsplan.vtkDBSMultiVolumeMapper()
+mapper.SetMRIInputData(mri)
+volume = vtkVolume()
+volume.SetMapper(mapper)
+volume.SetProperty(prop)
+renderer = vtkRenderer()
+renderer.AddVolume(volume)
+renderer.ResetCamera()
+window = vtkRenderWindow()  # default multisampling
+window.SetSize(200, 200)
+window.SetOffScreenRendering(1)
+window.AddRenderer(renderer)
+window.Render()
+pixels = vtkUnsignedCharArray()
+window.GetRGBACharPixelData(0, 0, 199, 199, 0, pixels)
+rgb = vtk_to_numpy(pixels).reshape(-1, 4)[:, :3].astype(int)
+lit = int((rgb.sum(axis=1) > 30).sum())
+print("python: fused image", lit, "of", len(rgb), "pixels lit,", window.GetMultiSamples(), "samples asked")
+assert mapper.GetLastRenderSucceeded() and lit > len(rgb) // 20, "the fused image is blank"
 ]] "${prefix}")
 run("bin/dbsplan validate" ${env} "${prefix}/bin/dbsplan" validate
   "${prefix}/share/dbsplan/Resources/Cases/demo.json")
