@@ -7,7 +7,10 @@ set(classes
 # The NRRD parser is private; the atomic-write helper is public C++ (the
 # quad view writes its PNG through it) but not wrapped.
 set(private_classes
-  dbsNrrdFile)
+  dbsNiftiHeader
+  dbsNrrdFile
+  dbsReaderErrors
+  dbsResourceGuard)
 
 vtk_module_add_module(DBS::IO
   CLASSES ${classes}

@@ -1,6 +1,9 @@
 // DBSPlan — BSD 3-Clause licence, see LICENSE.
 #include "dbsNrrdFile.h"
 
+#include "dbsNiftiHeader.h" // MinimumSpacing, MaximumSpacing
+#include "dbsResourceGuard.h"
+
 #include "vtkByteSwap.h"
 #include "vtkMath.h"
 #include "vtkType.h"
@@ -10,6 +13,8 @@
 
 #include <algorithm>
 #include <cctype>
+#include <cerrno>
+#include <cstdlib>
 #include <cmath>
 #include <fstream>
 #include <map>
@@ -31,6 +36,32 @@ std::string Trim(const std::string& s)
     return "";
   }
   return s.substr(first, s.find_last_not_of(" \t\r\n") - first + 1);
+}
+
+// The whole word as a finite double.
+bool ParseDouble(const std::string& word, double& value)
+{
+  if (word.empty())
+  {
+    return false;
+  }
+  char* end = nullptr;
+  errno = 0;
+  value = std::strtod(word.c_str(), &end);
+  return end != word.c_str() && *end == '\0' && errno != ERANGE && std::isfinite(value);
+}
+
+// The whole word as a 64-bit integer.
+bool ParseInteger(const std::string& word, long long& value)
+{
+  if (word.empty())
+  {
+    return false;
+  }
+  char* end = nullptr;
+  errno = 0;
+  value = std::strtoll(word.c_str(), &end, 10);
+  return end != word.c_str() && *end == '\0' && errno != ERANGE;
 }
 
 // "(a,b,c) none (d,e,f)": one entry per axis, `present` false for "none".
@@ -62,7 +93,9 @@ bool ParseVectors(const std::string& value, std::vector<std::array<double, 3>>& 
     std::replace(inner.begin(), inner.end(), ',', ' ');
     std::istringstream in(inner);
     std::array<double, 3> v{};
-    if (!(in >> v[0] >> v[1] >> v[2]))
+    std::string w[4];
+    if (!(in >> w[0] >> w[1] >> w[2]) || (in >> w[3]) || !ParseDouble(w[0], v[0]) ||
+      !ParseDouble(w[1], v[1]) || !ParseDouble(w[2], v[2]))
     {
       return false;
     }
@@ -163,7 +196,18 @@ bool NrrdFile::ReadHeader(const std::string& fileName, std::string& error)
     }
     fields[Lower(Trim(trimmed.substr(0, colon)))] = Trim(trimmed.substr(colon + 2));
   }
-  this->HeaderBytes = static_cast<std::uint64_t>(file.tellg());
+  const std::streamoff end = file.tellg();
+  if (end < 0)
+  {
+    // The header ran to the end of the file: no attached data.
+    std::uint64_t length = 0;
+    FileLength(fileName, length);
+    this->HeaderBytes = length;
+  }
+  else
+  {
+    this->HeaderBytes = static_cast<std::uint64_t>(end);
+  }
 
   auto field = [&fields](const char* key) -> std::string {
     const auto f = fields.find(key);
@@ -174,33 +218,59 @@ bool NrrdFile::ReadHeader(const std::string& fileName, std::string& error)
     error = "unsupported NRRD type '" + field("type") + "'";
     return false;
   }
-  int dimension = 0;
-  std::istringstream(field("dimension")) >> dimension;
+  long long dimension = 0;
+  if (!ParseInteger(field("dimension"), dimension))
+  {
+    error = "'dimension: " + field("dimension") + "' is not an integer";
+    return false;
+  }
   std::vector<long long> sizes;
   {
     std::istringstream in(field("sizes"));
-    long long s;
-    while (in >> s)
+    std::string word;
+    while (in >> word)
     {
+      long long s = 0;
+      if (!ParseInteger(word, s))
+      {
+        error = "'sizes: " + field("sizes") + "': '" + word + "' is not an integer";
+        return false;
+      }
       sizes.push_back(s);
     }
   }
-  if ((dimension != 3 && dimension != 4) || static_cast<int>(sizes.size()) != dimension)
+  if ((dimension != 3 && dimension != 4) || static_cast<long long>(sizes.size()) != dimension)
   {
     error = "NRRD dimension " + std::to_string(dimension) + " with " +
       std::to_string(sizes.size()) + " sizes; expected a 3D image (or 4D with components first)";
     return false;
   }
-  const int first = dimension - 3; // 1 when axis 0 holds components
+  const int first = static_cast<int>(dimension) - 3; // 1 when axis 0 holds components
+  if (first && (sizes[0] < 1 || sizes[0] > 65536))
+  {
+    error = "'sizes: " + field("sizes") + "': " + std::to_string(sizes[0]) +
+      " components; the first of 4 sizes must be 1 to 65536";
+    return false;
+  }
   this->Components = first ? static_cast<int>(sizes[0]) : 1;
   for (int a = 0; a < 3; ++a)
   {
     if (sizes[first + a] < 1 || sizes[first + a] > (1 << 30))
     {
-      error = "NRRD size " + std::to_string(sizes[first + a]) + " out of range";
+      error = "'sizes: " + field("sizes") + "': size " + std::to_string(sizes[first + a]) +
+        " out of range [1, 2^30]";
       return false;
     }
     this->Size[a] = static_cast<int>(sizes[first + a]);
+  }
+  const std::uint64_t factors[5] = { static_cast<std::uint64_t>(this->Size[0]),
+    static_cast<std::uint64_t>(this->Size[1]), static_cast<std::uint64_t>(this->Size[2]),
+    static_cast<std::uint64_t>(this->Components), static_cast<std::uint64_t>(this->ScalarSize) };
+  if (!CheckedProduct(factors, 5, this->DataBytes) ||
+    this->DataBytes / this->ScalarSize / this->Components > static_cast<std::uint64_t>(VTK_ID_MAX))
+  {
+    error = "'sizes: " + field("sizes") + "' of " + field("type") + " overflow a 64-bit byte count";
+    return false;
   }
 
   const std::string encoding = Lower(field("encoding"));
@@ -226,17 +296,17 @@ bool NrrdFile::ReadHeader(const std::string& fileName, std::string& error)
       error = "multi-file NRRD data ('" + dataFile + "') is not supported";
       return false;
     }
-    this->DataFile = vtksys::SystemTools::FileIsFullPath(dataFile)
-      ? dataFile
-      : vtksys::SystemTools::GetFilenamePath(fileName) + "/" + dataFile;
+    if (!this->ResolveDataFile(dataFile, error))
+    {
+      return false;
+    }
   }
   if (!field("byte skip").empty())
   {
     long long skip = 0;
-    std::istringstream(field("byte skip")) >> skip;
-    if (skip < 0)
+    if (!ParseInteger(field("byte skip"), skip) || skip < 0)
     {
-      error = "'byte skip: -1' is not supported";
+      error = "'byte skip: " + field("byte skip") + "' is not supported (a count of bytes >= 0)";
       return false;
     }
     this->ByteSkip = static_cast<std::uint64_t>(skip);
@@ -283,15 +353,32 @@ bool NrrdFile::ReadHeader(const std::string& fileName, std::string& error)
     {
       if (!ParseVectors(field("space origin"), origin, originPresent) || origin.size() != 1)
       {
-        error = "cannot parse 'space origin: " + field("space origin") + "'";
+        error = "cannot parse 'space origin: " + field("space origin") + "' (three finite numbers)";
         return false;
       }
       for (int r = 0; r < 3; ++r)
       {
         this->Origin[r] = sign[r] * origin[0][r];
+        if (std::abs(this->Origin[r]) > 1e9)
+        {
+          error = "'space origin: " + field("space origin") + "' is beyond 1e9 mm";
+          return false;
+        }
       }
     }
     this->HasSpaceDirections = true;
+    for (int c = 0; c < 3; ++c)
+    {
+      if (!(this->Spacing[c] >= MinimumSpacing && this->Spacing[c] <= MaximumSpacing))
+      {
+        std::ostringstream m;
+        m << "'space directions: " << directions << "': axis " << c << " has length "
+          << this->Spacing[c] << " mm; a voxel size must be within [" << MinimumSpacing << ", "
+          << MaximumSpacing << "] mm";
+        error = m.str();
+        return false;
+      }
+    }
   }
   else if (!field("spacings").empty())
   {
@@ -300,25 +387,125 @@ bool NrrdFile::ReadHeader(const std::string& fileName, std::string& error)
     std::string word;
     while (in >> word)
     {
-      spacings.push_back(Lower(word) == "nan" ? 1.0 : std::stod(word));
+      double value = 1.0;
+      // "nan" marks an axis without spacing (the components axis).
+      if (Lower(word) != "nan" && !ParseDouble(word, value))
+      {
+        error = "'spacings: " + field("spacings") + "': '" + word + "' is not a finite number";
+        return false;
+      }
+      spacings.push_back(value);
     }
-    for (int a = 0; a < 3 && first + a < static_cast<int>(spacings.size()); ++a)
+    if (static_cast<long long>(spacings.size()) != dimension)
     {
-      this->Spacing[a] = std::abs(spacings[first + a]);
+      error = "'spacings: " + field("spacings") + "' has " + std::to_string(spacings.size()) +
+        " values for " + std::to_string(dimension) + " axes";
+      return false;
     }
+    for (int a = 0; a < 3; ++a)
+    {
+      const double value = spacings[first + a];
+      if (!(value >= MinimumSpacing && value <= MaximumSpacing))
+      {
+        std::ostringstream m;
+        m << "'spacings: " << field("spacings") << "': axis " << a << " is " << value
+          << " mm; a voxel size must be positive and within [" << MinimumSpacing << ", "
+          << MaximumSpacing << "] mm";
+        error = m.str();
+        return false;
+      }
+      this->Spacing[a] = value;
+    }
+  }
+  return this->CheckDataLength(error);
+}
+
+//------------------------------------------------------------------------------
+bool NrrdFile::ResolveDataFile(const std::string& dataFile, std::string& error)
+{
+  const std::string quoted = "'data file: " + dataFile + "'";
+  if (vtksys::SystemTools::FileIsFullPath(dataFile))
+  {
+    error = quoted + " is an absolute path; a data file must lie in the header's folder";
+    return false;
+  }
+  std::vector<std::string> parts;
+  vtksys::SystemTools::SplitPath(dataFile, parts);
+  for (const std::string& part : parts)
+  {
+    if (part == "..")
+    {
+      error = quoted + " leaves the header's folder ('..'); a data file must lie inside it";
+      return false;
+    }
+  }
+  std::string folder = vtksys::SystemTools::GetFilenamePath(this->FileName);
+  if (folder.empty())
+  {
+    folder = "."; // a header opened by a bare name lies in the current folder
+  }
+  this->DataFile = folder + "/" + dataFile;
+  std::string what;
+  if (!IsRegularFile(this->DataFile, what))
+  {
+    error = quoted + " " + what;
+    return false;
+  }
+  const std::string realFolder = vtksys::SystemTools::GetRealPath(folder);
+  const std::string realData = vtksys::SystemTools::GetRealPath(this->DataFile);
+  if (realData.compare(0, realFolder.size() + 1, realFolder + "/") != 0)
+  {
+    error = quoted + " resolves to '" + realData + "', outside the header's folder '" + realFolder +
+      "' (a symbolic link?)";
+    return false;
   }
   return true;
 }
 
 //------------------------------------------------------------------------------
-bool NrrdFile::ReadData(std::vector<unsigned char>& data, std::string& error) const
+bool NrrdFile::CheckDataLength(std::string& error) const
 {
-  const std::uint64_t bytes = static_cast<std::uint64_t>(this->Size[0]) * this->Size[1] *
-    this->Size[2] * this->Components * this->ScalarSize;
-  data.assign(bytes, 0);
+  const std::string path = this->DataFile.empty() ? this->FileName : this->DataFile;
+  std::uint64_t length = 0;
+  if (!FileLength(path, length))
+  {
+    error = "cannot determine the length of '" + path + "'";
+    return false;
+  }
+  const std::uint64_t start = (this->DataFile.empty() ? this->HeaderBytes : 0);
+  const std::uint64_t skip = this->Gzip ? 0 : this->ByteSkip;
+  const std::uint64_t held = length > start + skip ? length - start - skip : 0;
+  std::uint64_t bound = held;
+  if (this->Gzip && !CheckedMultiply(held, 1032, bound))
+  {
+    bound = ~std::uint64_t(0);
+  }
+  if (this->DataBytes > bound)
+  {
+    std::ostringstream m;
+    m << "sizes " << this->Components << " x " << this->Size[0] << " x " << this->Size[1] << " x "
+      << this->Size[2] << " of " << this->ScalarSize << "-byte voxels need " << this->DataBytes
+      << " bytes; '" << path << "' " << (this->Gzip ? "(gzip) can hold at most " : "holds ") << bound
+      << " data bytes";
+    error = m.str();
+    return false;
+  }
+  return CheckAllocation(this->DataBytes, "the voxels", error);
+}
+
+//------------------------------------------------------------------------------
+bool NrrdFile::ReadData(unsigned char* data, std::string& error) const
+{
+  const std::uint64_t bytes = this->DataBytes;
   const std::string path = this->DataFile.empty() ? this->FileName : this->DataFile;
   const std::uint64_t offset = (this->DataFile.empty() ? this->HeaderBytes : 0) +
     (this->Gzip ? 0 : this->ByteSkip);
+  std::string what;
+  if (!IsRegularFile(path, what))
+  {
+    error = "'" + path + "' " + what;
+    return false;
+  }
   if (this->Gzip)
   {
     std::ifstream file(path, std::ios::binary);
@@ -331,12 +518,33 @@ bool NrrdFile::ReadData(std::vector<unsigned char>& data, std::string& error) co
       error = "cannot start gzip decompression";
       return false;
     }
-    stream.next_in = const_cast<Bytef*>(packed.data());
-    stream.avail_in = static_cast<uInt>(packed.size());
-    stream.next_out = data.data();
-    stream.avail_out = static_cast<uInt>(data.size());
-    const int status = inflate(&stream, Z_FINISH);
-    const std::uint64_t produced = stream.total_out;
+    // zlib counts in 32 bits: feed and drain in pieces of at most 1 GiB.
+    const std::uint64_t piece = std::uint64_t(1) << 30;
+    std::uint64_t consumed = 0, produced = 0;
+    int status = Z_OK;
+    while (status == Z_OK && produced < bytes)
+    {
+      if (stream.avail_in == 0 && consumed < packed.size())
+      {
+        const std::uint64_t n = std::min<std::uint64_t>(piece, packed.size() - consumed);
+        stream.next_in = const_cast<Bytef*>(packed.data() + consumed);
+        stream.avail_in = static_cast<uInt>(n);
+        consumed += n;
+      }
+      const std::uint64_t n = std::min<std::uint64_t>(piece, bytes - produced);
+      stream.next_out = data + produced;
+      stream.avail_out = static_cast<uInt>(n);
+      status = inflate(&stream, Z_NO_FLUSH);
+      produced += n - stream.avail_out;
+      if (status == Z_BUF_ERROR && stream.avail_in == 0 && consumed >= packed.size())
+      {
+        break; // input exhausted
+      }
+      if (status == Z_BUF_ERROR)
+      {
+        status = Z_OK;
+      }
+    }
     inflateEnd(&stream);
     if ((status != Z_STREAM_END && status != Z_OK && status != Z_BUF_ERROR) || produced != bytes)
     {
@@ -348,7 +556,7 @@ bool NrrdFile::ReadData(std::vector<unsigned char>& data, std::string& error) co
   {
     std::ifstream file(path, std::ios::binary);
     file.seekg(static_cast<std::streamoff>(offset));
-    file.read(reinterpret_cast<char*>(data.data()), static_cast<std::streamsize>(bytes));
+    file.read(reinterpret_cast<char*>(data), static_cast<std::streamsize>(bytes));
     if (static_cast<std::uint64_t>(file.gcount()) != bytes)
     {
       error = "'" + path + "' holds " + std::to_string(file.gcount()) + " data bytes, expected " +
@@ -368,7 +576,7 @@ bool NrrdFile::ReadData(std::vector<unsigned char>& data, std::string& error) co
     const std::uint64_t count = bytes / this->ScalarSize;
     for (std::uint64_t v = 0; v < count; ++v)
     {
-      std::reverse(data.begin() + v * this->ScalarSize, data.begin() + (v + 1) * this->ScalarSize);
+      std::reverse(data + v * this->ScalarSize, data + (v + 1) * this->ScalarSize);
     }
   }
   return true;

@@ -2,6 +2,13 @@
 // A NRRD (teem) reader for 3D images: header fields and voxel data, raw or
 // gzip encoded, attached or detached. Private to DBS::IO.
 //
+// Every number is parsed strictly (the whole word, finite, in range); sizes
+// are multiplied with overflow checks and compared with the bytes the file
+// holds (raw) or can hold (gzip: 1032:1 at most) before anything is
+// allocated. A detached "data file" resolves relative to the header's folder
+// and must stay inside it: absolute paths, ".." and symbolic links that lead
+// out are refused, as is anything but a regular file (a FIFO would block).
+//
 // Why not vtkNrrdReader: Debian's VTK registers vtkPNrrdReader as its
 // object-factory override, and that one refuses to read without an MPI
 // controller; vtkNrrdReader also ignores "space directions".
@@ -35,11 +42,16 @@ struct NrrdFile
   /// Parses the header of `fileName`; false with a message in `error`.
   bool ReadHeader(const std::string& fileName, std::string& error);
 
-  /// Reads Components * Size voxels into `data` (native byte order).
-  bool ReadData(std::vector<unsigned char>& data, std::string& error) const;
+  /// Bytes of the voxels (Components * Size * ScalarSize), checked by ReadHeader.
+  std::uint64_t DataBytes = 0;
+
+  /// Reads DataBytes bytes of voxels into `data` (native byte order).
+  bool ReadData(unsigned char* data, std::string& error) const;
 
 private:
   std::string FileName;
+  bool ResolveDataFile(const std::string& dataFile, std::string& error);
+  bool CheckDataLength(std::string& error) const;
 };
 } // namespace dbs
 

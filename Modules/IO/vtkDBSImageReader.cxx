@@ -1,7 +1,10 @@
 // DBSPlan — BSD 3-Clause licence, see LICENSE.
 #include "vtkDBSImageReader.h"
 
+#include "dbsNiftiHeader.h"
 #include "dbsNrrdFile.h"
+#include "dbsReaderErrors.h"
+#include "dbsResourceGuard.h"
 
 #include "vtkDataArray.h"
 #include "vtkFloatArray.h"
@@ -25,6 +28,8 @@
 
 #include <algorithm>
 #include <array>
+#include <atomic>
+#include <cfloat>
 #include <cctype>
 #include <cmath>
 #include <fstream>
@@ -46,6 +51,8 @@ struct vtkDBSImageReader::Internals
   bool Rescale = false;
   // NRRD files are read here, not through a VTK reader (see dbsNrrdFile.h).
   dbs::NrrdFile Nrrd;
+  // The messages of the VTK reader inside.
+  vtkSmartPointer<dbs::ErrorCollector> Errors;
 };
 
 namespace
@@ -71,6 +78,8 @@ vtkDBSImageReader::vtkDBSImageReader()
 {
   this->SetNumberOfInputPorts(0);
   this->SetNumberOfOutputPorts(1);
+  // A failed read says why in one line; the executive's request dump is dropped.
+  dbs::QuietExecutive(this);
 }
 
 //------------------------------------------------------------------------------
@@ -115,16 +124,27 @@ bool vtkDBSImageReader::ReadGeometry()
     vtkErrorMacro("No FileName was set.");
     return false;
   }
-  if (!vtksys::SystemTools::FileExists(fileName, true))
+  std::string what;
+  if (!dbs::IsRegularFile(fileName, what))
   {
-    vtkErrorMacro("Image file '" << fileName << "' does not exist or is not a file.");
+    vtkErrorMacro("Image file '" << fileName << "' " << what << ".");
     return false;
   }
   in.Format = GetFormatFromFileName(fileName.c_str());
+  in.Errors = vtkSmartPointer<dbs::ErrorCollector>::Take(dbs::ErrorCollector::New());
 
   if (in.Format == NIfTIFormat)
   {
+    // VTK's reader crashes or aborts on some headers: check them first.
+    dbs::NiftiHeader checked;
+    std::string error;
+    if (!checked.Read(fileName, error))
+    {
+      vtkErrorMacro("'" << fileName << "' is not a readable NIfTI-1/2 file: " << error << ".");
+      return false;
+    }
     vtkNew<vtkNIFTIImageReader> reader;
+    in.Errors->Watch(reader);
     if (!reader->CanReadFile(fileName.c_str()))
     {
       vtkErrorMacro("'" << fileName << "' is not a readable NIfTI-1/2 file.");
@@ -132,6 +152,11 @@ bool vtkDBSImageReader::ReadGeometry()
     }
     reader->SetFileName(fileName.c_str());
     reader->UpdateInformation();
+    if (!in.Errors->Errors.empty())
+    {
+      vtkErrorMacro("'" << fileName << "' is not a readable NIfTI-1/2 file: " << in.Errors->LastError() << ".");
+      return false;
+    }
     vtkNIFTIImageHeader* header = reader->GetNIFTIHeader();
     if (header->GetDim(0) > 3 && header->GetDim(4) > 1)
     {
@@ -194,15 +219,9 @@ bool vtkDBSImageReader::ReadGeometry()
         }
       }
     }
-    const double slope = reader->GetRescaleSlope();
-    const double intercept = reader->GetRescaleIntercept();
-    if (slope != 0.0 && std::isfinite(slope) && std::isfinite(intercept) &&
-      (slope != 1.0 || intercept != 0.0))
-    {
-      in.Rescale = true;
-      in.Slope = slope;
-      in.Intercept = intercept;
-    }
+    in.Rescale = checked.Rescale;
+    in.Slope = checked.Slope;
+    in.Intercept = checked.Intercept;
     in.Reader = reader;
   }
   else if (in.Format == NRRDFormat)
@@ -221,6 +240,9 @@ bool vtkDBSImageReader::ReadGeometry()
   else if (in.Format == VTIFormat)
   {
     vtkNew<vtkXMLImageDataReader> reader;
+    in.Errors->Watch(reader);
+    reader->SetReaderErrorObserver(in.Errors);
+    reader->SetParserErrorObserver(in.Errors);
     if (!reader->CanReadFile(fileName.c_str()))
     {
       vtkErrorMacro("'" << fileName << "' is not a readable VTK XML image file.");
@@ -229,6 +251,19 @@ bool vtkDBSImageReader::ReadGeometry()
     reader->SetFileName(fileName.c_str());
     reader->UpdateInformation();
     vtkInformation* info = reader->GetOutputInformation(0);
+    if (!in.Errors->Errors.empty() || !info->Has(vtkStreamingDemandDrivenPipeline::WHOLE_EXTENT()))
+    {
+      const std::string reason = in.Errors->LastError();
+      vtkErrorMacro("'" << fileName << "' is not a readable VTK XML image file"
+                        << (reason.empty() ? "" : ": ") << reason << ".");
+      return false;
+    }
+    std::string error;
+    if (!this->CheckXMLImageSize(reader, error))
+    {
+      vtkErrorMacro("'" << fileName << "': " << error << ".");
+      return false;
+    }
     info->Get(vtkDataObject::ORIGIN(), in.Origin.data());
     info->Get(vtkDataObject::SPACING(), in.Spacing.data());
     if (info->Has(vtkDataObject::DIRECTION()))
@@ -247,10 +282,26 @@ bool vtkDBSImageReader::ReadGeometry()
 
   for (int a = 0; a < 3; ++a)
   {
-    if (!(in.Spacing[a] > 0.0) || !std::isfinite(in.Spacing[a]))
+    if (!(in.Spacing[a] >= dbs::MinimumSpacing && in.Spacing[a] <= dbs::MaximumSpacing))
     {
       vtkErrorMacro("'" << fileName << "': spacing along axis " << a << " is " << in.Spacing[a]
-                        << " mm; it must be positive and finite.");
+                        << " mm; it must be within [" << dbs::MinimumSpacing << ", "
+                        << dbs::MaximumSpacing << "] mm.");
+      return false;
+    }
+    if (!(std::abs(in.Origin[a]) <= 1e9))
+    {
+      vtkErrorMacro("'" << fileName << "': origin coordinate " << a << " is " << in.Origin[a]
+                        << " mm; it must be finite and within 1e9 mm.");
+      return false;
+    }
+  }
+  for (int i = 0; i < 9; ++i)
+  {
+    if (!std::isfinite(in.Direction[i]))
+    {
+      vtkErrorMacro("'" << fileName << "': direction matrix element " << i << " is " << in.Direction[i]
+                        << "; it must be finite.");
       return false;
     }
   }
@@ -258,7 +309,90 @@ bool vtkDBSImageReader::ReadGeometry()
 }
 
 //------------------------------------------------------------------------------
+bool vtkDBSImageReader::CheckXMLImageSize(vtkAlgorithm* reader, std::string& error)
+{
+  vtkInformation* info = reader->GetOutputInformation(0);
+  int extent[6];
+  info->Get(vtkStreamingDemandDrivenPipeline::WHOLE_EXTENT(), extent);
+  std::uint64_t factors[3];
+  std::ostringstream claim;
+  claim << "WholeExtent " << extent[0] << " " << extent[1] << " " << extent[2] << " " << extent[3] << " "
+        << extent[4] << " " << extent[5];
+  for (int a = 0; a < 3; ++a)
+  {
+    const std::int64_t n = static_cast<std::int64_t>(extent[2 * a + 1]) - extent[2 * a] + 1;
+    if (n < 1)
+    {
+      error = claim.str() + " is empty along axis " + std::to_string(a);
+      return false;
+    }
+    factors[a] = static_cast<std::uint64_t>(n);
+  }
+  std::uint64_t points = 0;
+  dbs::CheckedProduct(factors, 3, points); // three 32-bit spans cannot overflow 64 bits
+  int bytesPerPoint = 1;
+  vtkInformation* scalarInfo = vtkDataObject::GetActiveFieldInformation(
+    info, vtkDataObject::FIELD_ASSOCIATION_POINTS, vtkDataSetAttributes::SCALARS);
+  if (scalarInfo)
+  {
+    const int components = scalarInfo->Has(vtkDataObject::FIELD_NUMBER_OF_COMPONENTS())
+      ? scalarInfo->Get(vtkDataObject::FIELD_NUMBER_OF_COMPONENTS())
+      : 1;
+    bytesPerPoint = std::max(1, components) *
+      std::max(1, vtkDataArray::GetDataTypeSize(scalarInfo->Get(vtkDataObject::FIELD_ARRAY_TYPE())));
+  }
+  std::uint64_t bytes = 0;
+  if (!dbs::CheckedMultiply(points, static_cast<std::uint64_t>(bytesPerPoint), bytes))
+  {
+    error = claim.str() + " overflows a 64-bit byte count";
+    return false;
+  }
+  // What the file can hold: raw or base64 data at least 3/4 byte per byte, an
+  // ASCII value at least 2 characters for at most 8 bytes (4:1); compressed
+  // data (zlib 1032:1, lz4, lzma) bounded by 10000:1.
+  std::uint64_t length = 0;
+  dbs::FileLength(this->FileName, length);
+  bool compressed = false;
+  {
+    std::ifstream file(this->FileName, std::ios::binary);
+    std::string head(65536, '\0');
+    file.read(&head[0], static_cast<std::streamsize>(head.size()));
+    head.resize(static_cast<std::size_t>(file.gcount()));
+    compressed = head.find("compressor=") != std::string::npos;
+  }
+  const std::uint64_t ratio = compressed ? 10000 : 4;
+  std::uint64_t bound = 0;
+  if (dbs::CheckedMultiply(length, ratio, bound) && bytes > bound)
+  {
+    error = claim.str() + " of " + std::to_string(bytesPerPoint) + "-byte points needs " +
+      std::to_string(bytes) + " bytes; a " + (compressed ? "compressed " : "") + "file of " +
+      std::to_string(length) + " bytes holds at most " + std::to_string(bound);
+    return false;
+  }
+  if (!dbs::CheckAllocation(bytes, claim.str(), error))
+  {
+    return false;
+  }
+  return true;
+}
+
+//------------------------------------------------------------------------------
 int vtkDBSImageReader::RequestInformation(
+  vtkInformation* request, vtkInformationVector** inputVector, vtkInformationVector* outputVector)
+{
+  try
+  {
+    return this->ReadInformation(request, inputVector, outputVector);
+  }
+  catch (const std::exception& e) // the last line of defence: never an abort
+  {
+    vtkErrorMacro("Reading '" << (this->FileName ? this->FileName : "") << "' failed: " << e.what() << ".");
+    return 0;
+  }
+}
+
+//------------------------------------------------------------------------------
+int vtkDBSImageReader::ReadInformation(
   vtkInformation*, vtkInformationVector**, vtkInformationVector* outputVector)
 {
   if (!this->ReadGeometry())
@@ -296,6 +430,21 @@ int vtkDBSImageReader::RequestInformation(
 
 //------------------------------------------------------------------------------
 int vtkDBSImageReader::RequestData(
+  vtkInformation* request, vtkInformationVector** inputVector, vtkInformationVector* outputVector)
+{
+  try
+  {
+    return this->ReadVoxels(request, inputVector, outputVector);
+  }
+  catch (const std::exception& e) // the last line of defence: never an abort
+  {
+    vtkErrorMacro("Reading '" << (this->FileName ? this->FileName : "") << "' failed: " << e.what() << ".");
+    return 0;
+  }
+}
+
+//------------------------------------------------------------------------------
+int vtkDBSImageReader::ReadVoxels(
   vtkInformation*, vtkInformationVector**, vtkInformationVector* outputVector)
 {
   Internals& in = *this->Internal;
@@ -307,19 +456,18 @@ int vtkDBSImageReader::RequestData(
   }
   if (in.Format == NRRDFormat)
   {
-    std::vector<unsigned char> bytes;
-    std::string error;
-    if (!in.Nrrd.ReadData(bytes, error))
-    {
-      vtkErrorMacro("Reading '" << this->FileName << "' failed: " << error << ".");
-      return 0;
-    }
+    // Sizes and the file's length were checked by ReadHeader.
     vtkSmartPointer<vtkDataArray> values =
       vtkSmartPointer<vtkDataArray>::Take(vtkDataArray::CreateDataArray(in.Nrrd.ScalarType));
     values->SetName("scalars");
     values->SetNumberOfComponents(in.Nrrd.Components);
     values->SetNumberOfTuples(static_cast<vtkIdType>(in.Nrrd.Size[0]) * in.Nrrd.Size[1] * in.Nrrd.Size[2]);
-    std::copy(bytes.begin(), bytes.end(), static_cast<unsigned char*>(values->GetVoidPointer(0)));
+    std::string error;
+    if (!in.Nrrd.ReadData(static_cast<unsigned char*>(values->GetVoidPointer(0)), error))
+    {
+      vtkErrorMacro("Reading '" << this->FileName << "' failed: " << error << ".");
+      return 0;
+    }
     output->SetExtent(0, in.Nrrd.Size[0] - 1, 0, in.Nrrd.Size[1] - 1, 0, in.Nrrd.Size[2] - 1);
     output->SetOrigin(in.Origin.data());
     output->SetSpacing(in.Spacing.data());
@@ -329,9 +477,12 @@ int vtkDBSImageReader::RequestData(
   }
   in.Reader->Update();
   vtkImageData* read = vtkImageData::SafeDownCast(in.Reader->GetOutputDataObject(0));
-  if (in.Reader->GetErrorCode() != 0 || !read || !read->GetPointData()->GetScalars())
+  if (in.Reader->GetErrorCode() != 0 || !read || !read->GetPointData()->GetScalars() ||
+    !in.Errors->Errors.empty())
   {
-    vtkErrorMacro("Reading '" << this->FileName << "' failed (truncated or corrupt file?).");
+    const std::string reason = in.Errors->LastError();
+    vtkErrorMacro("Reading '" << this->FileName << "' failed: "
+                              << (reason.empty() ? "truncated or corrupt file" : reason) << ".");
     return 0;
   }
   output->ShallowCopy(read);
@@ -349,16 +500,30 @@ int vtkDBSImageReader::RequestData(
     values->SetNumberOfTuples(stored->GetNumberOfTuples());
     const double slope = in.Slope, intercept = in.Intercept;
     const vtkIdType n = stored->GetNumberOfValues();
+    const int components = stored->GetNumberOfComponents();
+    std::atomic<bool> beyond(false);
+    std::atomic<double> example(0.0);
     vtkSMPTools::For(0, n, [&](vtkIdType begin, vtkIdType end) {
       for (vtkIdType v = begin; v < end; ++v)
       {
-        values->SetValue(v,
-          static_cast<float>(stored->GetComponent(v / stored->GetNumberOfComponents(),
-                               static_cast<int>(v % stored->GetNumberOfComponents())) *
-              slope +
-            intercept));
+        const double stored_v = stored->GetComponent(v / components, static_cast<int>(v % components));
+        const double calibrated = stored_v * slope + intercept;
+        if (std::abs(calibrated) > FLT_MAX)
+        {
+          beyond = true;
+          example = stored_v;
+        }
+        values->SetValue(v, static_cast<float>(calibrated));
       }
     });
+    if (beyond)
+    {
+      vtkErrorMacro("'" << this->FileName << "': scl_slope " << slope << " and scl_inter " << intercept
+                        << " take the stored value " << example.load()
+                        << " beyond the float range (" << FLT_MAX << ").");
+      output->Initialize();
+      return 0;
+    }
     output->GetPointData()->SetScalars(values);
   }
   return 1;

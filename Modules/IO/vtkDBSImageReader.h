@@ -22,6 +22,12 @@
  *
  * GetOrientationSource() names which of these gave the geometry, for reports.
  *
+ * No file, however broken, crashes or hangs the reader: headers are checked
+ * (sizes against the file's length and the process's memory limit before any
+ * allocation, voxel sizes within [1e-6, 1e6] mm, finite geometry, a NRRD data
+ * file inside the header's folder) and a failed read reports one error line
+ * naming the file, the field and its value (Documentation/Reliability.md).
+ *
  * @warning Only the first volume of a 4D file is read, with a warning.
  */
 
@@ -88,6 +94,9 @@ private:
   Internals* Internal;
 
   bool ReadGeometry();
+  bool CheckXMLImageSize(vtkAlgorithm* reader, std::string& error);
+  int ReadInformation(vtkInformation*, vtkInformationVector**, vtkInformationVector*);
+  int ReadVoxels(vtkInformation*, vtkInformationVector**, vtkInformationVector*);
 };
 
 #endif

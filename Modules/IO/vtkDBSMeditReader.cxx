@@ -1,6 +1,9 @@
 // DBSPlan — BSD 3-Clause licence, see LICENSE.
 #include "vtkDBSMeditReader.h"
 
+#include "dbsReaderErrors.h"
+#include "dbsResourceGuard.h"
+
 #include "vtkCellArray.h"
 #include "vtkCellData.h"
 #include "vtkFieldData.h"
@@ -14,8 +17,11 @@
 #include "vtkStringArray.h"
 #include "vtkUnstructuredGrid.h"
 
+#include <algorithm>
 #include <cctype>
 #include <cerrno>
+#include <climits>
+#include <cmath>
 #include <cstdlib>
 #include <fstream>
 #include <map>
@@ -48,9 +54,9 @@ struct Tokens
         ++line;
         ++i;
       }
-      else if (c == ' ' || c == '\t' || c == '\r')
+      else if (std::isspace(static_cast<unsigned char>(c)))
       {
-        ++i;
+        ++i; // blank, tab, CR, form feed, vertical tab: all separate words
       }
       else if (c == '#')
       {
@@ -81,6 +87,8 @@ vtkDBSMeditReader::vtkDBSMeditReader()
 {
   this->SetNumberOfInputPorts(0);
   this->SetNumberOfOutputPorts(2);
+  // A failed read says why in one line; the executive's request dump is dropped.
+  dbs::QuietExecutive(this);
 }
 
 int vtkDBSMeditReader::FillOutputPortInformation(int port, vtkInformation* info)
@@ -95,6 +103,20 @@ vtkPolyData* vtkDBSMeditReader::GetBoundaryOutput()
 }
 
 int vtkDBSMeditReader::RequestData(
+  vtkInformation* request, vtkInformationVector** inputVector, vtkInformationVector* outputVector)
+{
+  try
+  {
+    return this->ReadMesh(request, inputVector, outputVector);
+  }
+  catch (const std::exception& e) // the last line of defence: never an abort
+  {
+    vtkErrorMacro(<< "reading '" << this->FileName << "' failed: " << e.what());
+    return 0;
+  }
+}
+
+int vtkDBSMeditReader::ReadMesh(
   vtkInformation*, vtkInformationVector**, vtkInformationVector* outputVector)
 {
   vtkUnstructuredGrid* grid = vtkUnstructuredGrid::GetData(outputVector, 0);
@@ -102,6 +124,22 @@ int vtkDBSMeditReader::RequestData(
   if (this->FileName.empty())
   {
     vtkErrorMacro("no FileName");
+    return 0;
+  }
+  std::string what;
+  if (!dbs::IsRegularFile(this->FileName, what))
+  {
+    vtkErrorMacro(<< "'" << this->FileName << "' " << what);
+    return 0;
+  }
+  std::uint64_t length = 0;
+  dbs::FileLength(this->FileName, length);
+  // The text, its words (at most one per two bytes, ~40 bytes each) and lines.
+  std::uint64_t tokenBytes = 0;
+  if (!dbs::CheckedMultiply(length, 24, tokenBytes) ||
+    !dbs::CheckAllocation(tokenBytes, "the words of '" + this->FileName + "'", what))
+  {
+    vtkErrorMacro(<< what);
     return 0;
   }
   std::ifstream file(this->FileName, std::ios::binary);
@@ -126,9 +164,9 @@ int vtkDBSMeditReader::RequestData(
     char* end = nullptr;
     errno = 0;
     value = std::strtod(w.c_str(), &end);
-    if (end == w.c_str() || *end != '\0' || errno == ERANGE)
+    if (end == w.c_str() || *end != '\0' || errno == ERANGE || !std::isfinite(value))
     {
-      vtkErrorMacro(<< where << t.Line() << ": '" << w << "' is not a number");
+      vtkErrorMacro(<< where << t.Line() << ": '" << w << "' is not a finite number");
       return false;
     }
     ++t.Next;
@@ -162,6 +200,7 @@ int vtkDBSMeditReader::RequestData(
   std::vector<vtkIdType> triangles, tetrahedra;
   std::vector<int> triangleRefs, tetrahedronRefs;
   bool sawVersion = false;
+  bool sawVertices = false;
   while (!t.AtEnd())
   {
     const std::string keyword = t.Words[t.Next];
@@ -170,6 +209,12 @@ int vtkDBSMeditReader::RequestData(
     long long count = 0;
     if (keyword == "End")
     {
+      if (!t.AtEnd())
+      {
+        vtkErrorMacro(<< where << t.Line() << ": '" << t.Words[t.Next] << "' after End (line " << line
+                      << "); the file goes on after its end");
+        return 0;
+      }
       break;
     }
     if (keyword == "MeshVersionFormatted" || keyword == "Dimension")
@@ -202,8 +247,25 @@ int vtkDBSMeditReader::RequestData(
       vtkErrorMacro(<< where << line << ": negative count " << count << " for " << keyword);
       return 0;
     }
+    // The file must hold what the count promises before anything is allocated
+    // (the division also keeps count * per from overflowing).
+    const long long per = keyword == "Vertices" ? 4 : keyword == "Triangles" ? 4
+      : keyword == "Tetrahedra" ? 5 : skipped.at(keyword);
+    const long long left = static_cast<long long>(t.Words.size() - t.Next);
+    if (count > left / per)
+    {
+      vtkErrorMacro(<< where << line << ": " << keyword << " " << count << " needs " << per
+                    << " numbers each, but only " << left << " words follow");
+      return 0;
+    }
     if (keyword == "Vertices")
     {
+      if (sawVertices)
+      {
+        vtkErrorMacro(<< where << line << ": a second Vertices section");
+        return 0;
+      }
+      sawVertices = true;
       points.resize(3 * count);
       for (long long i = 0; i < count; ++i)
       {
@@ -225,15 +287,29 @@ int vtkDBSMeditReader::RequestData(
         for (int k = 0; k < per; ++k)
         {
           long long id;
+          const int idLine = t.Line();
           if (!integer(id))
           {
+            return 0;
+          }
+          if (id < 1 || id > static_cast<long long>(points.size() / 3))
+          {
+            vtkErrorMacro(<< where << idLine << ": " << (per == 3 ? "triangle " : "tetrahedron ") << i + 1
+                          << " uses vertex " << id << ", out of range [1, " << points.size() / 3 << "]");
             return 0;
           }
           ids.push_back(static_cast<vtkIdType>(id - 1));
         }
         long long ref;
+        const int refLine = t.Line();
         if (!integer(ref))
         {
+          return 0;
+        }
+        if (ref < INT_MIN || ref > INT_MAX)
+        {
+          vtkErrorMacro(<< where << refLine << ": reference " << ref << " of "
+                        << (per == 3 ? "triangle " : "tetrahedron ") << i + 1 << " is beyond 32 bits");
           return 0;
         }
         refs.push_back(static_cast<int>(ref));
@@ -241,7 +317,6 @@ int vtkDBSMeditReader::RequestData(
     }
     else
     {
-      const int per = skipped.at(keyword);
       for (long long i = 0; i < count * per; ++i)
       {
         double ignored;
@@ -258,6 +333,35 @@ int vtkDBSMeditReader::RequestData(
     return 0;
   }
   const vtkIdType nPoints = static_cast<vtkIdType>(points.size() / 3);
+  if (tetrahedra.empty())
+  {
+    vtkErrorMacro(<< "'" << this->FileName << "' holds no tetrahedra (a volume mesh is expected)");
+    return 0;
+  }
+  for (std::size_t c = 0; c < tetrahedra.size() / 4; ++c)
+  {
+    const vtkIdType* v = &tetrahedra[4 * c];
+    const double* p[4] = { &points[3 * v[0]], &points[3 * v[1]], &points[3 * v[2]], &points[3 * v[3]] };
+    double e[3][3], longest = 0;
+    for (int k = 0; k < 3; ++k)
+    {
+      for (int d = 0; d < 3; ++d)
+      {
+        e[k][d] = p[k + 1][d] - p[0][d];
+      }
+      longest = std::max(longest, std::sqrt(e[k][0] * e[k][0] + e[k][1] * e[k][1] + e[k][2] * e[k][2]));
+    }
+    const double sixVolume = e[0][0] * (e[1][1] * e[2][2] - e[1][2] * e[2][1]) -
+      e[0][1] * (e[1][0] * e[2][2] - e[1][2] * e[2][0]) + e[0][2] * (e[1][0] * e[2][1] - e[1][1] * e[2][0]);
+    // Zero volume up to rounding (relative to the longest edge cubed).
+    if (!(std::abs(sixVolume) > 1e-12 * longest * longest * longest))
+    {
+      vtkErrorMacro(<< "'" << this->FileName << "': tetrahedron " << c + 1 << " (vertices " << v[0] + 1 << " "
+                    << v[1] + 1 << " " << v[2] + 1 << " " << v[3] + 1 << ") is degenerate (volume "
+                    << sixVolume / 6 << ")");
+      return 0;
+    }
+  }
   for (const auto* ids : { &triangles, &tetrahedra })
   {
     for (std::size_t i = 0; i < ids->size(); ++i)
@@ -283,6 +387,13 @@ int vtkDBSMeditReader::RequestData(
     long long value;
     if (in >> word && word == "label" && in >> value)
     {
+      // Names are kept in an array indexed by label: keep it small.
+      if (value < 0 || value > 65535)
+      {
+        vtkErrorMacro(<< "'" << this->FileName << "': comment '# label " << value
+                      << "': a label must be within [0, 65535]");
+        return 0;
+      }
       std::string name;
       std::getline(in >> std::ws, name);
       table[value] = name;

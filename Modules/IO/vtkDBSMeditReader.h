@@ -18,6 +18,12 @@
  * are skipped. Errors name the line: an unknown keyword, a missing count, a
  * bad number, a vertex index out of range, a file that ends early.
  *
+ * A broken file never crashes or hangs the reader: every count is checked
+ * against the words that follow before anything is allocated, coordinates
+ * must be finite, vertex indices within [1, Vertices], references within 32
+ * bits, no tetrahedron degenerate, at least one tetrahedron, nothing after
+ * End, label table values within [0, 65535] (Documentation/Reliability.md).
+ *
  * @warning ASCII only (no .meshb), dimension 3 only.
  */
 
@@ -55,6 +61,7 @@ protected:
   int RequestData(vtkInformation*, vtkInformationVector**, vtkInformationVector*) override;
 
 private:
+  int ReadMesh(vtkInformation*, vtkInformationVector**, vtkInformationVector*);
   vtkDBSMeditReader(const vtkDBSMeditReader&) = delete;
   void operator=(const vtkDBSMeditReader&) = delete;
 

@@ -66,6 +66,8 @@ def assert_refused(result, *words):
     assert len(lines) == 1, f"{len(lines)} stderr lines, expected one:\n" + "\n".join(lines[:40])
     for word in words:
         assert str(word).lower() in lines[0].lower(), f"{word!r} not in {lines[0]!r}"
+    if os.environ.get("DBSPLAN_SHOW_ERRORS"):
+        print("\nERRORLINE", lines[0])
     return lines[0]
 
 
@@ -314,11 +316,13 @@ def test_valid_medit_still_reads(tmp_path):
     path = tmp_path / "ok.mesh"
     path.write_text(TETRA + "End\n")
     assert assert_read(medit(path)).split() == ["1", "4"]
+    path.write_text(TETRA.replace("\n0 1 0", "\f0\v1 0") + "End\n")  # form feed, vertical tab
+    assert assert_read(medit(path)).split() == ["1", "4"]
 
 
 @pytest.mark.parametrize("text,words", [
     (HEADER + "Vertices\n\f4\n", ("line 3",)),  # item 4: form feed
-    (HEADER + "\vVertices 1\n0 0 0 1\nEnd\n", ("line 3",)),  # item 4: vertical tab
+    (HEADER + "\vVertices 1\n0 0 0 1\nEnd\n", ("no tetrahedra",)),  # item 4: vertical tab
     (HEADER + "Vertices 6148914691236517206\n0 0 0 1\n", ("6148914691236517206",)),
     (HEADER + "Vertices 1000000000\n0 0 0 1\n", ("1000000000",)),
     (TETRA + "# label 1000000000000 x\nEnd\n", ("label", "1000000000000")),
