@@ -330,7 +330,7 @@ bool vtkDBSImageReader::CheckXMLImageSize(vtkAlgorithm* reader, std::string& err
   }
   std::uint64_t points = 0;
   dbs::CheckedProduct(factors, 3, points); // three 32-bit spans cannot overflow 64 bits
-  int bytesPerPoint = 1;
+  std::uint64_t bytesPerPoint = 1;
   vtkInformation* scalarInfo = vtkDataObject::GetActiveFieldInformation(
     info, vtkDataObject::FIELD_ASSOCIATION_POINTS, vtkDataSetAttributes::SCALARS);
   if (scalarInfo)
@@ -338,11 +338,12 @@ bool vtkDBSImageReader::CheckXMLImageSize(vtkAlgorithm* reader, std::string& err
     const int components = scalarInfo->Has(vtkDataObject::FIELD_NUMBER_OF_COMPONENTS())
       ? scalarInfo->Get(vtkDataObject::FIELD_NUMBER_OF_COMPONENTS())
       : 1;
-    bytesPerPoint = std::max(1, components) *
-      std::max(1, vtkDataArray::GetDataTypeSize(scalarInfo->Get(vtkDataObject::FIELD_ARRAY_TYPE())));
+    bytesPerPoint = static_cast<std::uint64_t>(std::max(1, components)) *
+      static_cast<std::uint64_t>(
+        std::max(1, vtkDataArray::GetDataTypeSize(scalarInfo->Get(vtkDataObject::FIELD_ARRAY_TYPE()))));
   }
   std::uint64_t bytes = 0;
-  if (!dbs::CheckedMultiply(points, static_cast<std::uint64_t>(bytesPerPoint), bytes))
+  if (!dbs::CheckedMultiply(points, bytesPerPoint, bytes))
   {
     error = claim.str() + " overflows a 64-bit byte count";
     return false;

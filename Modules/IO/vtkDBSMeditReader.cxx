@@ -164,7 +164,12 @@ int vtkDBSMeditReader::ReadMesh(
     char* end = nullptr;
     errno = 0;
     value = std::strtod(w.c_str(), &end);
-    if (end == w.c_str() || *end != '\0' || errno == ERANGE || !std::isfinite(value))
+    if (end == w.c_str() || *end != '\0' || errno == ERANGE)
+    {
+      vtkErrorMacro(<< where << t.Line() << ": '" << w << "' is not a number");
+      return false;
+    }
+    if (!std::isfinite(value))
     {
       vtkErrorMacro(<< where << t.Line() << ": '" << w << "' is not a finite number");
       return false;
@@ -254,8 +259,8 @@ int vtkDBSMeditReader::ReadMesh(
     const long long left = static_cast<long long>(t.Words.size() - t.Next);
     if (count > left / per)
     {
-      vtkErrorMacro(<< where << line << ": " << keyword << " " << count << " needs " << per
-                    << " numbers each, but only " << left << " words follow");
+      vtkErrorMacro(<< where << line << ": the file ends early: " << keyword << " " << count
+                    << " needs " << per << " numbers each, but only " << left << " words follow");
       return 0;
     }
     if (keyword == "Vertices")

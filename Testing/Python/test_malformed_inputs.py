@@ -152,6 +152,17 @@ def test_item2_vti_extent_beyond_file(tmp_path):
     assert_refused(info(path), "big.vti", "99999")
 
 
+def test_vti_components_overflow(tmp_path):
+    path = tmp_path / "comp.vti"
+    path.write_text(
+        '<?xml version="1.0"?>\n<VTKFile type="ImageData" version="1.0" byte_order="LittleEndian">\n'
+        '<ImageData WholeExtent="0 9 0 9 0 9" Origin="0 0 0" Spacing="1 1 1">\n'
+        '<Piece Extent="0 9 0 9 0 9"><PointData Scalars="s">\n'
+        '<DataArray type="Float64" Name="s" NumberOfComponents="2000000000" format="ascii">0 1</DataArray>\n'
+        '</PointData></Piece></ImageData></VTKFile>\n')
+    assert_refused(info(path), "comp.vti", "WholeExtent")
+
+
 def test_dim_zero_is_named(tmp_path):
     """Item 17: a dim problem is reported as such, not as a spacing."""
     line = assert_refused(info(nifti1(tmp_path / "d0.nii", dim=(3, 0, 4, 4, 1, 1, 1, 1), data=bytes(64))),
