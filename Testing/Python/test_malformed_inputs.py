@@ -78,19 +78,19 @@ def assert_read(result):
 
 # --- NIfTI -----------------------------------------------------------------
 def nifti1(path, dim=(3, 4, 4, 4, 1, 1, 1, 1), datatype=16, bitpix=32, pixdim=(1, 1, 1, 1, 0, 0, 0, 0),
-           vox_offset=352.0, slope=1.0, inter=0.0, sform=None, qform=None, data=None, magic=b"n+1\0"):
+           vox_offset=352.0, slope=1.0, inter=0.0, sform=None, qform=None, data=None, magic=b"n+1\0", e="<"):
     header = bytearray(348)
-    struct.pack_into("<i", header, 0, 348)
-    struct.pack_into("<8h", header, 40, *dim)
-    struct.pack_into("<hh", header, 70, datatype, bitpix)
-    struct.pack_into("<8f", header, 76, *pixdim)
-    struct.pack_into("<fff", header, 108, vox_offset, slope, inter)
+    struct.pack_into(e + "i", header, 0, 348)
+    struct.pack_into(e + "8h", header, 40, *dim)
+    struct.pack_into(e + "hh", header, 70, datatype, bitpix)
+    struct.pack_into(e + "8f", header, 76, *pixdim)
+    struct.pack_into(e + "fff", header, 108, vox_offset, slope, inter)
     if qform is not None:
-        struct.pack_into("<h", header, 252, 1)
-        struct.pack_into("<6f", header, 256, *qform)
+        struct.pack_into(e + "h", header, 252, 1)
+        struct.pack_into(e + "6f", header, 256, *qform)
     if sform is not None:
-        struct.pack_into("<h", header, 254, 1)
-        struct.pack_into("<12f", header, 280, *sform)
+        struct.pack_into(e + "h", header, 254, 1)
+        struct.pack_into(e + "12f", header, 280, *sform)
     header[344:348] = magic
     if data is None:
         count = int(np.prod([max(d, 1) for d in dim[1:dim[0] + 1]])) if 0 < dim[0] <= 7 else 64
@@ -124,6 +124,16 @@ def test_valid_nifti_still_reads(tmp_path):
                                   slope=float("nan"), inter=float("nan"))))
     assert "3 x 2 x 1" in out and "short" in out  # NaN slope: unset (nibabel), no scaling
     assert "2 x 2 x 2" in assert_read(info(nifti2(tmp_path / "c.nii", (3, 2, 2, 2, 1, 1, 1, 1), data=bytes(32))))
+    # big-endian header and voxels
+    out = assert_read(info(nifti1(tmp_path / "be.nii", dim=(3, 2, 2, 1, 1, 1, 1, 1), datatype=4, bitpix=16,
+                                  data=struct.pack(">4h", 1, 2, 3, 700), e=">")))
+    assert "2 x 2 x 1" in out and "1 .. 700" in out
+    # two gzip members: ISIZE holds only the last one's length, the streaming count decides
+    blob = nifti1(tmp_path / "m.nii", dim=(3, 8, 8, 8, 1, 1, 1, 1)).read_bytes()
+    (tmp_path / "m.nii.gz").write_bytes(gzip.compress(blob[:400]) + gzip.compress(blob[400:]))
+    assert "8 x 8 x 8" in assert_read(info(tmp_path / "m.nii.gz"))
+    # a 4-D file: the first of 3 volumes
+    assert "2 x 2 x 2" in assert_read(info(nifti1(tmp_path / "t.nii", dim=(4, 2, 2, 2, 3, 1, 1, 1))))
 
 
 def test_item1_unknown_datatype(tmp_path):
