@@ -20,6 +20,7 @@ set(dbs_cxx_tests
   TestLeadGeometry
   TestLeadSource
   TestLeadVoxelizer
+  TestMalformedInputs
   TestSkullStrip)
 foreach (test IN LISTS dbs_cxx_tests)
   add_executable(${test} Cxx/${test}.cxx)
