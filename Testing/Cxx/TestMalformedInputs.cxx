@@ -189,8 +189,8 @@ int TestMalformedInputs(int argc, char* argv[])
   Write("empty.mesh", medit);
   DBS_CHECK(RefusedInChild("empty.mesh", "no tetrahedra", true), "cut after the header");
   Write("index.mesh", medit + "Vertices\n4\n0 0 0 1\n1 0 0 1\n0 1 0 1\n0 0 1 1\nTetrahedra\n1\n"
-                              "1 2 3 99999999999 1\nEnd\n");
-  DBS_CHECK(RefusedInChild("index.mesh", "99999999999", true), "index beyond 32 bits");
+                              "1 2 3 4 99999999999\nEnd\n");
+  DBS_CHECK(RefusedInChild("index.mesh", "reference 99999999999", true), "reference beyond 32 bits");
 
   if (dbstest::Failures() == 0)
   {
