@@ -63,16 +63,20 @@ std::uint64_t CgroupAvailable(std::string& source)
     if (controllers.empty())
     {
       // v2: the limit of this group and of every group above it.
+      // Mounted at /sys/fs/cgroup, or at /sys/fs/cgroup/unified beside v1.
       std::string group = path;
       while (true)
       {
-        std::uint64_t l;
-        if (ReadNumber("/sys/fs/cgroup" + group + "/memory.max", l) && l < limit)
+        for (const char* mount : { "/sys/fs/cgroup", "/sys/fs/cgroup/unified" })
         {
-          limit = l;
-          if (!ReadNumber("/sys/fs/cgroup" + group + "/memory.current", used))
+          std::uint64_t l;
+          if (ReadNumber(mount + group + "/memory.max", l) && l < limit)
           {
-            used = 0;
+            limit = l;
+            if (!ReadNumber(mount + group + "/memory.current", used))
+            {
+              used = 0;
+            }
           }
         }
         if (group.empty() || group == "/")
