@@ -20,6 +20,7 @@ set(dbs_cxx_tests
   TestLeadGeometry
   TestLeadSource
   TestLeadVoxelizer
+  TestMalformedInputs
   TestSkullStrip
   TestTetraMesherAbort)
 foreach (test IN LISTS dbs_cxx_tests)
