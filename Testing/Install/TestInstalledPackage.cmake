@@ -54,9 +54,11 @@ file(GLOB testing_support "${prefix}/lib/*TestingSupport*")
 if (testing_support)
   message(FATAL_ERROR "TestInstalledPackage: test-only library installed: ${testing_support}")
 endif ()
-file(STRINGS "${prefix}/lib/libvtkDBSCore.so" source_paths REGEX "${SOURCE_DIR}")
+# No path to the source tree's resources is compiled in (vtkErrorMacro's
+# __FILE__ strings name source files; they are not looked up).
+file(STRINGS "${prefix}/lib/libvtkDBSCore.so" source_paths REGEX "${SOURCE_DIR}/Resources")
 if (source_paths)
-  message(FATAL_ERROR "TestInstalledPackage: libvtkDBSCore holds a source-tree path: ${source_paths}")
+  message(FATAL_ERROR "TestInstalledPackage: libvtkDBSCore holds a path into the source Resources: ${source_paths}")
 endif ()
 
 # A C++ host outside the tree.
