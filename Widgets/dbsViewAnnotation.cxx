@@ -136,7 +136,9 @@ SliceAnnotation::SliceAnnotation()
   this->Observer->SetCallback(&SliceAnnotation::OnStart);
   this->Observer->SetClientData(this);
   this->Caption = Text(14, 0.03, 0.97, VTK_TEXT_LEFT, VTK_TEXT_TOP);
-  this->Note = Text(10, 0.97, 0.03, VTK_TEXT_RIGHT, VTK_TEXT_BOTTOM);
+  // Bottom right, above the bottom edge's orientation letter (which it
+  // would cover in a small viewport).
+  this->Note = Text(10, 0.97, 0.085, VTK_TEXT_RIGHT, VTK_TEXT_BOTTOM);
   this->Letters[0] = Text(16, 0.015, 0.5, VTK_TEXT_LEFT, VTK_TEXT_CENTERED);
   this->Letters[1] = Text(16, 0.985, 0.5, VTK_TEXT_RIGHT, VTK_TEXT_CENTERED);
   this->Letters[2] = Text(16, 0.5, 0.985, VTK_TEXT_CENTERED, VTK_TEXT_TOP);
