@@ -1,6 +1,8 @@
 // DBSPlan — BSD 3-Clause licence, see LICENSE.
 #include "dbsViewAnnotation.h"
 
+#include "dbsAtomicFile.h"
+
 #include "vtkActor2D.h"
 #include "vtkCallbackCommand.h"
 #include "vtkCamera.h"
@@ -12,13 +14,16 @@
 #include "vtkMatrix4x4.h"
 #include "vtkPointData.h"
 #include "vtkMath.h"
+#include "vtkPNGWriter.h"
 #include "vtkPoints.h"
 #include "vtkPolyData.h"
 #include "vtkPolyDataMapper2D.h"
 #include "vtkProperty2D.h"
+#include "vtkRenderWindow.h"
 #include "vtkRenderer.h"
 #include "vtkTextActor.h"
 #include "vtkTextProperty.h"
+#include "vtkWindowToImageFilter.h"
 
 #include <algorithm>
 #include <array>
@@ -105,6 +110,26 @@ void ImagePlacement(vtkImageData* image, vtkMatrix4x4* placement)
     }
     placement->SetElement(r, 3, origin[r]);
   }
+}
+
+bool WriteWindowPNG(vtkRenderWindow* window, const std::string& path, std::string& error)
+{
+  vtkNew<vtkWindowToImageFilter> grab;
+  grab->SetInput(window);
+  grab->SetInputBufferTypeToRGB();
+  grab->ReadFrontBufferOff();
+  grab->Update();
+  AtomicFile file(path);
+  vtkNew<vtkPNGWriter> writer;
+  writer->SetInputConnection(grab->GetOutputPort());
+  writer->SetFileName(file.GetTemporaryPath().c_str());
+  writer->Write();
+  if (writer->GetErrorCode() != 0)
+  {
+    error.clear();
+    return false;
+  }
+  return file.Commit(&error);
 }
 
 std::string OrientationLetters(const double direction[3])

@@ -15,8 +15,9 @@
  *  - sizes the scale bar: the longest of 1, 2, 5, 10, 20, 50, 100 mm that
  *    fits in a quarter of the viewport width, drawn at the lower left with
  *    its length written above it.
- * The quad view and the trajectory view share it, and the tissue window
- * and image placement below (one place for each concept).
+ * The quad view and the trajectory view share it, and the tissue window,
+ * image placement and window-to-PNG writing below (one place for each
+ * concept).
  */
 #ifndef dbsViewAnnotation_h
 #define dbsViewAnnotation_h
@@ -35,6 +36,7 @@ class vtkTextActor;
 
 class vtkImageData;
 class vtkMatrix4x4;
+class vtkRenderWindow;
 
 namespace dbs
 {
@@ -54,6 +56,11 @@ void ImagePlacement(vtkImageData* image, vtkMatrix4x4* placement);
 /// "L", "P", "I", or two of them (dominant first) when the second component
 /// exceeds sin(22.5 degrees).
 std::string OrientationLetters(const double direction[3]);
+
+/// Writes the window's back buffer (RGB) as a PNG at `path`, atomically
+/// (dbs::AtomicFile); false with `error` (one line) on failure. The caller
+/// renders first.
+bool WriteWindowPNG(vtkRenderWindow* window, const std::string& path, std::string& error);
 
 class SliceAnnotation
 {

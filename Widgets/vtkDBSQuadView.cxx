@@ -1,7 +1,6 @@
 // DBSPlan — BSD 3-Clause licence, see LICENSE.
 #include "vtkDBSQuadView.h"
 
-#include "dbsAtomicFile.h"
 #include "dbsViewAnnotation.h"
 
 #include "vtkActor.h"
@@ -33,7 +32,6 @@
 #include "vtkMatrix3x3.h"
 #include "vtkMatrix4x4.h"
 #include "vtkObjectFactory.h"
-#include "vtkPNGWriter.h"
 #include "vtkPiecewiseFunction.h"
 #include "vtkPointData.h"
 #include "vtkTextActor.h"
@@ -42,7 +40,6 @@
 #include "vtkVolume.h"
 #include "vtkAbstractVolumeMapper.h"
 #include "vtkVolumeProperty.h"
-#include "vtkWindowToImageFilter.h"
 
 #include "vtkAutoInit.h"
 
@@ -1055,25 +1052,10 @@ bool vtkDBSQuadView::WritePNG(const std::string& path)
     return false;
   }
   this->Render();
-  vtkNew<vtkWindowToImageFilter> grab;
-  grab->SetInput(this->Window);
-  grab->SetInputBufferTypeToRGB();
-  grab->ReadFrontBufferOff();
-  grab->Update();
-  dbs::AtomicFile file(path);
-  vtkNew<vtkPNGWriter> writer;
-  writer->SetInputConnection(grab->GetOutputPort());
-  writer->SetFileName(file.GetTemporaryPath().c_str());
-  writer->Write();
   std::string error;
-  if (writer->GetErrorCode() != 0)
+  if (!dbs::WriteWindowPNG(this->Window, path, error))
   {
-    vtkErrorMacro("cannot write " << path);
-    return false;
-  }
-  if (!file.Commit(&error))
-  {
-    vtkErrorMacro("cannot write " << path << ": " << error);
+    vtkErrorMacro("cannot write " << path << (error.empty() ? "" : ": ") << error);
     return false;
   }
   return true;

@@ -1,7 +1,6 @@
 // DBSPlan — BSD 3-Clause licence, see LICENSE.
 #include "vtkDBSTrajectoryView.h"
 
-#include "dbsAtomicFile.h"
 #include "dbsViewAnnotation.h"
 
 #include "vtkActor.h"
@@ -18,7 +17,6 @@
 #include "vtkMatrix3x3.h"
 #include "vtkMatrix4x4.h"
 #include "vtkObjectFactory.h"
-#include "vtkPNGWriter.h"
 #include "vtkPlane.h"
 #include "vtkPointData.h"
 #include "vtkPoints.h"
@@ -27,7 +25,6 @@
 #include "vtkProperty.h"
 #include "vtkRenderWindow.h"
 #include "vtkRenderer.h"
-#include "vtkWindowToImageFilter.h"
 
 #include "vtkAutoInit.h"
 VTK_MODULE_INIT(vtkRenderingOpenGL2);
@@ -449,25 +446,10 @@ bool vtkDBSTrajectoryView::WritePNG(const std::string& path)
     return false;
   }
   this->Render();
-  vtkNew<vtkWindowToImageFilter> grab;
-  grab->SetInput(this->Window);
-  grab->SetInputBufferTypeToRGB();
-  grab->ReadFrontBufferOff();
-  grab->Update();
-  dbs::AtomicFile file(path);
-  vtkNew<vtkPNGWriter> writer;
-  writer->SetInputConnection(grab->GetOutputPort());
-  writer->SetFileName(file.GetTemporaryPath().c_str());
-  writer->Write();
   std::string error;
-  if (writer->GetErrorCode() != 0)
+  if (!dbs::WriteWindowPNG(this->Window, path, error))
   {
-    vtkErrorMacro("cannot write " << path);
-    return false;
-  }
-  if (!file.Commit(&error))
-  {
-    vtkErrorMacro("cannot write " << path << ": " << error);
+    vtkErrorMacro("cannot write " << path << (error.empty() ? "" : ": ") << error);
     return false;
   }
   return true;
