@@ -124,6 +124,22 @@ def mesh_lead(lead, options: FieldOptions, progress=None, criteria: Optional[dic
     return grid, centre
 
 
+def set_conductivities(solver, geometry, table, options: FieldOptions, lead) -> None:
+    """The tissue, insulation and inactive contacts of a lead's field problem
+    (everything but the active contacts' conditions): the one description of
+    the batch problem, shared with the unit solves of dbsplan.superposition."""
+    solver.SetLabelConductivity(BRAIN, table[options.tissue])
+    solver.SetLabelConductivity(NEAR, table[options.tissue])
+    solver.SetLabelConductivity(geometry.GetLabel(-1), table["insulation"])
+    for k in range(lead.GetNumberOfContacts()):
+        if lead.GetContactState(k) != vtkDBSLead.Off:
+            continue
+        if options.inactive == "floating":
+            solver.SetLabelFloating(geometry.GetLabel(k))
+        else:
+            solver.SetLabelConductivity(geometry.GetLabel(k), 0.0)
+
+
 def solve_lead(lead, options: FieldOptions = None, progress=None, mesh=None) -> LeadField:
     """Meshes (unless `mesh`, a vtkDBSTetraMesher output of this lead, is
     given) and solves the field of one vtkDBSLead."""
@@ -148,20 +164,15 @@ def solve_lead(lead, options: FieldOptions = None, progress=None, mesh=None) -> 
     solver.SetInputData(mesh)
     solver.SetOrder(options.order)
     solver.SetVTAThreshold(options.vta_threshold)
-    solver.SetLabelConductivity(BRAIN, table[options.tissue])
-    solver.SetLabelConductivity(NEAR, table[options.tissue])
     geometry = vtkDBSLeadGeometry()
     if not geometry.Build(lead, INSULATION):
         raise FieldError(lead.GetValidationMessage())
-    solver.SetLabelConductivity(geometry.GetLabel(-1), table["insulation"])
+    set_conductivities(solver, geometry, table, options, lead)
     for k in range(lead.GetNumberOfContacts()):
         label = geometry.GetLabel(k)
         state = lead.GetContactState(k)
         if state == vtkDBSLead.Off:
-            if options.inactive == "floating":
-                solver.SetLabelFloating(label)
-            else:
-                solver.SetLabelConductivity(label, 0.0)
+            continue
         elif lead.GetContactUnit(k) == vtkDBSLead.Volt:
             solver.SetLabelPotential(label, lead.GetContactAmplitude(k))
         else:
