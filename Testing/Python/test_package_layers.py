@@ -36,6 +36,8 @@ LAYERS = {
     "dbsplan.meshing": 3,              # tetrahedral meshing
     "dbsplan.meshquality": 3,          # mesh quality report
     "dbsplan.field": 3,                # electric field: mesh, solve, resample
+    "dbsplan.superposition": 3,        # unit solutions of a lead, combined per setting
+    "dbsplan.sweepfile": 3,            # sweep files expanded into validated runs
     # 4: everything that draws.
     "dbsplan.views": 4,
     "dbsplan.views.offscreen": 4,      # offscreen window, pixels, PNG
@@ -49,6 +51,7 @@ LAYERS = {
     # 5: the plan, its report, the command line, the render-test harness.
     "dbsplan.pipeline": 5,
     "dbsplan.report": 5,
+    "dbsplan.sweep": 5,                # sweeps on Dask distributed
     "dbsplan.cli": 5,
     "dbsplan.testing": 5,
     "dbsplan.__main__": 5,

@@ -1,4 +1,4 @@
-"""The command line of DBSPlan (`./dbsplan run|solve|render|mesh|validate|info|strip`).
+"""The command line of DBSPlan (`./dbsplan run|solve|render|mesh|validate|info|strip|sweep`).
 
 The launcher script handles set-up, building and tests; everything that
 works on plans and images lives here so it can be used from Python too.
@@ -16,6 +16,8 @@ from .errors import DBSPlanError, ImageIOError
 from .pipeline import Plan
 from .report import write_report
 from .skullstrip import strip
+from .sweep import run_sweep
+from .sweepfile import load_sweep
 from .vtkDBSFilters import vtkDBSSkullStrip
 
 
@@ -146,6 +148,29 @@ def _strip(args) -> int:
     return 0
 
 
+def _sweep(args) -> int:
+    """`dbsplan sweep SWEEP.json -o OUTDIR`: every run of a sweep on Dask."""
+    if args.workers is not None and args.scheduler:
+        print("dbsplan: error: give --workers or --scheduler, not both", file=sys.stderr)
+        return 2
+    workers = 2 if args.workers is None else args.workers
+    if not 0 <= workers <= 256:
+        print(f"dbsplan: error: --workers {workers}: expected 0 (this process) to 256",
+              file=sys.stderr)
+        return 2
+    sweep = load_sweep(args.sweep, args.output)
+    summary = run_sweep(sweep, args.output, workers=workers, scheduler=args.scheduler,
+                        show_progress=not args.quiet)
+    if not args.quiet:
+        print(f"dbsplan: {len(summary.rows)} runs ({summary.skipped} done earlier, "
+              f"{summary.failed} failed), {summary.solves} FEM solves for "
+              f"{summary.direct_equivalent} lead solves, {summary.seconds:.1f} s")
+        print(f"  table: {summary.table}" + (f"\n  table: {summary.parquet}" if summary.parquet
+                                            else "\n  (no results.parquet: pandas has no Parquet "
+                                                 "engine; pyarrow is not a Debian 12 package)"))
+    return 1 if summary.failed else 0
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(prog="dbsplan", description="Deep brain stimulation planning on VTK.")
     sub = parser.add_subparsers(dest="command", required=True)
@@ -214,6 +239,22 @@ def main(argv=None) -> int:
                                                       "1-7 into DIR (stepN_NAME.nii.gz)")
     strip.add_argument("-q", "--quiet", action="store_true", help="print nothing on success")
     strip.set_defaults(func=_strip)
+
+    sweep = sub.add_parser("sweep", help="run a cohort / stimulation sweep on Dask",
+                           description="Expand SWEEP.json (cases x grid or list of changes, "
+                                       "Documentation/Sweeps.md), validate every run, and run "
+                                       "what is not done yet in OUTDIR as Dask tasks: a local "
+                                       "cluster of N worker processes, or an existing scheduler. "
+                                       "Writes results.csv (and results.parquet when pandas has "
+                                       "an engine) with one row per run. Exit 1 when a run failed "
+                                       "(its row says why), 2 on a bad sweep file.")
+    sweep.add_argument("sweep", metavar="SWEEP.json")
+    sweep.add_argument("-o", "--output", metavar="OUTDIR", required=True, help="output folder")
+    sweep.add_argument("--workers", type=int, metavar="N",
+                       help="local worker processes (default 2; 0 runs in this process)")
+    sweep.add_argument("--scheduler", metavar="tcp://HOST:8786", help="an existing Dask scheduler")
+    sweep.add_argument("-q", "--quiet", action="store_true", help="no progress output")
+    sweep.set_defaults(func=_sweep)
 
     args = parser.parse_args(argv)
     try:

@@ -172,8 +172,8 @@ def solve_lead(lead, options: FieldOptions = None, progress=None, mesh=None) -> 
         label = geometry.GetLabel(k)
         state = lead.GetContactState(k)
         if state == vtkDBSLead.Off:
-            continue
-        elif lead.GetContactUnit(k) == vtkDBSLead.Volt:
+            continue  # floating or insulating: set_conductivities
+        if lead.GetContactUnit(k) == vtkDBSLead.Volt:
             solver.SetLabelPotential(label, lead.GetContactAmplitude(k))
         else:
             solver.SetLabelCurrent(label, 1e-3 * lead.GetContactAmplitude(k))

@@ -339,7 +339,9 @@ def run_sweep(sweep: Sweep, outdir, workers: int = 2, scheduler: Optional[str] =
                 "error": message, **{f"p:{k}": (json.dumps(v) if isinstance(v, (list, dict))
                                                else v) for k, v in run.parameters.items()}}
 
-    if workers == 0:
+    if not todo:
+        pass
+    elif workers == 0:
         made: Dict[str, dict] = {}
         for key, (run, index, _) in shared.items():
             try:

@@ -210,7 +210,7 @@ def _absolute_paths(document: dict, base: Path) -> None:
             section["conductivity"] = str((base / value).resolve())
 
 
-def run_key(document: dict) -> str:
+def run_key(document: dict, context: Optional[dict] = None) -> str:
     """The run's identity: a hash of its resolved case with the conductivity
     table's contents in place of its file name (so the key does not depend on
     where the output folder is) and the DBSPlan version."""
@@ -218,7 +218,7 @@ def run_key(document: dict) -> str:
     section = keyed.get("field")
     if isinstance(section, dict) and isinstance(section.get("conductivity"), str):
         section["conductivity"] = conductivities(Path(section["conductivity"]))
-    text = json.dumps({"dbsplan": __version__, "case": keyed}, sort_keys=True,
+    text = json.dumps({"dbsplan": __version__, "case": keyed, **(context or {})}, sort_keys=True,
                       separators=(",", ":"))
     return hashlib.sha256(text.encode()).hexdigest()[:16]
 
@@ -341,7 +341,8 @@ def load_sweep(path, store) -> Sweep:
                 raise SweepError(f"{path}: {where}: {message}") from None
             if not any(c.state != "off" for lead in case.leads for c in lead.contacts):
                 raise SweepError(f"{path}: {where}: no lead has an active contact")
-            key = run_key(document)
+            key = run_key(document, {"label": label,
+                                     "target_structure": str(structure) if structure else None})
             if key in seen:
                 raise SweepError(f"{path}: {where}: the same run as {seen[key]}")
             seen[key] = where
