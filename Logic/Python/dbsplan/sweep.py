@@ -21,8 +21,11 @@ beyond the table, so a sweep with `outputs` solves every run directly.
 import csv
 import json
 import os
+import pickle
 import socket
+import subprocess
 import sys
+import threading
 import time
 from collections import Counter
 from dataclasses import dataclass
@@ -196,6 +199,89 @@ def finished_row(store: Path, run: Run) -> Optional[dict]:
     return None
 
 
+def read_row(store: Path, run: Run) -> Optional[dict]:
+    """A run's row from its result.json, whatever its status, or None."""
+    try:
+        row = json.loads((Path(store) / run.run_id / RESULT).read_text(encoding="utf-8"))["row"]
+        return row if row.get("run_id") == run.run_id else None
+    except (OSError, ValueError, KeyError, TypeError, AttributeError):
+        return None
+
+
+# ---------------------------------------------------------------------------
+# Isolation: a batch solve runs in a child process of the worker. VTK holds
+# the GIL for the whole of a mesh or solve, which would stop the worker from
+# answering its scheduler and peers for minutes; and a crash of a run must
+# fail that run, not kill the worker (Dask would retry it elsewhere).
+
+
+def child_main(task_file: str) -> int:
+    """Entry point of a run's child process: runs the pickled task, prints
+    its JSON result on the last line."""
+    with open(task_file, "rb") as stream:
+        function, args = pickle.load(stream)
+    result = {"basis_task": basis_task, "run_task": run_task}[function](*args)
+    print(json.dumps(result))
+    return 0
+
+
+def _in_child(function: str, args: tuple, folder: Path) -> dict:
+    folder.mkdir(parents=True, exist_ok=True)
+    task = folder / f".task-{os.getpid()}-{threading.get_ident()}.pkl"
+    with open(task, "wb") as stream:
+        pickle.dump((function, args), stream)
+    try:
+        child = subprocess.run(
+            [sys.executable, "-c", "import sys; from dbsplan.sweep import child_main; "
+                                   "sys.exit(child_main(sys.argv[1]))", str(task)],
+            capture_output=True, text=True, env=dict(os.environ, PYTHONPATH=os.pathsep.join(
+                p for p in sys.path if p)))
+    finally:
+        task.unlink(missing_ok=True)
+    if child.returncode == 0:
+        try:
+            return json.loads(child.stdout.strip().splitlines()[-1])
+        except (ValueError, IndexError):
+            pass
+    last = (child.stderr.strip().splitlines() or [""])[-1]
+    how = (f"died of signal {-child.returncode}" if child.returncode < 0
+           else f"exited with {child.returncode}")
+    raise SweepError(f"the run's process {how}" + (f": {last}" if last else ""))
+
+
+def basis_job(run: Run, lead_index: int, store: str, threads: int) -> dict:
+    """Dask task: a lead's unit solutions (basis_task) in a child process."""
+    return _in_child("basis_task", (run, lead_index, store, threads), Path(store) / "bases")
+
+
+def run_job(run: Run, store: str, bases: Dict[int, dict], write_outputs: bool,
+            threads: int) -> str:
+    """Dask task: one run. Only superposition (numpy on stored unit solutions,
+    milliseconds) runs in the worker itself; anything that meshes or solves
+    runs in a child process. The row is in store/RUN_ID/result.json; the
+    task returns its status only (the client reads the row from the store)."""
+    needs_solver = write_outputs or any(
+        index not in bases for index, lead in enumerate(run.case.leads)
+        if any(c.state != "off" for c in lead.contacts))
+    try:
+        row = (_in_child("run_task", (run, store, bases, write_outputs, threads),
+                         Path(store) / run.run_id)
+               if needs_solver else run_task(run, store, bases, write_outputs, threads))
+    except SweepError as error:
+        row = _failed_row(run, str(error))
+        write_text(json.dumps({"dbsplan": __version__, "row": row}, indent=1) + "\n",
+                   Path(store) / run.run_id / RESULT)
+    return row["status"]
+
+
+def _failed_row(run: Run, message: str) -> dict:
+    row = {"run_id": run.run_id, "case": run.case_label}
+    for parameter, value in run.parameters.items():
+        row[f"p:{parameter}"] = json.dumps(value) if isinstance(value, (list, dict)) else value
+    row.update(status="failed", error=message.splitlines()[0] if message else "failed")
+    return row
+
+
 # ---------------------------------------------------------------------------
 # The client
 
@@ -325,19 +411,18 @@ def run_sweep(sweep: Sweep, outdir, workers: int = 2, scheduler: Optional[str] =
         print(f"sweep: {len(sweep.runs)} runs, {skipped} done earlier, {len(todo)} to run, "
               f"{len(shared)} shared lead bases", file=sys.stderr, flush=True)
 
-    def lead_bases(run: Run, done: Dict[str, object]) -> Dict[int, object]:
-        out = {}
-        for index, lead in enumerate(run.case.leads):
-            if any(c.state != "off" for c in lead.contacts):
-                key = basis_key(lead, run.case.field_settings())
-                if key in done:
-                    out[index] = done[key]
-        return out
+    def needed_keys(run: Run) -> Dict[int, str]:
+        return {index: basis_key(lead, run.case.field_settings())
+                for index, lead in enumerate(run.case.leads)
+                if any(c.state != "off" for c in lead.contacts)
+                and basis_key(lead, run.case.field_settings()) in shared}
 
-    def failed_row(run: Run, message: str) -> dict:
-        return {"run_id": run.run_id, "case": run.case_label, "status": "failed",
-                "error": message, **{f"p:{k}": (json.dumps(v) if isinstance(v, (list, dict))
-                                               else v) for k, v in run.parameters.items()}}
+    def record(run: Run, row: Optional[dict], message: str = "") -> None:
+        nonlocal solves
+        row = row or _failed_row(run, message or "the run left no result")
+        rows[run.run_id] = row
+        solves += int(row.get("solves", 0) or 0)
+        bar.step(row.get("status") == "ok")
 
     if not todo:
         pass
@@ -350,10 +435,8 @@ def run_sweep(sweep: Sweep, outdir, workers: int = 2, scheduler: Optional[str] =
             except DBSPlanError:
                 pass  # its runs solve directly and report their own error
         for run in todo:
-            row = run_task(run, str(outdir), lead_bases(run, made), write_outputs, threads)
-            rows[run.run_id] = row
-            solves += row.get("solves", 0)
-            bar.step(row["status"] == "ok")
+            bases = {i: made[k] for i, k in needed_keys(run).items() if k in made}
+            record(run, run_task(run, str(outdir), bases, write_outputs, threads))
     else:
         from distributed import as_completed  # optional dependency of this command
         client, cluster = _client(workers, scheduler)
@@ -363,27 +446,42 @@ def run_sweep(sweep: Sweep, outdir, workers: int = 2, scheduler: Optional[str] =
                 print(f"sweep: Dask scheduler {client.scheduler.address}"
                       + (f", dashboard {dashboard}" if dashboard else ""), file=sys.stderr,
                       flush=True)
-            basis_futures = {key: client.submit(basis_task, run, index, str(outdir), threads,
-                                                key=f"basis-{key}", pure=False)
-                             for key, (run, index, _) in shared.items()}
-            futures = {}
-            for run in todo:
-                futures[client.submit(run_task, run, str(outdir),
-                                      lead_bases(run, basis_futures), write_outputs, threads,
-                                      key=f"run-{run.run_id}", pure=False)] = run
-            for future in as_completed(list(futures)):
-                run = futures[future]
-                try:
-                    row = future.result()
-                except Exception as error:  # a worker died or a basis failed: its row says so
-                    text = str(error).splitlines()[0] if str(error) else type(error).__name__
-                    row = failed_row(run, f"{type(error).__name__}: {text}")
-                rows[run.run_id] = row
-                solves += row.get("solves", 0)
-                bar.step(row.get("status") == "ok")
-            for future in basis_futures.values():
-                if future.status == "finished":
-                    solves += future.result()["solves"]
+            # Runs that share a lead's unit solutions go in once those exist
+            # (their path is all a run needs: no data moves between workers).
+            bases: Dict[str, Optional[dict]] = {}
+            basis_of = {client.submit(basis_job, run, index, str(outdir), threads,
+                                      key=f"basis-{key}-{time.time_ns()}", pure=False): key
+                        for key, (run, index, _) in shared.items()}
+            waiting = [run for run in todo if needed_keys(run)]
+            run_of = {}
+
+            def submit(run: Run):
+                given = {i: bases[k] for i, k in needed_keys(run).items() if bases.get(k)}
+                future = client.submit(run_job, run, str(outdir), given, write_outputs, threads,
+                                       key=f"run-{run.run_id}-{time.time_ns()}", pure=False)
+                run_of[future] = run
+                return future
+
+            queue = as_completed(list(basis_of) + [submit(r) for r in todo if r not in waiting])
+            for future in queue:
+                if future in basis_of:
+                    key = basis_of[future]
+                    if future.status == "finished":
+                        bases[key] = future.result()
+                        solves += bases[key]["solves"]
+                    else:  # its runs solve directly and say what went wrong there
+                        bases[key] = None
+                    ready = [r for r in waiting if all(k in bases for k in needed_keys(r).values())]
+                    waiting = [r for r in waiting if r not in ready]
+                    for run in ready:
+                        queue.add(submit(run))
+                    continue
+                run = run_of[future]
+                message = ""
+                if future.status != "finished":  # the worker died, or Dask gave up on it
+                    error = future.exception()
+                    message = f"{type(error).__name__}: {str(error).splitlines()[0] if str(error) else ''}"
+                record(run, read_row(outdir, run), message)
         finally:
             client.close()
             if cluster is not None:
