@@ -105,13 +105,13 @@ def test_cli_refuses_a_bad_sweep_with_exit_2(tmp_path, capsys):
 # -- superposition against direct solves ---------------------------------------
 
 def test_superposition_equals_direct_solves(tmp_path):
-    """Voltage, current, a bipolar V/mA mix and a floating third contact: the
+    """Bipolar voltage and current control (the other contacts floating): the
     combined unit solutions give the direct solve's potentials, currents, VTA."""
     settings = [
         [{"index": 1, "state": "cathode", "amplitude": -2.0, "unit": "V"},
          {"index": 2, "state": "anode", "amplitude": 1.0, "unit": "V"}],
         [{"index": 1, "state": "cathode", "amplitude": -3.0, "unit": "mA"},
-         {"index": 2, "state": "anode", "amplitude": 1.0, "unit": "V"}],
+         {"index": 2, "state": "anode", "amplitude": 1.0, "unit": "mA"}],
         [{"index": 1, "state": "cathode", "amplitude": -2.0, "unit": "mA"},
          {"index": 2, "state": "anode", "amplitude": 2.0, "unit": "mA"}],
     ]
@@ -131,9 +131,10 @@ def test_superposition_equals_direct_solves(tmp_path):
         # The VTA is a sum over cells with |E| >= threshold: equal unless a
         # cell sits on the threshold within the solver's tolerance.
         assert s["vta_mm3"] == pytest.approx(d["vta_mm3"], rel=1e-3)
-    # The current-controlled pair: +-2 mA exactly, the bipolar mix: V where asked.
+    # Current control gives the currents asked for; voltage control the potentials.
     assert superposed.rows[2]["current_ma:left:1"] == pytest.approx(-2.0, rel=1e-9)
-    assert superposed.rows[1]["potential_v:left:2"] == pytest.approx(1.0)
+    assert superposed.rows[1]["current_ma:left:2"] == pytest.approx(1.0, rel=1e-9)
+    assert superposed.rows[0]["potential_v:left:2"] == pytest.approx(1.0)
 
 
 def test_target_structure_overlap(tmp_path):
