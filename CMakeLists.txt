@@ -27,6 +27,8 @@ find_package(CGAL 5.5 REQUIRED)
 find_package(OpenCV 4.6 REQUIRED COMPONENTS core imgproc)
 find_package(glm REQUIRED)
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
+# vtkDICOM (Debian libvtk-dicom-dev, built with GDCM): DICOM series in DBS::IO.
+find_package(DICOM 0.8 REQUIRED)
 
 # Where the wrapped package lands in the build tree: build/lib/python3/dist-packages/dbsplan
 set(DBSPLAN_PYTHON_DESTINATION "${CMAKE_INSTALL_LIBDIR}/python3/dist-packages")

@@ -26,6 +26,7 @@ LAYERS = {
     "dbsplan.tissues": 1,              # conductivity tables
     # 2: input/output and the case's leads as VTK objects.
     "dbsplan.imageio": 2,              # image reading/writing, voxel-to-world geometry
+    "dbsplan.dicom": 2,                # DICOM series: scan, choose, read (vtkDBSDICOMSeriesReader)
     "dbsplan.leads": 2,                # case leads as vtkDBSLead
     "dbsplan.files": 2,                # atomic file writes
     "dbsplan.meshfiles": 2,            # Medit and .vtu files

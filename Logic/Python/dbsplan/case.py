@@ -139,6 +139,9 @@ class Case:
     ct: Optional[Path] = None
     ct_to_mri: Optional[List[List[float]]] = None
     reference_labels: Optional[Path] = None
+    #: The DICOM series chosen for an input that is a folder ("mri", "ct",
+    #: "reference_labels" -> number, UID or description; None: its only one).
+    series: Dict[str, Optional[str]] = field(default_factory=dict)
     leads: List[Lead] = field(default_factory=list)
     outputs: List[str] = field(default_factory=list)
     output_format: str = "nii.gz"
@@ -225,12 +228,43 @@ def _boolean(value: Any, key: str) -> bool:
     return value
 
 
+def _input_image(value: Any, key: str, base: Path, case: "Case") -> Path:
+    """An image input: a file name, a DICOM folder name, or the object
+    {"dicom": folder, "series": number, UID or description}."""
+    name = key.rsplit(".", 1)[-1]
+    if isinstance(value, dict):
+        data = _object(value, key, ["dicom", "series"], ["dicom"])
+        series = data.get("series")
+        if series is not None:
+            if isinstance(series, bool) or not isinstance(series, (int, str)) or not str(series).strip():
+                raise CaseError(f"{key}.series", f"expected a series number, UID or description, "
+                                                 f"got {_show(series)}")
+            series = str(series).strip()
+        folder = _dicom_folder(data["dicom"], f"{key}.dicom", base)
+        case.series[name] = series
+        return folder
+    text = _string(value, key)
+    path = Path(text) if Path(text).is_absolute() else (base / text)
+    if path.is_dir():
+        case.series[name] = None
+        return path.resolve()
+    return _input_file(value, key, base)
+
+
+def _dicom_folder(value: Any, key: str, base: Path) -> Path:
+    text = _string(value, key)
+    path = Path(text) if Path(text).is_absolute() else (base / text)
+    if not path.is_dir():
+        raise CaseError(key, f"DICOM folder {_show(str(path))} does not exist")
+    return path.resolve()
+
+
 def _input_file(value: Any, key: str, base: Path) -> Path:
     text = _string(value, key)
     path = Path(text) if Path(text).is_absolute() else (base / text)
     if not text.lower().endswith(INPUT_SUFFIXES):
         raise CaseError(key, f"{_show(text)} has an unknown image format "
-                             f"(expected {', '.join(INPUT_SUFFIXES)})")
+                             f"(expected {', '.join(INPUT_SUFFIXES)} or a DICOM folder)")
     if not path.is_file():
         raise CaseError(key, f"file {_show(str(path))} does not exist")
     return path.resolve()
@@ -292,9 +326,9 @@ def _inputs(value: Any, case: Case, base: Path) -> None:
         return
     if "mri" not in data:
         raise CaseError("inputs", "needs either 'phantom' or 'mri'")
-    case.mri = _input_file(data["mri"], "inputs.mri", base)
+    case.mri = _input_image(data["mri"], "inputs.mri", base, case)
     if "ct" in data:
-        case.ct = _input_file(data["ct"], "inputs.ct", base)
+        case.ct = _input_image(data["ct"], "inputs.ct", base, case)
         if "ct_to_mri" not in data:
             raise CaseError("inputs.ct_to_mri", "missing: a CT needs its CT->MRI matrix "
                                                 "(write the identity if they are already aligned)")
@@ -302,7 +336,8 @@ def _inputs(value: Any, case: Case, base: Path) -> None:
     elif "ct_to_mri" in data:
         raise CaseError("inputs.ct_to_mri", "given without inputs.ct")
     if "reference_labels" in data:
-        case.reference_labels = _input_file(data["reference_labels"], "inputs.reference_labels", base)
+        case.reference_labels = _input_image(data["reference_labels"], "inputs.reference_labels",
+                                             base, case)
 
 
 # Each preprocessing filter: its parameters as (type check, default).

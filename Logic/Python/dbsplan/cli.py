@@ -1,4 +1,4 @@
-"""The command line of DBSPlan (`./dbsplan run|solve|render|mesh|validate|info|strip`).
+"""The command line of DBSPlan (`./dbsplan run|solve|render|mesh|validate|info|convert|strip`).
 
 The launcher script handles set-up, building and tests; everything that
 works on plans and images lives here so it can be used from Python too.
@@ -10,7 +10,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from . import imageio
+from . import dicom, imageio
 from .case import load_case
 from .errors import DBSPlanError, ImageIOError
 from .pipeline import Plan
@@ -85,6 +85,7 @@ def _mesh(args) -> int:
 def _validate(args) -> int:
     case = load_case(args.case)
     plan = Plan(case, Path("."), show_progress=False)
+    plan.check_dicom_inputs()
     plan.check_leads_inside()
     stages = plan.needed()
     print(f"{args.case}: valid; outputs {', '.join(case.outputs)}; stages {', '.join(stages)}")
@@ -95,6 +96,9 @@ def _info(args) -> int:
     status = 0
     for name in args.images:
         try:
+            if dicom.is_dicom_folder(name):  # a folder: its DICOM series
+                print("\n".join(dicom.format_folder(dicom.scan(name))))
+                continue
             meta = {}
             image = imageio.read_image(name, meta)
         except ImageIOError as error:  # said, and the next image is shown
@@ -111,6 +115,20 @@ def _info(args) -> int:
         for row in affine[:3]:
             print("             " + "  ".join(f"{v:10.4f}" for v in row))
     return status
+
+
+def _convert(args) -> int:
+    if not str(args.output).lower().endswith((".nii", ".nii.gz", ".vti")):
+        raise ImageIOError(f"'{args.output}': output must end in .nii, .nii.gz or .vti")
+    if args.series is not None and not dicom.is_dicom_folder(args.input):
+        raise ImageIOError(f"'{args.input}': --series is for a DICOM folder, not a file")
+    image = imageio.read_image(args.input, series=args.series)
+    imageio.write_image(image, args.output)
+    if not args.quiet:
+        print(f"dbsplan: wrote {args.output}: {' x '.join(map(str, image.GetDimensions()))} "
+              f"voxels of {image.GetScalarTypeAsString()}, spacing "
+              f"{' '.join(f'{v:g}' for v in image.GetSpacing())} mm")
+    return 0
 
 
 def _strip(args) -> int:
@@ -194,9 +212,22 @@ def main(argv=None) -> int:
     mesh.set_defaults(func=_mesh)
 
     info = sub.add_parser("info", help="print the size and world geometry of images",
-                          description="Print voxels, spacing, range and voxel-to-world matrix.")
-    info.add_argument("images", metavar="IMAGE", nargs="+")
+                          description="Print voxels, spacing, range and voxel-to-world matrix; "
+                                      "for a folder, its DICOM series.")
+    info.add_argument("images", metavar="IMAGE", nargs="+", help="image file or DICOM folder")
     info.set_defaults(func=_info)
+
+    convert = sub.add_parser("convert", help="convert a DICOM series (or an image) to NIfTI or VTI",
+                             description="Read a DICOM folder's series (or an image file) in "
+                                         "world mm (RAS) and write it atomically "
+                                         "(Documentation/ImageIO.md, DICOM).")
+    convert.add_argument("input", metavar="DIR", help="DICOM folder (or .nii, .nii.gz, .nrrd, .vti)")
+    convert.add_argument("--series", metavar="S", help="series number, UID or description "
+                                                       "(needed when the folder holds several)")
+    convert.add_argument("-o", "--output", metavar="OUT", required=True,
+                         help="output image (.nii, .nii.gz or .vti)")
+    convert.add_argument("-q", "--quiet", action="store_true", help="print nothing on success")
+    convert.set_defaults(func=_convert)
 
     strip = sub.add_parser("strip", help="skull-strip a T1 MRI into a brain mask",
                            description="Brain mask of a T1 MRI by morphology (vtkDBSSkullStrip, "

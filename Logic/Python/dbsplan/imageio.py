@@ -12,16 +12,21 @@ from vtkmodules.vtkCommonDataModel import vtkDataObject, vtkImageData
 from vtkmodules.vtkCommonExecutionModel import vtkStreamingDemandDrivenPipeline
 from vtkmodules.vtkCommonMath import vtkMatrix4x4
 
+from . import dicom
 from .errors import ErrorCatcher, ImageIOError, last_line
 # The one place the package imports the wrapped image reader and writer.
 from .vtkDBSIO import vtkDBSImageReader, vtkDBSImageWriter
 
 
-def read_image(path, info: dict = None) -> vtkImageData:
-    """Reads .nii, .nii.gz, .nrrd, .nhdr or .vti; raises ImageIOError naming the file.
+def read_image(path, info: dict = None, series=None) -> vtkImageData:
+    """Reads .nii, .nii.gz, .nrrd, .nhdr or .vti, or a DICOM folder (the
+    series chosen by `series`: number, UID or description; None for the
+    folder's only one); raises ImageIOError naming the file or folder.
 
     When `info` is a dict, it receives "orientation" (the header fields that gave
     the geometry) and "warnings" (the reader's warnings), for reports."""
+    if dicom.is_dicom_folder(path):
+        return dicom.read(path, series, info)
     reader = vtkDBSImageReader()
     catcher = ErrorCatcher(reader)
     reader.SetFileName(str(path))
@@ -55,9 +60,11 @@ def world_bounds_of(algorithm, port: int = 0) -> tuple:
     return (low[0], high[0], low[1], high[1], low[2], high[2])
 
 
-def read_world_bounds(path) -> tuple:
-    """The world bounds of an image file from its header only (world_bounds_of);
-    raises ImageIOError naming the file."""
+def read_world_bounds(path, series=None) -> tuple:
+    """The world bounds of an image file or DICOM series from its header only
+    (world_bounds_of); raises ImageIOError naming the file."""
+    if dicom.is_dicom_folder(path):
+        return world_bounds_of(dicom.information_source(path, series))
     reader = vtkDBSImageReader()
     catcher = ErrorCatcher(reader)
     reader.SetFileName(str(path))

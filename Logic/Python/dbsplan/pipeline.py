@@ -22,9 +22,9 @@ from vtkmodules.vtkCommonTransforms import vtkTransform
 from vtkmodules.vtkImagingCore import vtkImageReslice
 
 from . import field as fieldmodel
-from . import imageio, leads, meshing
+from . import dicom, imageio, leads, meshing
 from .case import Case
-from .errors import CaseError, DBSPlanError, ErrorCatcher, PipelineError, last_line
+from .errors import CaseError, DBSPlanError, ErrorCatcher, ImageIOError, PipelineError, last_line
 from .files import write_text
 from .meshfiles import write_medit, write_vtu
 from .meshquality import quality, quality_markdown
@@ -204,6 +204,18 @@ class Plan:
             visit(OUTPUT_STAGES[output])
         return order
 
+    def check_dicom_inputs(self) -> None:
+        """Every input that is a DICOM folder: its series choice and geometry
+        from the headers alone (no voxel read), before any stage runs; a
+        refused series raises CaseError naming the input key."""
+        for key, path in (("mri", self.case.mri), ("ct", self.case.ct),
+                          ("reference_labels", self.case.reference_labels)):
+            if path is not None and key in self.case.series:
+                try:
+                    dicom.read_information(path, self.case.series[key])
+                except ImageIOError as error:
+                    raise CaseError(f"inputs.{key}", str(error), self.case.path) from None
+
     def check_leads_inside(self) -> None:
         """Every lead's target must lie inside the MRI (the world box of its
         voxels), read from the image header or the phantom's geometry alone:
@@ -216,7 +228,7 @@ class Plan:
             bounds = imageio.world_bounds_of(self.phantom, vtkDBSHeadPhantomSource.MRIPort)
             image = "the phantom MRI"
         else:
-            bounds = imageio.read_world_bounds(self.case.mri)
+            bounds = imageio.read_world_bounds(self.case.mri, self.case.series.get("mri"))
             image = f"the MRI {self.case.mri.name}"
         for i, lead in enumerate(self.case.leads):
             if not all(bounds[2 * a] <= lead.target[a] <= bounds[2 * a + 1] for a in range(3)):
@@ -228,6 +240,7 @@ class Plan:
 
     def run(self) -> RunSummary:
         names = self.needed()
+        self.check_dicom_inputs()
         self.check_leads_inside()
         self.outdir.mkdir(parents=True, exist_ok=True)
         self.progress = Progress(len(names), enabled=self.show_progress)
@@ -269,8 +282,13 @@ class Plan:
 
     def _read(self, key: str, path: Path) -> vtkImageData:
         info = {}
-        image = imageio.read_image(path, info)
-        self.summary.inputs[key] = {"file": str(path), "orientation": info["orientation"],
+        series = self.case.series.get("reference_labels" if key == "labels" else key)
+        image = imageio.read_image(path, info, series)
+        source = str(path)
+        if "dicom" in info:  # a DICOM folder: name the series read
+            entry = info["dicom"]
+            source += f" series {entry.number} '{entry.description}' ({entry.modality})"
+        self.summary.inputs[key] = {"file": source, "orientation": info["orientation"],
                                     "dimensions": image.GetDimensions(),
                                     "spacing": image.GetSpacing(),
                                     "scalar type": image.GetScalarTypeAsString()}
