@@ -10,6 +10,8 @@
 #include "vtkDICOMDirectory.h"
 #include "vtkDICOMItem.h"
 #include "vtkDICOMMetaData.h"
+#include "vtkDICOMParser.h"
+#include "vtkDICOMSliceSorter.h"
 #include "vtkDICOMReader.h"
 #include "vtkDataObject.h"
 #include "vtkImageData.h"
@@ -22,6 +24,7 @@
 #include "vtkSmartPointer.h"
 #include "vtkStreamingDemandDrivenPipeline.h"
 #include "vtkStringArray.h"
+#include "vtkTypeInt64Array.h"
 
 #include <vtksys/Directory.hxx>
 #include <vtksys/SystemTools.hxx>
@@ -81,6 +84,50 @@ bool GetValues(const vtkDICOMValue& value, double* out, int n)
   value.GetValues(out, n);
   return true;
 }
+// A VTK message relayed through vtkDICOMReader keeps its "ERROR: In file,
+// line N" and "Class (0x...): " prefixes: only the sentence is kept.
+std::string Sentence(std::string text)
+{
+  for (;;)
+  {
+    const auto mark = text.find("(0x");
+    if (mark == std::string::npos)
+    {
+      break;
+    }
+    const auto end = text.find("): ", mark);
+    if (end == std::string::npos)
+    {
+      break;
+    }
+    text = text.substr(end + 3);
+  }
+  for (char& c : text)
+  {
+    c = (c == '\n' || c == '\r') ? ' ' : c;
+  }
+  const auto last = text.find_last_not_of(" .");
+  return last == std::string::npos ? "" : text.substr(0, last + 1);
+}
+
+/// vtkDICOMReader with the offset of each file's pixel data made visible
+/// (for the exact length check of uncompressed files).
+class InnerReader : public vtkDICOMReader
+{
+public:
+  static InnerReader* New();
+  vtkTypeMacro(InnerReader, vtkDICOMReader);
+  vtkTypeInt64Array* GetPixelDataOffsets() { return this->FileOffsetArray; }
+
+protected:
+  InnerReader() = default;
+  ~InnerReader() override = default;
+
+private:
+  InnerReader(const InnerReader&) = delete;
+  void operator=(const InnerReader&) = delete;
+};
+vtkStandardNewMacro(InnerReader);
 } // namespace
 
 struct vtkDBSDICOMSeriesReader::Internals
@@ -92,7 +139,7 @@ struct vtkDBSDICOMSeriesReader::Internals
   int ScannedDepth = -1;
   bool Scanned = false;
 
-  vtkSmartPointer<vtkDICOMReader> Reader;
+  vtkSmartPointer<InnerReader> Reader;
   dbs::DICOMGeometry Geometry;
   int Extent[6] = { 0, -1, 0, -1, 0, -1 };
   int ScalarType = 0;
@@ -483,9 +530,10 @@ bool vtkDBSDICOMSeriesReader::ReadHeaders(std::string& error)
   {
     names->InsertNextValue(file);
   }
-  in.Reader = vtkSmartPointer<vtkDICOMReader>::New();
+  in.Reader = vtkSmartPointer<InnerReader>::New();
   vtkNew<dbs::ErrorCollector> errors;
   errors->Watch(in.Reader);
+  errors->Watch(in.Reader->GetSorter());
   in.Reader->SetFileNames(names);
   in.Reader->SetMemoryRowOrderToFileNative();
   in.Reader->AutoRescaleOn();
@@ -494,7 +542,15 @@ bool vtkDBSDICOMSeriesReader::ReadHeaders(std::string& error)
   in.Reader->UpdateInformation();
   if (!errors->Errors.empty())
   {
-    error = this->Describe() + ": " + errors->LastError();
+    // Our own diagnosis names the file and the attribute; else the reader's.
+    if (this->CheckPixelFormat(error) && this->FindUnreadableFile(error))
+    {
+      error = this->Describe() + ": " + Sentence(errors->Errors.back());
+    }
+    return false;
+  }
+  if (!this->CheckPixelFormat(error) || !this->CheckOrientations(error))
+  {
     return false;
   }
   if (in.Reader->GetTimeDimension() > 1 ||
@@ -530,10 +586,13 @@ bool vtkDBSDICOMSeriesReader::CheckPixelFormat(std::string& error)
   const char* names[] = { "Rows", "Columns", "BitsAllocated", "SamplesPerPixel",
     "PixelRepresentation" };
   const SeriesEntry& series = in.SeriesList[this->SelectedSeries];
-  for (int t = 0; t < 5; ++t)
+  const int instances = meta ? std::min(meta->GetNumberOfInstances(),
+                                 static_cast<int>(series.Files.size()))
+                             : 0;
+  for (int t = 0; t < 5 && instances > 0; ++t)
   {
     const int first = meta->Get(0, tags[t]).AsInt();
-    for (int f = 1; f < meta->GetNumberOfInstances(); ++f)
+    for (int f = 1; f < instances; ++f)
     {
       const int value = meta->Get(f, tags[t]).AsInt();
       if (value != first)
@@ -547,7 +606,7 @@ bool vtkDBSDICOMSeriesReader::CheckPixelFormat(std::string& error)
       }
     }
   }
-  const int samples = meta->Get(0, DC::SamplesPerPixel).AsInt();
+  const int samples = instances > 0 ? meta->Get(0, DC::SamplesPerPixel).AsInt() : 1;
   if (samples > 1)
   {
     std::ostringstream out;
@@ -555,6 +614,85 @@ bool vtkDBSDICOMSeriesReader::CheckPixelFormat(std::string& error)
         << "); DBSPlan reads greyscale series";
     error = out.str();
     return false;
+  }
+  return true;
+}
+
+//------------------------------------------------------------------------------
+// One ImageOrientationPatient for every frame of every file (before the
+// reader's stacks: differently oriented slices would read as several stacks).
+bool vtkDBSDICOMSeriesReader::CheckOrientations(std::string& error)
+{
+  Internals& in = *this->Internal;
+  vtkDICOMMetaData* meta = in.Reader->GetMetaData();
+  const SeriesEntry& series = in.SeriesList[this->SelectedSeries];
+  double first[6] = { 0, 0, 0, 0, 0, 0 };
+  std::string firstWhere;
+  const int instances = std::min(meta->GetNumberOfInstances(), static_cast<int>(series.Files.size()));
+  for (int f = 0; f < instances; ++f)
+  {
+    const vtkDICOMValue& framesValue = meta->Get(f, DC::NumberOfFrames);
+    // A header may claim any number of frames: look at no more than the
+    // file can hold (its length is checked later, before any voxel is read).
+    const int frames = framesValue.IsValid() ? std::min(std::max(1, framesValue.AsInt()), 65536) : 1;
+    for (int frame = 0; frame < frames; ++frame)
+    {
+      double o[6];
+      if (!GetValues(meta->Get(f, frame, DC::ImageOrientationPatient), o, 6))
+      {
+        continue; // reported by the geometry step, which names the slice
+      }
+      const std::string name = "'" + in.Name(series.Files[f], this->DirectoryName) + "'";
+      const std::string where =
+        frames > 1 ? "frame " + std::to_string(frame + 1) + " of " + name : name;
+      if (firstWhere.empty())
+      {
+        std::copy(o, o + 6, first);
+        firstWhere = where;
+        continue;
+      }
+      for (int i = 0; i < 6; ++i)
+      {
+        if (!(std::abs(o[i] - first[i]) <= 1e-4))
+        {
+          std::ostringstream out;
+          out << this->Describe() << ": mixed orientations in one series: " << where
+              << " has ImageOrientationPatient (" << o[0] << ", " << o[1] << ", " << o[2] << ", "
+              << o[3] << ", " << o[4] << ", " << o[5] << "), " << firstWhere << " has ("
+              << first[0] << ", " << first[1] << ", " << first[2] << ", " << first[3] << ", "
+              << first[4] << ", " << first[5] << ")";
+          error = out.str();
+          return false;
+        }
+      }
+    }
+  }
+  return true;
+}
+
+//------------------------------------------------------------------------------
+// After a failed header read: the first file that vtkDICOMParser cannot
+// read alone, with its message. True when every file parses.
+bool vtkDBSDICOMSeriesReader::FindUnreadableFile(std::string& error)
+{
+  Internals& in = *this->Internal;
+  const SeriesEntry& series = in.SeriesList[this->SelectedSeries];
+  for (const std::string& file : series.Files)
+  {
+    vtkNew<vtkDICOMParser> parser;
+    vtkNew<vtkDICOMMetaData> meta;
+    vtkNew<dbs::ErrorCollector> errors;
+    errors->Watch(parser);
+    parser->SetMetaData(meta);
+    parser->SetFileName(file.c_str());
+    parser->Update();
+    if (!errors->Errors.empty() || parser->GetErrorCode() != 0)
+    {
+      error = this->Describe() + ": '" + in.Name(file, this->DirectoryName) + "': " +
+        (errors->Errors.empty() ? std::string("cannot be parsed")
+                                : Sentence(errors->Errors.back()));
+      return false;
+    }
   }
   return true;
 }
@@ -583,7 +721,12 @@ bool vtkDBSDICOMSeriesReader::CheckFileLengths(std::string& error)
       static_cast<std::uint64_t>(frames),
       static_cast<std::uint64_t>(std::max(1, meta->Get(f, DC::SamplesPerPixel).AsInt())),
       static_cast<std::uint64_t>(std::max(1, meta->Get(f, DC::BitsAllocated).AsInt())) };
-    std::uint64_t bits = 0, length = 0;
+    std::uint64_t bits = 0, length = 0, offset = 0;
+    vtkTypeInt64Array* offsets = in.Reader->GetPixelDataOffsets();
+    if (offsets && f < offsets->GetNumberOfValues() && offsets->GetValue(f) > 0)
+    {
+      offset = static_cast<std::uint64_t>(offsets->GetValue(f));
+    }
     if (!dbs::CheckedProduct(factors, 5, bits))
     {
       error = this->Describe() + ": '" + in.Name(series.Files[f], this->DirectoryName) +
@@ -591,11 +734,12 @@ bool vtkDBSDICOMSeriesReader::CheckFileLengths(std::string& error)
       return false;
     }
     const std::string& file = series.Files[f];
-    if (dbs::FileLength(file, length) && length < bits / 8)
+    if (dbs::FileLength(file, length) && length < offset + bits / 8)
     {
       std::ostringstream out;
       out << this->Describe() << ": '" << in.Name(file, this->DirectoryName) << "' is truncated: "
-          << length << " bytes, its uncompressed pixel data need " << bits / 8;
+          << length << " bytes, its uncompressed pixel data need " << bits / 8 << " from byte "
+          << offset;
       error = out.str();
       return false;
     }
@@ -689,8 +833,8 @@ int vtkDBSDICOMSeriesReader::RequestInformation(
     }
   }
   std::string error;
-  if (!this->SelectSeries(error) || !this->ReadHeaders(error) || !this->CheckPixelFormat(error) ||
-    !this->CheckFileLengths(error) || !this->ComputeGeometry(error))
+  if (!this->SelectSeries(error) || !this->ReadHeaders(error) || !this->CheckFileLengths(error) ||
+    !this->ComputeGeometry(error))
   {
     vtkErrorMacro(<< error << ".");
     return 0;
@@ -772,7 +916,7 @@ int vtkDBSDICOMSeriesReader::RequestData(
   {
     vtkErrorMacro(<< this->Describe() << ": "
                   << (errors->Errors.empty() ? std::string("no voxels were read")
-                                             : errors->LastError())
+                                             : Sentence(errors->Errors.back()))
                   << ".");
     return 0;
   }

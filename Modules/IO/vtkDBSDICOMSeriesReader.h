@@ -136,6 +136,8 @@ private:
   bool SelectSeries(std::string& error);
   bool ReadHeaders(std::string& error);
   bool CheckPixelFormat(std::string& error);
+  bool CheckOrientations(std::string& error);
+  bool FindUnreadableFile(std::string& error);
   bool ComputeGeometry(std::string& error);
   bool CheckFileLengths(std::string& error);
   std::string Describe() const;

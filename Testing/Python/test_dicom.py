@@ -349,3 +349,55 @@ def test_a_real_truncated_file_is_refused(tmp_path):
     with pytest.raises(ImageIOError) as caught:
         imageio.read_image(copy_file("MR_truncated.dcm", tmp_path / "t"))
     assert "\n" not in str(caught.value) and str(tmp_path / "t") in str(caught.value)
+
+
+# -- hardening (issue 18): no crash, no hang, one line ------------------------------
+
+CORRUPT_READER = r"""
+import sys
+from pathlib import Path
+from dbsplan import imageio
+from dbsplan.errors import ImageIOError
+for folder in sys.argv[1:]:
+    try:
+        image = imageio.read_image(folder)
+        outcome = f"read {image.GetDimensions()}"
+    except ImageIOError as error:
+        message = str(error)
+        assert "\n" not in message and folder in message, message
+        outcome = "refused"
+    print(folder, outcome, flush=True)
+"""
+
+
+def test_corrupted_files_never_crash_or_hang(tmp_path):
+    """A valid 3-slice series, one file truncated at 24 offsets or with 40
+    random bytes overwritten (header and pixel data alike): every read ends
+    in a volume or one line, in one child process with a time limit."""
+    s = Series(random_volume((3, 6, 5)), modality="CT", intercept=-1024.0)
+    clean = s.write(tmp_path / "clean")
+    data = clean[1].read_bytes()
+    rng = np.random.default_rng(18)
+    folders = []
+    cuts = np.unique(np.linspace(0, len(data) - 1, 24).astype(int))
+    for n, cut in enumerate(cuts):
+        folder = tmp_path / f"cut{n:02d}"
+        shutil.copytree(tmp_path / "clean", folder)
+        (folder / clean[1].name).write_bytes(data[:cut])
+        folders.append(folder)
+    for n in range(40):
+        folder = tmp_path / f"flip{n:02d}"
+        shutil.copytree(tmp_path / "clean", folder)
+        bad = bytearray(data)
+        where = rng.integers(0, len(bad), size=4)
+        for w in where:
+            bad[w] = int(rng.integers(0, 256))
+        (folder / clean[1].name).write_bytes(bytes(bad))
+        folders.append(folder)
+    result = subprocess.run([sys.executable, "-c", CORRUPT_READER, *map(str, folders)],
+                            capture_output=True, text=True, timeout=240)
+    done = result.stdout.strip().splitlines()
+    assert result.returncode == 0, (f"child ended with {result.returncode} after "
+                                    f"{len(done)} of {len(folders)}: {result.stderr[-2000:]}")
+    assert len(done) == len(folders)
+    assert sum("refused" in line for line in done[:len(cuts)]) == len(cuts)  # every cut is refused

@@ -20,6 +20,9 @@ from vtkmodules.vtkCommonExecutionModel import vtkStreamingDemandDrivenPipeline
 from .errors import ErrorCatcher, ImageIOError, last_line
 from .vtkDBSIO import vtkDBSDICOMSeriesReader
 
+#: How many skipped file names format_folder lists.
+SKIPPED_SHOWN = 10
+
 #: What read() puts into info["orientation"].
 ORIENTATION = "DICOM ImagePositionPatient/ImageOrientationPatient (LPS to RAS)"
 
@@ -110,6 +113,11 @@ def scan(path) -> FolderInfo:
         reader.UpdateInformation()
         if catcher.messages:
             entry.problem = _reason(catcher)
+            # The table already names the folder and series.
+            prefix = f"'{path}' series {entry.number}" + (
+                f" '{entry.description}'" if entry.description else "") + ": "
+            if entry.problem.startswith(prefix):
+                entry.problem = entry.problem[len(prefix):]
         else:
             _fill_geometry(reader, entry)
         folder.series.append(entry)
@@ -210,6 +218,16 @@ def format_folder(folder: FolderInfo) -> List[str]:
         rescale = (f"{s.rescale[0]:g} x stored + {s.rescale[1]:g}"
                    + (" (varies per slice)" if s.rescale_varies else ""))
         lines.append(f"    rescale    {rescale}; transfer syntax {s.transfer_syntax or '?'}")
-    for name in folder.skipped:
-        lines.append(f"  skipped: {name}")
+    shown = SKIPPED_SHOWN
+    for name in folder.skipped[:shown]:
+        lines.append(f"  skipped: {_relative(name, folder.path)}")
+    if len(folder.skipped) > shown:
+        lines.append(f"  skipped: ... and {len(folder.skipped) - shown} more")
     return lines
+
+
+def _relative(name: str, root: Path) -> str:
+    try:
+        return str(Path(name).relative_to(root))
+    except ValueError:
+        return name
