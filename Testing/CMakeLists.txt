@@ -32,6 +32,14 @@ foreach (test IN LISTS dbs_cxx_tests)
   set_tests_properties(${test} PROPERTIES LABELS unit)
 endforeach ()
 
+# The DICOM reader's test writes its series with vtkDICOM's own writer.
+add_executable(TestDICOMSeriesReader Cxx/TestDICOMSeriesReader.cxx)
+target_link_libraries(TestDICOMSeriesReader PRIVATE DBS::IO VTK::DICOM VTK::CommonCore
+  VTK::CommonDataModel VTK::CommonMath VTK::CommonTransforms VTK::vtksys)
+target_include_directories(TestDICOMSeriesReader PRIVATE "${CMAKE_CURRENT_SOURCE_DIR}/Cxx")
+add_test(NAME TestDICOMSeriesReader COMMAND TestDICOMSeriesReader "${dbs_test_temp}")
+set_tests_properties(TestDICOMSeriesReader PROPERTIES LABELS unit)
+
 # --- Python tests (pytest through the interpreter VTK was wrapped for) -----
 set(dbs_python_env
   "PYTHONPATH=${dbs_python_path}"

@@ -24,7 +24,6 @@
 #include "vtkSmartPointer.h"
 #include "vtkStreamingDemandDrivenPipeline.h"
 #include "vtkStringArray.h"
-#include "vtkTypeInt64Array.h"
 
 #include <vtksys/Directory.hxx>
 #include <vtksys/SystemTools.hxx>
@@ -110,36 +109,21 @@ std::string Sentence(std::string text)
   return last == std::string::npos ? "" : text.substr(0, last + 1);
 }
 
-/// vtkDICOMReader with the offset of each file's pixel data made visible
-/// (for the exact length check of uncompressed files).
-class InnerReader : public vtkDICOMReader
-{
-public:
-  static InnerReader* New();
-  vtkTypeMacro(InnerReader, vtkDICOMReader);
-  vtkTypeInt64Array* GetPixelDataOffsets() { return this->FileOffsetArray; }
-
-protected:
-  InnerReader() = default;
-  ~InnerReader() override = default;
-
-private:
-  InnerReader(const InnerReader&) = delete;
-  void operator=(const InnerReader&) = delete;
-};
-vtkStandardNewMacro(InnerReader);
 } // namespace
 
 struct vtkDBSDICOMSeriesReader::Internals
 {
   std::vector<std::string> Files;
   std::vector<std::string> Skipped;
+  /// Skipped plain files whose header, read as far as it goes, names a
+  /// SeriesInstanceUID: file -> UID (a broken file of that series).
+  std::vector<std::pair<std::string, std::string>> BrokenMembers;
   std::vector<SeriesEntry> SeriesList;
   std::string ScannedDirectory;
   int ScannedDepth = -1;
   bool Scanned = false;
 
-  vtkSmartPointer<InnerReader> Reader;
+  vtkSmartPointer<vtkDICOMReader> Reader;
   dbs::DICOMGeometry Geometry;
   int Extent[6] = { 0, -1, 0, -1, 0, -1 };
   int ScalarType = 0;
@@ -289,6 +273,7 @@ int vtkDBSDICOMSeriesReader::Scan()
   in.Scanned = false;
   in.Files.clear();
   in.Skipped.clear();
+  in.BrokenMembers.clear();
   in.SeriesList.clear();
   std::string error;
   if (!this->ListFiles(error) || !this->GroupSeries(error))
@@ -425,6 +410,20 @@ bool vtkDBSDICOMSeriesReader::GroupSeries(std::string& error)
     if (!used.count(file))
     {
       in.Skipped.push_back(file);
+      // A DICOM file of some series that vtkDICOMDirectory left out (no
+      // pixel data, truncated): remember which series it names.
+      vtkNew<vtkDICOMParser> parser;
+      vtkNew<vtkDICOMMetaData> meta;
+      vtkNew<dbs::ErrorCollector> quiet;
+      quiet->Watch(parser);
+      parser->SetMetaData(meta);
+      parser->SetFileName(file.c_str());
+      parser->Update();
+      const std::string uid = Trim(meta->Get(DC::SeriesInstanceUID).AsString());
+      if (!uid.empty())
+      {
+        in.BrokenMembers.emplace_back(file, uid);
+      }
     }
   }
   std::sort(in.Skipped.begin(), in.Skipped.end());
@@ -530,7 +529,16 @@ bool vtkDBSDICOMSeriesReader::ReadHeaders(std::string& error)
   {
     names->InsertNextValue(file);
   }
-  in.Reader = vtkSmartPointer<InnerReader>::New();
+  for (const auto& broken : in.BrokenMembers)
+  {
+    if (broken.second == series.UID)
+    {
+      error = this->Describe() + ": '" + in.Name(broken.first, this->DirectoryName) +
+        "' belongs to the series but holds no readable image (no pixel data, or truncated)";
+      return false;
+    }
+  }
+  in.Reader = vtkSmartPointer<vtkDICOMReader>::New();
   vtkNew<dbs::ErrorCollector> errors;
   errors->Watch(in.Reader);
   errors->Watch(in.Reader->GetSorter());
@@ -721,12 +729,7 @@ bool vtkDBSDICOMSeriesReader::CheckFileLengths(std::string& error)
       static_cast<std::uint64_t>(frames),
       static_cast<std::uint64_t>(std::max(1, meta->Get(f, DC::SamplesPerPixel).AsInt())),
       static_cast<std::uint64_t>(std::max(1, meta->Get(f, DC::BitsAllocated).AsInt())) };
-    std::uint64_t bits = 0, length = 0, offset = 0;
-    vtkTypeInt64Array* offsets = in.Reader->GetPixelDataOffsets();
-    if (offsets && f < offsets->GetNumberOfValues() && offsets->GetValue(f) > 0)
-    {
-      offset = static_cast<std::uint64_t>(offsets->GetValue(f));
-    }
+    std::uint64_t bits = 0, length = 0;
     if (!dbs::CheckedProduct(factors, 5, bits))
     {
       error = this->Describe() + ": '" + in.Name(series.Files[f], this->DirectoryName) +
@@ -734,12 +737,11 @@ bool vtkDBSDICOMSeriesReader::CheckFileLengths(std::string& error)
       return false;
     }
     const std::string& file = series.Files[f];
-    if (dbs::FileLength(file, length) && length < offset + bits / 8)
+    if (dbs::FileLength(file, length) && length < bits / 8)
     {
       std::ostringstream out;
       out << this->Describe() << ": '" << in.Name(file, this->DirectoryName) << "' is truncated: "
-          << length << " bytes, its uncompressed pixel data need " << bits / 8 << " from byte "
-          << offset;
+          << length << " bytes, its uncompressed pixel data alone need " << bits / 8;
       error = out.str();
       return false;
     }

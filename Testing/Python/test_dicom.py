@@ -122,6 +122,19 @@ def test_non_integer_rescale_gives_float_values(tmp_path):
     assert_same_world_image(image, dcm2niix(tmp_path / "ct", tmp_path / "ref"))
 
 
+def test_a_rescale_that_varies_per_slice_is_applied_per_slice(tmp_path):
+    stored = random_volume((5, 4, 6), low=0, high=1000).astype(np.uint16)
+    s = Series(stored, modality="CT", intercept=-1024.0)
+    slopes = [1.0, 0.5, 2.0, 1.5, 1.0]
+    s.write(tmp_path / "ct", shuffle=True, extra=lambda ds, k: setattr(ds, "RescaleSlope", slopes[k]))
+    info = {}
+    image = imageio.read_image(tmp_path / "ct", info)
+    truth = stored.astype(float) * np.array(slopes)[:, None, None] - 1024.0
+    np.testing.assert_allclose(imageio.scalars(image), truth, atol=1e-3)
+    assert info["dicom"].rescale_varies
+    assert any("differs between slices" in w for w in info["warnings"]), info["warnings"]
+
+
 def test_enhanced_multiframe_object(tmp_path):
     s = Series(random_volume((6, 7, 5)), spacing=(1.2, 0.8, 2.0), origin=(5.0, -3.0, 12.0),
                axes=rotation(-15.0, 10.0, 5.0), modality="MR", slope=2.0, intercept=10.0)
@@ -218,7 +231,7 @@ def broken(kind, folder):
         return "truncated"
     if kind == "missing pixel data":
         s.write(folder, extra=lambda ds, k: delattr(ds, "PixelData") if k == 3 else None)
-        return "missing slice(s)"
+        return "'IM0003.dcm' belongs to the series but holds no readable image"
     if kind == "two series mixed":
         s.write(folder)
         other = Series(random_volume((3, 5, 6)), uid=s.uid, spacing=(1.0, 1.0, 2.0),
@@ -371,7 +384,7 @@ for folder in sys.argv[1:]:
 
 
 def test_corrupted_files_never_crash_or_hang(tmp_path):
-    """A valid 3-slice series, one file truncated at 24 offsets or with 40
+    """A valid 3-slice series, its middle file truncated at 24 offsets or with 40
     random bytes overwritten (header and pixel data alike): every read ends
     in a volume or one line, in one child process with a time limit."""
     s = Series(random_volume((3, 6, 5)), modality="CT", intercept=-1024.0)
@@ -400,4 +413,9 @@ def test_corrupted_files_never_crash_or_hang(tmp_path):
     assert result.returncode == 0, (f"child ended with {result.returncode} after "
                                     f"{len(done)} of {len(folders)}: {result.stderr[-2000:]}")
     assert len(done) == len(folders)
-    assert sum("refused" in line for line in done[:len(cuts)]) == len(cuts)  # every cut is refused
+    # A cut after the file's SeriesInstanceUID is refused (the file belongs
+    # to the series); one before it leaves a file that is no DICOM at all:
+    # skipped, the other slices read.
+    named = data.find(s.uid.encode()) + len(s.uid)
+    for cut, line in zip(cuts, done):
+        assert cut < named or "refused" in line, (cut, line)
