@@ -3,6 +3,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <iomanip>
 #include <sstream>
 
 namespace dbs
@@ -215,7 +216,8 @@ bool CheckShear(const std::vector<DICOMSlice>& slices, const Vec& normal, std::s
       std::ostringstream out;
       out << "gantry tilt (sheared stack): " << slices[k].Where << " lies " << offset
           << " mm off the slice normal through " << slices.front().Where << " (a shear of "
-          << degrees << " degrees); DBSPlan does not de-shear tilted CT series";
+          << std::fixed << std::setprecision(1) << degrees
+          << " degrees); DBSPlan does not de-shear tilted CT series";
       error = out.str();
       return false;
     }

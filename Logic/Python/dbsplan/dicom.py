@@ -214,7 +214,7 @@ def format_folder(folder: FolderInfo) -> List[str]:
                      f"; spacing {' '.join(f'{v:g}' for v in s.spacing)} mm")
         lines.append(f"    axes       i, j, k toward {', '.join(letters)}"
                      + (f" (oblique: up to {oblique:.1f} degrees off)" if oblique > 0.05 else ""))
-        lines.append(f"    origin     {' '.join(f'{v:.3f}' for v in s.origin)} mm (RAS)")
+        lines.append(f"    origin     {' '.join(f'{v + 0.0:.3f}' for v in s.origin)} mm (RAS)")
         rescale = (f"{s.rescale[0]:g} x stored + {s.rescale[1]:g}"
                    + (" (varies per slice)" if s.rescale_varies else ""))
         lines.append(f"    rescale    {rescale}; transfer syntax {s.transfer_syntax or '?'}")
