@@ -30,6 +30,10 @@
 
 #include <sys/stat.h>
 
+#ifdef DBS_WITH_GDCM_TRACE
+#include <gdcmTrace.h>
+#endif
+
 #include <algorithm>
 #include <cctype>
 #include <cmath>
@@ -109,6 +113,43 @@ std::string Sentence(std::string text)
   return last == std::string::npos ? "" : text.substr(0, last + 1);
 }
 
+/// GDCM (which decodes the compressed transfer syntaxes) writes warnings and
+/// errors to std::cerr; while one lives, they go into Text instead.
+class GDCMMessages
+{
+public:
+  GDCMMessages()
+  {
+#ifdef DBS_WITH_GDCM_TRACE
+    gdcm::Trace::SetWarningStream(this->Stream);
+    gdcm::Trace::SetErrorStream(this->Stream);
+#endif
+  }
+  ~GDCMMessages()
+  {
+#ifdef DBS_WITH_GDCM_TRACE
+    gdcm::Trace::SetWarningStream(std::cerr);
+    gdcm::Trace::SetErrorStream(std::cerr);
+#endif
+  }
+  /// The last non-empty line GDCM wrote ("" when none).
+  std::string LastLine() const
+  {
+    std::istringstream lines(this->Stream.str());
+    std::string line, last;
+    while (std::getline(lines, line))
+    {
+      if (!Trim(line).empty())
+      {
+        last = Trim(line);
+      }
+    }
+    return last;
+  }
+
+private:
+  std::ostringstream Stream;
+};
 } // namespace
 
 struct vtkDBSDICOMSeriesReader::Internals
@@ -257,7 +298,14 @@ std::string vtkDBSDICOMSeriesReader::Describe() const
   if (this->SelectedSeries >= 0)
   {
     const SeriesEntry& s = this->Internal->SeriesList[this->SelectedSeries];
-    out << " series " << s.Number;
+    if (s.Number >= 0)
+    {
+      out << " series " << s.Number;
+    }
+    else
+    {
+      out << " series " << s.UID;
+    }
     if (!s.Description.empty())
     {
       out << " '" << s.Description << "'";
@@ -547,7 +595,10 @@ bool vtkDBSDICOMSeriesReader::ReadHeaders(std::string& error)
   in.Reader->AutoRescaleOn();
   in.Reader->TimeAsVectorOff();
   in.Reader->SortingOn();
-  in.Reader->UpdateInformation();
+  {
+    GDCMMessages quiet; // header reads do not decode, but keep GDCM off stderr
+    in.Reader->UpdateInformation();
+  }
   if (!errors->Errors.empty())
   {
     // Our own diagnosis names the file and the attribute; else the reader's.
@@ -568,7 +619,8 @@ bool vtkDBSDICOMSeriesReader::ReadHeaders(std::string& error)
     out << this->Describe() << " holds several volumes at each slice position ("
         << std::max(in.Reader->GetTimeDimension(),
              in.Reader->GetFileIndexArray()->GetNumberOfComponents())
-        << " time points or echoes); DBSPlan reads single volumes";
+        << " time points, echoes, or frames without their own positions); DBSPlan reads "
+        << "single volumes";
     error = out.str();
     return false;
   }
@@ -911,8 +963,17 @@ int vtkDBSDICOMSeriesReader::RequestData(
     }
   });
   const unsigned long tag = in.Reader->AddObserver(vtkCommand::ProgressEvent, progress);
-  in.Reader->Update();
+  std::string decoder;
+  {
+    GDCMMessages gdcmMessages;
+    in.Reader->Update();
+    decoder = gdcmMessages.LastLine();
+  }
   in.Reader->RemoveObserver(tag);
+  if (!decoder.empty())
+  {
+    vtkWarningMacro(<< this->Describe() << ": the GDCM decoder says: " << decoder << ".");
+  }
   vtkImageData* image = in.Reader->GetOutput();
   if (!errors->Errors.empty() || !image || !image->GetPointData()->GetScalars())
   {

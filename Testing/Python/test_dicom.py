@@ -327,6 +327,17 @@ def test_compressed_and_other_transfer_syntaxes_match_the_uncompressed_file(tmp_
     np.testing.assert_array_equal(imageio.scalars(plain)[0], truth)
 
 
+def test_a_real_lossy_jpeg2000_ct_matches_dcm2niix(tmp_path):
+    """693_J2KI.dcm: a 512 x 512 CT slice in lossy JPEG 2000 (decoded by GDCM;
+    its warning about the stored bits comes back as a reader warning, not
+    as text on stderr)."""
+    info = {}
+    image = imageio.read_image(copy_file("693_J2KI.dcm", tmp_path / "ct"), info)
+    assert image.GetDimensions() == (512, 512, 1)
+    assert any("GDCM decoder says" in w for w in info["warnings"]), info["warnings"]
+    assert_same_world_image(image, dcm2niix(tmp_path / "ct", tmp_path / "ref"))
+
+
 def test_real_ct_slice_in_hounsfield_units(tmp_path):
     import pydicom
     image = imageio.read_image(copy_file("CT_small.dcm", tmp_path / "ct"))
