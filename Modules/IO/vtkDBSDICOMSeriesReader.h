@@ -26,14 +26,18 @@
  * columns, k along the slice normal, and the patient LPS coordinates of DICOM
  * turned into RAS (x and y negated) — the convention of vtkDBSImageReader.
  *
- * Refused with one error line naming the folder, the series and the cause:
- * no DICOM series, several series and no choice, a choice that matches none
- * or several, mixed image sizes or pixel formats, colour images, several
- * volumes at one position (time points, echoes), several stacks, mixed
- * orientations, non-uniform slice spacing, missing slices, a sheared
- * (gantry-tilted) stack (dbsDICOMGeometry.h gives the tolerances), a file
- * shorter than its uncompressed pixel data, a size over the process's
- * memory limit (checked before allocating), and any error of vtkDICOMReader.
+ * Refused with one error line naming the folder, the series and the cause,
+ * in this order: no DICOM series, several series and no choice, a choice
+ * that matches none or several; a file of the series that holds no readable
+ * image (its header names the series' UID but it has no pixel data or is
+ * truncated); a header vtkDICOMReader cannot parse (the file is named);
+ * mixed image sizes or pixel formats, colour images, mixed orientations,
+ * several volumes at one position (time points, echoes), several stacks; a
+ * file shorter than its uncompressed pixel data; non-uniform slice spacing,
+ * missing slices, a sheared (gantry-tilted) stack (dbsDICOMGeometry.h gives
+ * the tolerances); at read time a size over the process's memory limit
+ * (checked before vtkDICOMReader allocates) and any decoding error. GDCM's
+ * own messages (it writes them to std::cerr) become one warning of ours.
  *
  * @warning No resampling: a stack that one affine cannot describe is refused,
  * not corrected. Only one volume per series is read.
