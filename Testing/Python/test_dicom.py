@@ -9,7 +9,6 @@ voxel in world coordinates. Broken series must be refused in one line
 naming the cause; the real files pydicom ships (Debian python3-pydicom)
 are read too, compressed transfer syntaxes against their uncompressed twin.
 """
-import json
 import os
 import shutil
 import subprocess
@@ -48,7 +47,6 @@ def assert_same_world_image(ours, reference, atol=1e-3):
     world point within 1e-3 voxel) with the same value."""
     a = imageio.voxel_to_world(ours)
     b = imageio.voxel_to_world(reference)
-    assert ours.GetDimensions() == tuple(sorted(ours.GetDimensions())) or True
     ni, nj, nk = ours.GetDimensions()
     k, j, i = np.meshgrid(np.arange(nk), np.arange(nj), np.arange(ni), indexing="ij")
     ijk = np.stack([i.ravel(), j.ravel(), k.ravel(), np.ones(i.size)])
