@@ -120,6 +120,20 @@ def test_non_integer_rescale_gives_float_values(tmp_path):
     assert_same_world_image(image, dcm2niix(tmp_path / "ct", tmp_path / "ref"))
 
 
+def test_an_rle_compressed_oblique_ct_volume(tmp_path):
+    """Every slice RLE-compressed (pydicom's encoder): decoded through GDCM
+    into the true values and geometry, as dcm2niix reads it."""
+    from pydicom.uid import RLELossless
+    s = Series(random_volume((5, 6, 7)), axes=rotation(5.0, 10.0, -20.0), modality="CT",
+               intercept=-1024.0, spacing=(0.6, 0.7, 1.5))
+    s.write(tmp_path / "rle", shuffle=True, extra=lambda ds, k: ds.compress(RLELossless))
+    info = {}
+    image = imageio.read_image(tmp_path / "rle", info)
+    assert info["dicom"].transfer_syntax == RLELossless
+    assert_truth(image, s)
+    assert_same_world_image(image, dcm2niix(tmp_path / "rle", tmp_path / "ref"))
+
+
 def test_a_rescale_that_varies_per_slice_is_applied_per_slice(tmp_path):
     stored = random_volume((5, 4, 6), low=0, high=1000).astype(np.uint16)
     s = Series(stored, modality="CT", intercept=-1024.0)
