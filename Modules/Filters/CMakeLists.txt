@@ -2,7 +2,9 @@ set(classes
   vtkDBSAnisotropicDiffusion
   vtkDBSHeadPhantomSource
   vtkDBSHistogramEqualization
+  vtkDBSLeadReconstruction
   vtkDBSLeadVoxelizer
+  vtkDBSPostOpCTSource
   vtkDBSPowerLawContrast
   vtkDBSSkullStrip)
 
@@ -11,9 +13,16 @@ set(private_classes
   dbsBinaryMorphology
   dbsTissueStatistics)
 
+# Private headers without a source file: counter-based noise of the
+# phantoms, the voxel-to-world frame and trilinear sampler.
+set(private_headers
+  dbsCounterRandom.h
+  dbsImageFrame.h)
+
 vtk_module_add_module(DBS::Filters
   CLASSES ${classes}
-  PRIVATE_CLASSES ${private_classes})
+  PRIVATE_CLASSES ${private_classes}
+  PRIVATE_HEADERS ${private_headers})
 
 # GLM is header-only; its vector types keep the geometry close to the GLSL
 # that the renderer uses for the same computations. OpenCV provides CLAHE

@@ -7,14 +7,94 @@
 #ifndef dbsTissueStatistics_h
 #define dbsTissueStatistics_h
 
+#include "vtkSMPThreadLocal.h"
+#include "vtkSMPTools.h"
+#include "vtkType.h"
+
 #include <algorithm>
 #include <array>
+#include <cmath>
+#include <limits>
+#include <set>
 #include <vector>
 
 namespace dbs
 {
 namespace tissue
 {
+/// Below this value a voxel is air in a CT in Hounsfield units (air -1000);
+/// an MRI, or a CT stored with an offset (air 0), has no such voxel.
+constexpr double AirHU = -200.0;
+/// The fraction of voxels below AirHU above which an image is a CT in HU.
+constexpr double HounsfieldAirFraction = 0.05;
+
+/// What one pass over an image learns about it, for validation.
+struct InputScan
+{
+  double Min = std::numeric_limits<double>::infinity();
+  double Max = -std::numeric_limits<double>::infinity();
+  long long Finite = 0;
+  long long BelowAirHU = 0; // voxels below AirHU: air in a CT, never in an MRI
+  int DistinctValues = 0;   // counted up to a cap, integer types only
+  bool IntegerType = false;
+};
+
+/// Min, max, finite and air voxels of n values (distinct values of an
+/// integer image counted up to distinctCap + 1; 0 skips the count).
+template <class T>
+void ScanInput(const T* data, vtkIdType n, int distinctCap, InputScan& scan)
+{
+  struct Partial
+  {
+    double Min = std::numeric_limits<double>::infinity();
+    double Max = -std::numeric_limits<double>::infinity();
+    long long Finite = 0;
+    long long Below = 0;
+  };
+  vtkSMPThreadLocal<Partial> local;
+  vtkSMPTools::For(0, n, [&](vtkIdType begin, vtkIdType end) {
+    Partial& p = local.Local();
+    for (vtkIdType i = begin; i < end; ++i)
+    {
+      const double v = static_cast<double>(data[i]);
+      if (!std::isfinite(v))
+      {
+        continue;
+      }
+      ++p.Finite;
+      p.Min = std::min(p.Min, v);
+      p.Max = std::max(p.Max, v);
+      p.Below += (v < AirHU);
+    }
+  });
+  for (const Partial& p : local)
+  {
+    scan.Min = std::min(scan.Min, p.Min);
+    scan.Max = std::max(scan.Max, p.Max);
+    scan.Finite += p.Finite;
+    scan.BelowAirHU += p.Below;
+  }
+  scan.IntegerType = std::numeric_limits<T>::is_integer;
+  if (scan.IntegerType && distinctCap > 0)
+  {
+    // Stops as soon as the image has more values than a label image would.
+    std::set<T> seen;
+    for (vtkIdType i = 0; i < n && static_cast<int>(seen.size()) <= distinctCap; ++i)
+    {
+      seen.insert(data[i]);
+    }
+    scan.DistinctValues = static_cast<int>(seen.size());
+  }
+}
+
+/// Whether a scanned image is a CT in Hounsfield units: more than
+/// HounsfieldAirFraction of its finite voxels below AirHU (air). vtkDBSSkullStrip
+/// refuses such an image; vtkDBSLeadReconstruction refuses any other.
+inline bool LooksLikeHounsfieldCT(const InputScan& scan)
+{
+  return scan.BelowAirHU > HounsfieldAirFraction * scan.Finite;
+}
+
 /// A histogram of Counts.size() bins of equal Width from Lo.
 struct Histogram
 {

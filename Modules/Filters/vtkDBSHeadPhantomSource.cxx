@@ -1,6 +1,8 @@
 // DBSPlan — BSD 3-Clause licence, see LICENSE.
 #include "vtkDBSHeadPhantomSource.h"
 
+#include "dbsCounterRandom.h"
+
 #include "vtkDataArray.h"
 #include "vtkDemandDrivenPipeline.h"
 #include "vtkExecutive.h"
@@ -118,34 +120,8 @@ inline bool InFramePost(const glm::dvec3& p)
   return dx * dx + dy * dy < radius * radius;
 }
 
-// Counter-based random numbers (splitmix64 finaliser): the value for a voxel
-// depends only on (seed, stream, index), never on thread scheduling.
-inline std::uint64_t Mix(std::uint64_t x)
-{
-  x += 0x9E3779B97F4A7C15ull;
-  x = (x ^ (x >> 30)) * 0xBF58476D1CE4E5B9ull;
-  x = (x ^ (x >> 27)) * 0x94D049BB133111EBull;
-  return x ^ (x >> 31);
-}
-
-inline double Uniform(std::uint64_t key)
-{
-  // 53 random bits in (0, 1): never exactly 0, so log() below is finite.
-  return ((Mix(key) >> 11) + 0.5) * (1.0 / 9007199254740992.0);
-}
-
-// Two independent standard normal numbers (Box-Muller).
-inline void Normals(unsigned int seed, int stream, vtkIdType index, double& n1, double& n2)
-{
-  const std::uint64_t base =
-    Mix((static_cast<std::uint64_t>(seed) << 32) ^ static_cast<std::uint64_t>(stream)) ^
-    (static_cast<std::uint64_t>(index) * 2);
-  const double u1 = Uniform(base);
-  const double u2 = Uniform(base + 1);
-  const double r = std::sqrt(-2.0 * std::log(u1));
-  n1 = r * std::cos(2.0 * vtkMath::Pi() * u2);
-  n2 = r * std::sin(2.0 * vtkMath::Pi() * u2);
-}
+// Counter-based noise: dbsCounterRandom.h (shared with vtkDBSPostOpCTSource).
+using dbs::random::Normals;
 
 // The sampling geometry shared by the three outputs.
 struct Grid

@@ -40,62 +40,10 @@ const char* const StepNames[vtkDBSSkullStrip::NumberOfSteps + 1] = { "", "thresh
   "bridge erosion", "slice hole filling", "connection erosion", "largest component (marker)",
   "conditional dilation", "hole filling in all directions" };
 
-// What one pass over the input learns about it, for validation.
-struct InputScan
-{
-  double Min = std::numeric_limits<double>::infinity();
-  double Max = -std::numeric_limits<double>::infinity();
-  long long Finite = 0;
-  long long BelowAirHU = 0; // voxels below -200: air in a CT, never in an MRI
-  int DistinctValues = 0;   // counted up to a cap, integer types only
-  bool IntegerType = false;
-};
-
-template <class T>
-void ScanInput(const T* data, vtkIdType n, int distinctCap, InputScan& scan)
-{
-  struct Partial
-  {
-    double Min = std::numeric_limits<double>::infinity();
-    double Max = -std::numeric_limits<double>::infinity();
-    long long Finite = 0;
-    long long Below = 0;
-  };
-  vtkSMPThreadLocal<Partial> local;
-  vtkSMPTools::For(0, n, [&](vtkIdType begin, vtkIdType end) {
-    Partial& p = local.Local();
-    for (vtkIdType i = begin; i < end; ++i)
-    {
-      const double v = static_cast<double>(data[i]);
-      if (!std::isfinite(v))
-      {
-        continue;
-      }
-      ++p.Finite;
-      p.Min = std::min(p.Min, v);
-      p.Max = std::max(p.Max, v);
-      p.Below += (v < -200.0);
-    }
-  });
-  for (const Partial& p : local)
-  {
-    scan.Min = std::min(scan.Min, p.Min);
-    scan.Max = std::max(scan.Max, p.Max);
-    scan.Finite += p.Finite;
-    scan.BelowAirHU += p.Below;
-  }
-  scan.IntegerType = std::numeric_limits<T>::is_integer;
-  if (scan.IntegerType && distinctCap > 0)
-  {
-    // Stops as soon as the image has more values than a label image would.
-    std::set<T> seen;
-    for (vtkIdType i = 0; i < n && static_cast<int>(seen.size()) <= distinctCap; ++i)
-    {
-      seen.insert(data[i]);
-    }
-    scan.DistinctValues = static_cast<int>(seen.size());
-  }
-}
+// The input scan and the CT-in-HU test are shared with vtkDBSLeadReconstruction
+// (dbsTissueStatistics.h).
+using tissue::InputScan;
+using tissue::ScanInput;
 
 template <class T>
 void ThresholdImage(const T* data, vtkIdType n, double lo, double hi, morph::Mask& out)
@@ -409,10 +357,10 @@ int vtkDBSSkullStrip::ValidateInput(Context& c)
                                            "(raise MaximumLabelValues if it really is one).");
     return 0;
   }
-  if (scan.BelowAirHU > 0.05 * scan.Finite)
+  if (tissue::LooksLikeHounsfieldCT(scan))
   {
     const double percent = std::round(1000.0 * scan.BelowAirHU / scan.Finite) / 10.0;
-    vtkErrorMacro("" << percent << " % of the voxels are below -200 (minimum " << scan.Min
+    vtkErrorMacro("" << percent << " % of the voxels are below " << tissue::AirHU << " (minimum " << scan.Min
                      << "): this looks like a CT in Hounsfield units, not a T1 MRI; "
                         "pass the MRI of the case.");
     return 0;

@@ -1,0 +1,1411 @@
+// DBSPlan — BSD 3-Clause licence, see LICENSE.
+#include "vtkDBSLeadReconstruction.h"
+
+#include "dbsImageFrame.h"
+#include "dbsTissueStatistics.h"
+
+#include "vtkCellArray.h"
+#include "vtkCellData.h"
+#include "vtkDBSElectrodeModel.h"
+#include "vtkDBSLead.h"
+#include "vtkDataArray.h"
+#include "vtkDoubleArray.h"
+#include "vtkImageData.h"
+#include "vtkInformation.h"
+#include "vtkInformationVector.h"
+#include "vtkIntArray.h"
+#include "vtkNew.h"
+#include "vtkObjectFactory.h"
+#include "vtkPointData.h"
+#include "vtkPoints.h"
+#include "vtkPolyData.h"
+#include "vtkSMPThreadLocal.h"
+#include "vtkSMPTools.h"
+#include "vtkSmartPointer.h"
+#include "vtkStringArray.h"
+
+#include <glm/glm.hpp>
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <limits>
+#include <numeric>
+#include <sstream>
+
+vtkStandardNewMacro(vtkDBSLeadReconstruction);
+
+namespace
+{
+using dbs::ImageFrame;
+using dbs::ImageSampler;
+using Result = vtkDBSLeadReconstruction::Result;
+constexpr double Pi = 3.14159265358979323846;
+constexpr double NaN = std::numeric_limits<double>::quiet_NaN();
+constexpr double BoneHU = 300.0;          // voxels above it feed the bone percentile
+constexpr double BonePercentile = 0.99;   // B of the threshold
+constexpr double InSkullHU = 400.0;       // ring median: the curve is in bone
+constexpr double OutOfSkullHU = 200.0;    // ... and has left it
+constexpr double RingRadius = 5.0;        // mm around the curve for the skull test
+constexpr double PastSkull = 5.0;         // mm fitted past the skull
+constexpr double TableStep = 0.05;        // mm of arc length between curve table points
+constexpr double ProfileStep = 0.1;       // mm between profile samples
+constexpr double ProfileRadius = 0.4;     // mm: the profile averages a small disk
+constexpr double TipSearch = 1.5;         // mm around the artefact end for the model fit
+constexpr double TipSearchStep = 0.05;    // mm
+constexpr double OrientationSpreadFactor = 3.0;
+
+std::string Format(double v, int digits = 1)
+{
+  std::ostringstream s;
+  s.setf(std::ios::fixed);
+  s.precision(digits);
+  s << v;
+  return s.str();
+}
+
+// ---- small linear algebra -----------------------------------------------------
+// Solves the n x n system A x = b (row-major) by Gaussian elimination with
+// partial pivoting; false when singular.
+bool Solve(std::vector<double> a, std::vector<double> b, int n, std::vector<double>& x)
+{
+  for (int c = 0; c < n; ++c)
+  {
+    int p = c;
+    for (int r = c + 1; r < n; ++r)
+    {
+      if (std::abs(a[r * n + c]) > std::abs(a[p * n + c]))
+      {
+        p = r;
+      }
+    }
+    if (std::abs(a[p * n + c]) < 1e-12)
+    {
+      return false;
+    }
+    if (p != c)
+    {
+      for (int k = 0; k < n; ++k)
+      {
+        std::swap(a[p * n + k], a[c * n + k]);
+      }
+      std::swap(b[p], b[c]);
+    }
+    for (int r = c + 1; r < n; ++r)
+    {
+      const double f = a[r * n + c] / a[c * n + c];
+      for (int k = c; k < n; ++k)
+      {
+        a[r * n + k] -= f * a[c * n + k];
+      }
+      b[r] -= f * b[c];
+    }
+  }
+  x.assign(n, 0.0);
+  for (int r = n - 1; r >= 0; --r)
+  {
+    double s = b[r];
+    for (int k = r + 1; k < n; ++k)
+    {
+      s -= a[r * n + k] * x[k];
+    }
+    x[r] = s / a[r * n + r];
+  }
+  return true;
+}
+
+// ---- the curve ----------------------------------------------------------------
+// A smooth centre line as a table of points every TableStep mm of arc length,
+// continued straight along its end tangents beyond both ends.
+struct Curve
+{
+  std::vector<glm::dvec3> P;
+
+  double Length() const { return (this->P.size() - 1) * TableStep; }
+  glm::dvec3 Tangent(double s) const
+  {
+    const double l = this->Length();
+    const double a = std::clamp(s - 0.5, 0.0, l - 1.0), b = std::clamp(s + 0.5, 1.0, l);
+    return glm::normalize(this->Point(b) - this->Point(a));
+  }
+  glm::dvec3 Point(double s) const
+  {
+    const double l = this->Length();
+    if (s < 0.0)
+    {
+      return this->P.front() + s * glm::normalize(this->P[20] - this->P.front());
+    }
+    if (s > l)
+    {
+      const size_t n = this->P.size();
+      return this->P.back() + (s - l) * glm::normalize(this->P.back() - this->P[n - 21]);
+    }
+    const double x = s / TableStep;
+    const size_t i = std::min(static_cast<size_t>(x), this->P.size() - 2);
+    const double f = x - i;
+    return (1.0 - f) * this->P[i] + f * this->P[i + 1];
+  }
+};
+
+// Least-squares polynomial of `degree` through points q_j at parameters u_j,
+// re-tabulated by arc length from u_lo to u_hi.
+bool FitPolynomialCurve(const std::vector<double>& u, const std::vector<glm::dvec3>& q,
+  int degree, Curve& curve)
+{
+  const int n = static_cast<int>(u.size());
+  degree = std::min(degree, std::max(1, n / 4));
+  if (n < 2)
+  {
+    return false;
+  }
+  const double lo = u.front(), hi = u.back();
+  const double mid = 0.5 * (lo + hi), half = std::max(0.5 * (hi - lo), 1e-6);
+  const int m = degree + 1;
+  std::vector<double> ata(m * m, 0.0);
+  std::array<std::vector<double>, 3> atb;
+  for (auto& v : atb)
+  {
+    v.assign(m, 0.0);
+  }
+  std::vector<double> pw(m);
+  for (int j = 0; j < n; ++j)
+  {
+    const double w = (u[j] - mid) / half;
+    pw[0] = 1.0;
+    for (int d = 1; d < m; ++d)
+    {
+      pw[d] = pw[d - 1] * w;
+    }
+    for (int r = 0; r < m; ++r)
+    {
+      for (int c = 0; c < m; ++c)
+      {
+        ata[r * m + c] += pw[r] * pw[c];
+      }
+      for (int a = 0; a < 3; ++a)
+      {
+        atb[a][r] += pw[r] * q[j][a];
+      }
+    }
+  }
+  std::array<std::vector<double>, 3> coef;
+  for (int a = 0; a < 3; ++a)
+  {
+    if (!Solve(ata, atb[a], m, coef[a]))
+    {
+      return false;
+    }
+  }
+  auto eval = [&](double uu) {
+    const double w = (uu - mid) / half;
+    glm::dvec3 p(0.0);
+    for (int a = 0; a < 3; ++a)
+    {
+      double v = 0.0;
+      for (int d = m - 1; d >= 0; --d)
+      {
+        v = v * w + coef[a][d];
+      }
+      p[a] = v;
+    }
+    return p;
+  };
+  // Dense evaluation, then resampling by arc length.
+  const int dense = std::max(200, static_cast<int>((hi - lo) / 0.01));
+  std::vector<glm::dvec3> pts(dense + 1);
+  std::vector<double> s(dense + 1, 0.0);
+  for (int i = 0; i <= dense; ++i)
+  {
+    pts[i] = eval(lo + (hi - lo) * i / dense);
+    if (i)
+    {
+      s[i] = s[i - 1] + glm::length(pts[i] - pts[i - 1]);
+    }
+  }
+  const int count = std::max(2, static_cast<int>(s.back() / TableStep) + 1);
+  curve.P.resize(count);
+  int seg = 0;
+  for (int k = 0; k < count; ++k)
+  {
+    const double sk = k * TableStep;
+    while (seg < dense - 1 && s[seg + 1] < sk)
+    {
+      ++seg;
+    }
+    const double f = std::clamp((sk - s[seg]) / std::max(s[seg + 1] - s[seg], 1e-12), 0.0, 1.0);
+    curve.P[k] = pts[seg] + f * (pts[seg + 1] - pts[seg]);
+  }
+  return curve.P.size() >= 42; // at least 2 mm: the end tangents need 1 mm
+}
+
+// Two unit vectors normal to `t`.
+void NormalPlane(const glm::dvec3& t, glm::dvec3& u, glm::dvec3& v)
+{
+  const glm::dvec3 helper = std::abs(t.x) < 0.9 ? glm::dvec3(1, 0, 0) : glm::dvec3(0, 1, 0);
+  u = glm::normalize(glm::cross(t, helper));
+  v = glm::cross(t, u);
+}
+
+// ---- components -----------------------------------------------------------------
+struct Component
+{
+  std::vector<vtkIdType> Voxels;
+};
+
+std::vector<Component> LabelComponents(const ImageFrame& f, const std::vector<float>& v, double t)
+{
+  const int nx = f.Size(0), ny = f.Size(1), nz = f.Size(2);
+  const vtkIdType n = static_cast<vtkIdType>(nx) * ny * nz;
+  std::vector<int> label(n, 0);
+  std::vector<Component> out;
+  std::vector<vtkIdType> stack;
+  for (vtkIdType seed = 0; seed < n; ++seed)
+  {
+    if (label[seed] || !(v[seed] >= t))
+    {
+      continue;
+    }
+    Component c;
+    label[seed] = static_cast<int>(out.size()) + 1;
+    stack.assign(1, seed);
+    while (!stack.empty())
+    {
+      const vtkIdType id = stack.back();
+      stack.pop_back();
+      c.Voxels.push_back(id);
+      const int i = static_cast<int>(id % nx), j = static_cast<int>((id / nx) % ny),
+                k = static_cast<int>(id / (static_cast<vtkIdType>(nx) * ny));
+      for (int dk = -1; dk <= 1; ++dk)
+      {
+        for (int dj = -1; dj <= 1; ++dj)
+        {
+          for (int di = -1; di <= 1; ++di)
+          {
+            const int a = i + di, b = j + dj, cc = k + dk;
+            if (a < 0 || b < 0 || cc < 0 || a >= nx || b >= ny || cc >= nz)
+            {
+              continue;
+            }
+            const vtkIdType o = a + static_cast<vtkIdType>(nx) * (b + static_cast<vtkIdType>(ny) * cc);
+            if (!label[o] && v[o] >= t)
+            {
+              label[o] = label[seed];
+              stack.push_back(o);
+            }
+          }
+        }
+      }
+    }
+    out.push_back(std::move(c));
+  }
+  return out;
+}
+
+// ---- the model pattern along the lead ---------------------------------------------
+// Piecewise-constant regressors of a model along s (mm from the tip):
+// contact coverage, shaft (wires) and insulated tip, each times the solid's
+// cross-section fraction (the hemispherical cap).
+struct Pattern
+{
+  struct Piece
+  {
+    double A, B, Contact, Shaft, Tip;
+  };
+  std::vector<Piece> Pieces;
+  double FirstStart = 0.0, LastEnd = 0.0;
+};
+
+Pattern MakePattern(vtkDBSElectrodeModel* model, double markerStart, double markerEnd,
+  double markerFraction)
+{
+  Pattern p;
+  const int nc = model->GetNumberOfContacts();
+  p.FirstStart = std::numeric_limits<double>::infinity();
+  for (int k = 0; k < nc; ++k)
+  {
+    p.FirstStart = std::min(p.FirstStart, model->GetContactStart(k));
+    p.LastEnd = std::max(p.LastEnd, model->GetContactEnd(k));
+  }
+  std::vector<double> breaks = model->GetAxialBreaks();
+  const double r = model->GetRadius();
+  for (int q = 1; q <= 4; ++q)
+  {
+    breaks.push_back(r * q / 4.0); // the cap in 4 pieces
+  }
+  breaks.push_back(0.0);
+  const bool directional = model->GetSegmentsPerRing() > 1;
+  if (directional)
+  {
+    breaks.push_back(markerStart);
+    breaks.push_back(markerEnd);
+  }
+  breaks.push_back(1000.0);
+  std::sort(breaks.begin(), breaks.end());
+  breaks.erase(std::unique(breaks.begin(), breaks.end(),
+                 [](double a, double b) { return std::abs(a - b) < 1e-9; }),
+    breaks.end());
+  for (size_t i = 0; i + 1 < breaks.size(); ++i)
+  {
+    const double a = breaks[i], b = breaks[i + 1];
+    if (a < 0.0)
+    {
+      continue;
+    }
+    const double mid = 0.5 * (a + b);
+    double cover = 0.0;
+    for (int k = 0; k < nc; ++k)
+    {
+      if (mid >= model->GetContactStart(k) && mid <= model->GetContactEnd(k))
+      {
+        cover += model->GetContactAngleExtent(k) / 360.0;
+      }
+    }
+    if (directional && mid >= markerStart && mid <= markerEnd)
+    {
+      cover += markerFraction; // the marker is as dense as a contact
+    }
+    cover = std::min(cover, 1.0);
+    const double area = mid < r ? (r * r - (r - mid) * (r - mid)) / (r * r) : 1.0;
+    Pattern::Piece piece{ a, b, cover * area, mid >= p.FirstStart ? (1.0 - cover) * area : 0.0,
+      mid < p.FirstStart ? (1.0 - cover) * area : 0.0 };
+    p.Pieces.push_back(piece);
+  }
+  return p;
+}
+
+// Box [a, b] blurred by a Gaussian of standard deviation sigma, at x.
+inline double BlurredBox(double x, double a, double b, double sigma)
+{
+  const double k = 1.0 / (std::sqrt(2.0) * sigma);
+  return 0.5 * (std::erf((x - a) * k) - std::erf((x - b) * k));
+}
+
+struct PatternFit
+{
+  double Residual = 1.0, Tip = 0.0, Sigma = 0.0;
+};
+
+// Best (tip position, sigma) of one model for a profile sampled at s_i.
+PatternFit FitPattern(const Pattern& pattern, const std::vector<double>& s,
+  const std::vector<double>& profile, double tipGuess)
+{
+  PatternFit best;
+  const int n = static_cast<int>(s.size());
+  double mean = 0.0;
+  for (double v : profile)
+  {
+    mean += v;
+  }
+  mean /= std::max(n, 1);
+  double tss = 0.0;
+  for (double v : profile)
+  {
+    tss += (v - mean) * (v - mean);
+  }
+  if (!(tss > 0.0))
+  {
+    return best;
+  }
+  static const double sigmas[] = { 0.3, 0.45, 0.6, 0.75, 0.9, 1.05, 1.2 };
+  const int steps = static_cast<int>(std::lround(TipSearch / TipSearchStep));
+  std::vector<double> reg(4 * static_cast<size_t>(n));
+  for (double sigma : sigmas)
+  {
+    for (int q = -steps; q <= steps; ++q)
+    {
+      const double tip = tipGuess + q * TipSearchStep;
+      for (int i = 0; i < n; ++i)
+      {
+        double c = 0.0, sh = 0.0, tp = 0.0;
+        const double x = s[i] - tip;
+        for (const Pattern::Piece& piece : pattern.Pieces)
+        {
+          if (x < piece.A - 4.0 * sigma || x > piece.B + 4.0 * sigma)
+          {
+            continue;
+          }
+          const double w = BlurredBox(x, piece.A, piece.B, sigma);
+          c += w * piece.Contact;
+          sh += w * piece.Shaft;
+          tp += w * piece.Tip;
+        }
+        reg[4 * i] = 1.0;
+        reg[4 * i + 1] = c;
+        reg[4 * i + 2] = sh;
+        reg[4 * i + 3] = tp;
+      }
+      std::vector<double> ata(16, 0.0), atb(4, 0.0), x;
+      for (int i = 0; i < n; ++i)
+      {
+        for (int r = 0; r < 4; ++r)
+        {
+          for (int cc = 0; cc < 4; ++cc)
+          {
+            ata[r * 4 + cc] += reg[4 * i + r] * reg[4 * i + cc];
+          }
+          atb[r] += reg[4 * i + r] * profile[i];
+        }
+      }
+      for (int d = 0; d < 4; ++d)
+      {
+        ata[d * 4 + d] += 1e-9 * (ata[d * 4 + d] + 1.0); // the tip regressor may vanish
+      }
+      if (!Solve(ata, atb, 4, x) || !(x[1] > 0.0) || !(x[1] > x[2]))
+      {
+        continue; // contacts must be brighter than the shaft
+      }
+      double rss = 0.0;
+      for (int i = 0; i < n; ++i)
+      {
+        const double m = x[0] + x[1] * reg[4 * i + 1] + x[2] * reg[4 * i + 2] + x[3] * reg[4 * i + 3];
+        rss += (profile[i] - m) * (profile[i] - m);
+      }
+      if (rss / tss < best.Residual)
+      {
+        best.Residual = rss / tss;
+        best.Tip = tip;
+        best.Sigma = sigma;
+      }
+    }
+  }
+  return best;
+}
+
+// The mean of the image over a small disk normal to the curve at s.
+double DiskMean(const ImageSampler& sample, const Curve& c, double s)
+{
+  const glm::dvec3 p = c.Point(s), t = c.Tangent(s);
+  glm::dvec3 u, v;
+  NormalPlane(t, u, v);
+  double sum = sample(p);
+  for (int q = 0; q < 6; ++q)
+  {
+    const double a = q * Pi / 3.0;
+    sum += sample(p + ProfileRadius * (std::cos(a) * u + std::sin(a) * v));
+  }
+  return sum / 7.0;
+}
+
+// The median of the image on a ring of radius `radius` normal to the curve at s.
+double RingMedian(const ImageSampler& sample, const Curve& c, double s, double radius)
+{
+  const glm::dvec3 p = c.Point(s), t = c.Tangent(s);
+  glm::dvec3 u, v;
+  NormalPlane(t, u, v);
+  std::array<double, 16> ring;
+  for (int q = 0; q < 16; ++q)
+  {
+    const double a = q * Pi / 8.0;
+    ring[q] = sample(p + radius * (std::cos(a) * u + std::sin(a) * v));
+  }
+  std::nth_element(ring.begin(), ring.begin() + 8, ring.end());
+  return ring[8];
+}
+} // namespace
+
+//------------------------------------------------------------------------------
+// Setters that refuse a value outside their range (error, old value kept).
+#define DBS_CHECKED_SETTER(name, type, lo, hi)                                              \
+  void vtkDBSLeadReconstruction::Set##name(type value)                                      \
+  {                                                                                         \
+    if (!(value >= (lo) && value <= (hi)))                                                  \
+    {                                                                                       \
+      vtkErrorMacro(#name " " << value << " is outside [" << (lo) << ", " << (hi) << "]."); \
+      return;                                                                               \
+    }                                                                                       \
+    if (this->name != value)                                                                \
+    {                                                                                       \
+      this->name = value;                                                                   \
+      this->Modified();                                                                     \
+    }                                                                                       \
+  }
+DBS_CHECKED_SETTER(MetalThreshold, double, 0.0, 100000.0)
+DBS_CHECKED_SETTER(MetalFraction, double, 0.01, 0.9)
+DBS_CHECKED_SETTER(MinimumMetalContrast, double, 100.0, 100000.0)
+DBS_CHECKED_SETTER(MinimumLength, double, 2.0, 500.0)
+DBS_CHECKED_SETTER(MaximumRadius, double, 0.5, 20.0)
+DBS_CHECKED_SETTER(PolynomialDegree, int, 1, 6)
+DBS_CHECKED_SETTER(Iterations, int, 1, 10)
+DBS_CHECKED_SETTER(SampleStep, double, 0.1, 5.0)
+DBS_CHECKED_SETTER(CrossSectionRadius, double, 0.5, 10.0)
+DBS_CHECKED_SETTER(MarkerGap, double, 0.0, 10.0)
+DBS_CHECKED_SETTER(MarkerLength, double, 0.1, 10.0)
+DBS_CHECKED_SETTER(MarkerArc, double, 10.0, 350.0)
+DBS_CHECKED_SETTER(MaximumOrientationSpacing, double, 0.1, 5.0)
+#undef DBS_CHECKED_SETTER
+
+//------------------------------------------------------------------------------
+vtkDBSLeadReconstruction::vtkDBSLeadReconstruction()
+{
+  this->SetNumberOfInputPorts(1);
+  this->SetNumberOfOutputPorts(1);
+}
+
+//------------------------------------------------------------------------------
+vtkDBSLeadReconstruction::~vtkDBSLeadReconstruction() = default;
+
+//------------------------------------------------------------------------------
+void vtkDBSLeadReconstruction::SetModelName(const char* name)
+{
+  const std::string value = name ? name : "";
+  if (!value.empty())
+  {
+    vtkNew<vtkDBSElectrodeModel> model;
+    if (!model->Load(value))
+    {
+      vtkErrorMacro("ModelName: " << model->GetErrorMessage());
+      return;
+    }
+  }
+  if (value != this->ModelName)
+  {
+    this->ModelName = value;
+    this->Modified();
+  }
+}
+
+//------------------------------------------------------------------------------
+int vtkDBSLeadReconstruction::FillInputPortInformation(int, vtkInformation* info)
+{
+  info->Set(vtkAlgorithm::INPUT_REQUIRED_DATA_TYPE(), "vtkImageData");
+  return 1;
+}
+
+//------------------------------------------------------------------------------
+const vtkDBSLeadReconstruction::Result* vtkDBSLeadReconstruction::CheckLead(int lead) const
+{
+  if (lead < 0 || lead >= static_cast<int>(this->Leads.size()))
+  {
+    vtkErrorMacro("Lead " << lead << " is out of range [0, " << this->Leads.size() << ").");
+    return nullptr;
+  }
+  return &this->Leads[lead];
+}
+
+namespace
+{
+void Copy3(const double* from, double to[3])
+{
+  for (int a = 0; a < 3; ++a)
+  {
+    to[a] = from ? from[a] : NaN;
+  }
+}
+}
+
+void vtkDBSLeadReconstruction::GetTip(int lead, double tip[3]) const
+{
+  const Result* r = this->CheckLead(lead);
+  Copy3(r ? r->Tip : nullptr, tip);
+}
+void vtkDBSLeadReconstruction::GetAxis(int lead, double axis[3]) const
+{
+  const Result* r = this->CheckLead(lead);
+  Copy3(r ? r->Axis : nullptr, axis);
+}
+void vtkDBSLeadReconstruction::GetEnd(int lead, double end[3]) const
+{
+  const Result* r = this->CheckLead(lead);
+  Copy3(r ? r->End : nullptr, end);
+}
+double vtkDBSLeadReconstruction::GetTrajectoryLength(int lead) const
+{
+  const Result* r = this->CheckLead(lead);
+  return r ? r->Length : NaN;
+}
+double vtkDBSLeadReconstruction::GetArtefactEnd(int lead) const
+{
+  const Result* r = this->CheckLead(lead);
+  return r ? r->ArtefactEnd : NaN;
+}
+const char* vtkDBSLeadReconstruction::GetLeadModel(int lead) const
+{
+  const Result* r = this->CheckLead(lead);
+  return r ? r->Model.c_str() : "";
+}
+double vtkDBSLeadReconstruction::GetModelResidual(int lead) const
+{
+  const Result* r = this->CheckLead(lead);
+  return r ? r->Residual : NaN;
+}
+int vtkDBSLeadReconstruction::GetNumberOfContacts(int lead) const
+{
+  const Result* r = this->CheckLead(lead);
+  return r ? static_cast<int>(r->Contacts.size() / 3) : 0;
+}
+void vtkDBSLeadReconstruction::GetContactCentre(int lead, int contact, double centre[3]) const
+{
+  const Result* r = this->CheckLead(lead);
+  if (r && (contact < 0 || 3 * contact >= static_cast<int>(r->Contacts.size())))
+  {
+    vtkErrorMacro("Contact " << contact << " is out of range for lead " << lead << ".");
+    r = nullptr;
+  }
+  Copy3(r ? r->Contacts.data() + 3 * contact : nullptr, centre);
+}
+double vtkDBSLeadReconstruction::GetRotation(int lead) const
+{
+  const Result* r = this->CheckLead(lead);
+  return r ? r->Rotation : NaN;
+}
+bool vtkDBSLeadReconstruction::GetOrientationResolved(int lead) const
+{
+  const Result* r = this->CheckLead(lead);
+  return r ? r->Resolved : false;
+}
+bool vtkDBSLeadReconstruction::GetLeavesImage(int lead) const
+{
+  const Result* r = this->CheckLead(lead);
+  return r ? r->LeavesImage : false;
+}
+const char* vtkDBSLeadReconstruction::GetLeadNote(int lead) const
+{
+  const Result* r = this->CheckLead(lead);
+  return r ? r->Note.c_str() : "";
+}
+const char* vtkDBSLeadReconstruction::GetRejectedNote(int k) const
+{
+  if (k < 0 || k >= static_cast<int>(this->Rejected.size()))
+  {
+    vtkErrorMacro("Rejected component " << k << " is out of range.");
+    return "";
+  }
+  return this->Rejected[k].c_str();
+}
+
+namespace
+{
+// The filter's parameters, as the steps read them.
+struct Params
+{
+  double MinimumLength, MaximumRadius, SampleStep, CrossSectionRadius, MarkerGap, MarkerLength,
+    MarkerArc, MaximumOrientationSpacing;
+  int PolynomialDegree, Iterations;
+};
+
+// What the principal axis analysis of a component finds.
+struct Candidate
+{
+  glm::dvec3 Centre{ 0.0 }, Axis{ 0.0, 0.0, 1.0 }; // axis from the deep end outwards
+  double Lo = 0.0, Hi = 0.0;                       // projections of the deep and far ends
+  double Radius = 0.0;                             // equivalent radius (mm)
+  bool DeepCut = false, FarCut = false;            // touches the image border there
+};
+
+Candidate Analyse(const ImageFrame& f, const std::vector<float>& v, double t,
+  const Component& c, const glm::dvec3& head)
+{
+  Candidate out;
+  const int nx = f.Size(0), ny = f.Size(1);
+  auto world = [&](vtkIdType id, int& i, int& j, int& k) {
+    i = f.Extent[0] + static_cast<int>(id % nx);
+    j = f.Extent[2] + static_cast<int>((id / nx) % ny);
+    k = f.Extent[4] + static_cast<int>(id / (static_cast<vtkIdType>(nx) * ny));
+    return f.World(i, j, k);
+  };
+  double wsum = 0.0;
+  int i, j, k;
+  for (vtkIdType id : c.Voxels)
+  {
+    const double w = v[id] - t + 1.0;
+    out.Centre += w * world(id, i, j, k);
+    wsum += w;
+  }
+  out.Centre /= wsum;
+  // Principal axis: power iteration on the weighted covariance.
+  glm::dmat3 cov(0.0);
+  for (vtkIdType id : c.Voxels)
+  {
+    const double w = v[id] - t + 1.0;
+    const glm::dvec3 d = world(id, i, j, k) - out.Centre;
+    cov += w * glm::outerProduct(d, d);
+  }
+  glm::dvec3 axis(0.3, 0.5, 0.8);
+  for (int it = 0; it < 100; ++it)
+  {
+    axis = glm::normalize(cov * axis);
+  }
+  double lo = 1e300, hi = -1e300;
+  for (vtkIdType id : c.Voxels)
+  {
+    const double u = glm::dot(world(id, i, j, k) - out.Centre, axis);
+    lo = std::min(lo, u);
+    hi = std::max(hi, u);
+  }
+  // The deep end is the end nearer the head's centre.
+  if (glm::length(out.Centre + hi * axis - head) < glm::length(out.Centre + lo * axis - head))
+  {
+    axis = -axis;
+    std::swap(lo, hi);
+    lo = -lo;
+    hi = -hi;
+  }
+  out.Axis = axis;
+  out.Lo = lo;
+  out.Hi = hi;
+  const double length = std::max(hi - lo, 1e-6);
+  const double voxel = f.Spacing[0] * f.Spacing[1] * f.Spacing[2];
+  out.Radius = std::sqrt(c.Voxels.size() * voxel / (Pi * length));
+  for (vtkIdType id : c.Voxels)
+  {
+    const glm::dvec3 p = world(id, i, j, k);
+    if (f.OnBorder(i, j, k))
+    {
+      const double u = glm::dot(p - out.Centre, axis);
+      (u - lo < 0.25 * length ? out.DeepCut : out.FarCut) = true;
+    }
+  }
+  return out;
+}
+
+// The intensity-weighted centroid of the cross-section normal to t at p
+// (weights I - T where I >= T); false when no voxel there is metal.
+bool CrossSectionCentroid(const ImageSampler& sample, const glm::dvec3& p, const glm::dvec3& t,
+  double radius, double step, double threshold, glm::dvec3& centroid)
+{
+  glm::dvec3 u, v;
+  NormalPlane(t, u, v);
+  const int n = static_cast<int>(std::ceil(radius / step));
+  glm::dvec3 sum(0.0);
+  double wsum = 0.0;
+  for (int b = -n; b <= n; ++b)
+  {
+    for (int a = -n; a <= n; ++a)
+    {
+      const double x = a * step, y = b * step;
+      if (x * x + y * y > radius * radius)
+      {
+        continue;
+      }
+      const glm::dvec3 q = p + x * u + y * v;
+      const double w = sample(q) - threshold;
+      if (w > 0.0)
+      {
+        sum += w * q;
+        wsum += w;
+      }
+    }
+  }
+  if (!(wsum > 0.0))
+  {
+    return false;
+  }
+  centroid = sum / wsum;
+  return true;
+}
+
+// PaCER-like refinement: centroids of cross-sections along the current
+// curve, a polynomial in arc length through them, repeated. The fitted part
+// ends PastSkull mm after the curve leaves the skull (when it does).
+bool FitTrajectory(const Params& P, const ImageFrame& f, const std::vector<float>& v,
+  const ImageSampler& sample, double t, const Component& comp, const Candidate& cand,
+  Curve& curve, bool& pastSkull)
+{
+  // Start: slab centroids along the principal axis.
+  const double step = P.SampleStep;
+  const int nx = f.Size(0), ny = f.Size(1);
+  const int slabs = std::max(2, static_cast<int>((cand.Hi - cand.Lo) / step) + 1);
+  std::vector<glm::dvec3> sum(slabs, glm::dvec3(0.0));
+  std::vector<double> wsum(slabs, 0.0);
+  for (vtkIdType id : comp.Voxels)
+  {
+    const int i = f.Extent[0] + static_cast<int>(id % nx);
+    const int j = f.Extent[2] + static_cast<int>((id / nx) % ny);
+    const int k = f.Extent[4] + static_cast<int>(id / (static_cast<vtkIdType>(nx) * ny));
+    const glm::dvec3 p = f.World(i, j, k);
+    const double u = glm::dot(p - cand.Centre, cand.Axis) - cand.Lo;
+    const int slab = std::clamp(static_cast<int>(u / step), 0, slabs - 1);
+    const double w = v[id] - t + 1.0;
+    sum[slab] += w * p;
+    wsum[slab] += w;
+  }
+  std::vector<double> us;
+  std::vector<glm::dvec3> qs;
+  for (int b = 0; b < slabs; ++b)
+  {
+    if (wsum[b] > 0.0)
+    {
+      us.push_back(b * step);
+      qs.push_back(sum[b] / wsum[b]);
+    }
+  }
+  if (!FitPolynomialCurve(us, qs, P.PolynomialDegree, curve))
+  {
+    return false;
+  }
+  const double planeStep = std::max(0.15, 0.5 * std::min({ f.Spacing[0], f.Spacing[1], f.Spacing[2] }));
+  double fitEnd = std::numeric_limits<double>::infinity();
+  pastSkull = false;
+  for (int it = 0; it < P.Iterations; ++it)
+  {
+    const double length = std::min(curve.Length(), fitEnd);
+    us.clear();
+    qs.clear();
+    for (double s = -2.0; s <= length + 1e-9; s += step)
+    {
+      glm::dvec3 c;
+      if (CrossSectionCentroid(sample, curve.Point(s), curve.Tangent(s), P.CrossSectionRadius,
+            planeStep, t, c))
+      {
+        us.push_back(s);
+        qs.push_back(c);
+      }
+    }
+    Curve next;
+    if (us.size() < 8 || !FitPolynomialCurve(us, qs, P.PolynomialDegree, next))
+    {
+      return false;
+    }
+    curve = next;
+    if (it == 0)
+    {
+      // Where the curve leaves the skull: the CT on a ring around it turns
+      // from bone to soft tissue or air.
+      bool inBone = false;
+      for (double s = 10.0; s <= curve.Length(); s += step)
+      {
+        const double m = RingMedian(sample, curve, s, RingRadius);
+        if (m > InSkullHU)
+        {
+          inBone = true;
+        }
+        else if (inBone && m < OutOfSkullHU)
+        {
+          fitEnd = s + PastSkull;
+          pastSkull = true;
+          break;
+        }
+      }
+    }
+  }
+  if (pastSkull && curve.Length() > fitEnd)
+  {
+    curve.P.resize(static_cast<size_t>(fitEnd / TableStep) + 1);
+  }
+  return true;
+}
+
+// The artefact's end: where the profile along the curve, coming from the
+// tissue beyond the deep end, reaches half-way to the distal peak.
+bool ArtefactEnd(const std::vector<double>& s, const std::vector<double>& profile, double& end)
+{
+  double peak = -1e300;
+  std::vector<double> background;
+  for (size_t i = 0; i < s.size(); ++i)
+  {
+    if (s[i] >= -2.0 && s[i] <= 6.0)
+    {
+      peak = std::max(peak, profile[i]);
+    }
+    if (s[i] <= -5.0)
+    {
+      background.push_back(profile[i]);
+    }
+  }
+  if (background.empty())
+  {
+    return false;
+  }
+  std::nth_element(background.begin(), background.begin() + background.size() / 2, background.end());
+  const double half = 0.5 * (peak + background[background.size() / 2]);
+  for (size_t i = 1; i < s.size(); ++i)
+  {
+    if (profile[i] >= half && profile[i - 1] < half)
+    {
+      end = s[i - 1] + (half - profile[i - 1]) / (profile[i] - profile[i - 1]) * (s[i] - s[i - 1]);
+      return true;
+    }
+  }
+  return false;
+}
+
+// First angular harmonic of the image around the curve at s, in the
+// (e1, e2) frame projected normal to the local tangent.
+glm::dvec2 Harmonic(const ImageSampler& sample, const Curve& c, double s, const glm::dvec3& e1)
+{
+  const glm::dvec3 p = c.Point(s), t = c.Tangent(s);
+  const glm::dvec3 u = glm::normalize(e1 - glm::dot(e1, t) * t), v = glm::cross(t, u);
+  glm::dvec2 h(0.0);
+  double mean = 0.0;
+  std::vector<double> values;
+  std::vector<double> angles;
+  for (double radius : { 0.5, 0.8, 1.1, 1.4 })
+  {
+    for (int q = 0; q < 36; ++q)
+    {
+      const double a = q * Pi / 18.0;
+      values.push_back(sample(p + radius * (std::cos(a) * u + std::sin(a) * v)));
+      angles.push_back(a);
+      mean += values.back();
+    }
+  }
+  mean /= values.size();
+  for (size_t i = 0; i < values.size(); ++i)
+  {
+    h += (values[i] - mean) * glm::dvec2(std::cos(angles[i]), std::sin(angles[i]));
+  }
+  return h / static_cast<double>(values.size());
+}
+} // namespace
+
+namespace
+{
+// The head's centre: the centroid of the voxels above AirHU (every 2nd voxel).
+glm::dvec3 HeadCentre(const ImageFrame& f, const std::vector<float>& v)
+{
+  glm::dvec3 sum(0.0);
+  double n = 0.0;
+  for (int k = f.Extent[4]; k <= f.Extent[5]; k += 2)
+  {
+    for (int j = f.Extent[2]; j <= f.Extent[3]; j += 2)
+    {
+      for (int i = f.Extent[0]; i <= f.Extent[1]; i += 2)
+      {
+        if (v[f.Offset(i, j, k)] > dbs::tissue::AirHU)
+        {
+          sum += f.World(i, j, k);
+          n += 1.0;
+        }
+      }
+    }
+  }
+  return n > 0.0 ? sum / n : f.World(0.5 * (f.Extent[0] + f.Extent[1]),
+                                0.5 * (f.Extent[2] + f.Extent[3]), 0.5 * (f.Extent[4] + f.Extent[5]));
+}
+
+std::string Point(const glm::dvec3& p)
+{
+  return "(" + Format(p.x) + ", " + Format(p.y) + ", " + Format(p.z) + ")";
+}
+
+// One metal component to a lead, or the reason it is none.
+bool ReconstructLead(const Params& P, const ImageFrame& f, const std::vector<float>& v,
+  const ImageSampler& sample, double t, const Component& comp, const glm::dvec3& head,
+  const std::vector<vtkSmartPointer<vtkDBSElectrodeModel>>& models, Result& out, std::string& note)
+{
+  const Candidate cand = Analyse(f, v, t, comp, head);
+  const double length = cand.Hi - cand.Lo;
+  const glm::dvec3 deep = cand.Centre + cand.Lo * cand.Axis;
+  const std::string where = "metal component of " + std::to_string(comp.Voxels.size()) +
+    " voxels at " + Point(cand.Centre) + ", " + Format(length) + " mm long, equivalent radius " +
+    Format(cand.Radius, 2) + " mm";
+  if (length < P.MinimumLength)
+  {
+    note = where + ": shorter than MinimumLength " + Format(P.MinimumLength) + " mm";
+    return false;
+  }
+  if (cand.Radius > P.MaximumRadius)
+  {
+    note = where + ": thicker than MaximumRadius " + Format(P.MaximumRadius) +
+      " mm (bone, frame or two leads touching)";
+    return false;
+  }
+  if (cand.DeepCut)
+  {
+    note = where + ": its deep end " + Point(deep) +
+      " reaches the image border, so the tip is outside the image";
+    return false;
+  }
+  Curve curve;
+  bool pastSkull = false;
+  if (!FitTrajectory(P, f, v, sample, t, comp, cand, curve, pastSkull))
+  {
+    note = where + ": too few cross-sections with metal to fit a trajectory";
+    return false;
+  }
+  // Profile along the curve, from 8 mm beyond the deep end.
+  std::vector<double> ps, profile;
+  const double last = std::min(curve.Length(), 40.0);
+  for (double s = -8.0; s <= last; s += ProfileStep)
+  {
+    ps.push_back(s);
+    profile.push_back(DiskMean(sample, curve, s));
+  }
+  double end = 0.0;
+  if (!ArtefactEnd(ps, profile, end))
+  {
+    note = where + ": the intensity profile has no distal edge";
+    return false;
+  }
+  // Model and tip from the contact pattern.
+  PatternFit best;
+  vtkDBSElectrodeModel* bestModel = nullptr;
+  std::string ranking;
+  std::vector<std::pair<double, std::string>> fits;
+  for (const auto& model : models)
+  {
+    double firstStart = 1e300, lastEnd = 0.0;
+    for (int k = 0; k < model->GetNumberOfContacts(); ++k)
+    {
+      firstStart = std::min(firstStart, model->GetContactStart(k));
+      lastEnd = std::max(lastEnd, model->GetContactEnd(k));
+    }
+    const double m0 = lastEnd + P.MarkerGap;
+    const Pattern pattern = MakePattern(model, m0, m0 + P.MarkerLength, P.MarkerArc / 360.0);
+    std::vector<double> ws, wp;
+    const double guess = end - firstStart;
+    for (size_t i = 0; i < ps.size(); ++i)
+    {
+      if (ps[i] >= guess - 4.0 && ps[i] <= guess + lastEnd + 6.0)
+      {
+        ws.push_back(ps[i]);
+        wp.push_back(profile[i]);
+      }
+    }
+    const PatternFit fit = FitPattern(pattern, ws, wp, guess);
+    fits.emplace_back(fit.Residual, model->GetName());
+    if (!bestModel || fit.Residual < best.Residual)
+    {
+      best = fit;
+      bestModel = model;
+    }
+  }
+  if (!bestModel || !(best.Residual < 1.0))
+  {
+    note = where + ": no catalogue model's contact pattern fits its intensity profile";
+    return false;
+  }
+  std::sort(fits.begin(), fits.end());
+  // Re-origin the curve at the tip.
+  const double tip = best.Tip;
+  const glm::dvec3 tipPoint = curve.Point(tip);
+  out.Model = bestModel->GetName();
+  out.Residual = best.Residual;
+  out.ArtefactEnd = end - tip;
+  for (int a = 0; a < 3; ++a)
+  {
+    out.Tip[a] = tipPoint[a];
+  }
+  double lastEnd = 0.0;
+  out.Contacts.clear();
+  for (int k = 0; k < bestModel->GetNumberOfContacts(); ++k)
+  {
+    const glm::dvec3 c =
+      curve.Point(tip + 0.5 * (bestModel->GetContactStart(k) + bestModel->GetContactEnd(k)));
+    out.Contacts.insert(out.Contacts.end(), { c.x, c.y, c.z });
+    lastEnd = std::max(lastEnd, bestModel->GetContactEnd(k));
+  }
+  const glm::dvec3 axis = glm::normalize(curve.Point(tip + std::max(lastEnd, 5.0)) - tipPoint);
+  out.Length = curve.Length() - tip;
+  const glm::dvec3 endPoint = curve.Point(curve.Length());
+  for (int a = 0; a < 3; ++a)
+  {
+    out.Axis[a] = axis[a];
+    out.End[a] = endPoint[a];
+  }
+  out.Trajectory.clear();
+  for (double s = 0.0; s <= out.Length + 1e-9; s += 1.0)
+  {
+    const glm::dvec3 p = curve.Point(tip + s);
+    out.Trajectory.insert(out.Trajectory.end(), { p.x, p.y, p.z });
+  }
+  out.LeavesImage = cand.FarCut;
+  std::ostringstream n;
+  n << "model " << out.Model << " (relative residual " << Format(best.Residual, 3);
+  if (fits.size() > 1)
+  {
+    n << "; next " << fits[1].second << " " << Format(fits[1].first, 3);
+  }
+  n << ")";
+  if (cand.FarCut)
+  {
+    n << "; the lead leaves the image: the trajectory ends at the border";
+  }
+  else if (!pastSkull)
+  {
+    n << "; no skull crossing found along the lead: the whole artefact was fitted";
+  }
+  // Orientation of a directional lead.
+  out.Resolved = false;
+  out.Rotation = 0.0;
+  if (bestModel->GetSegmentsPerRing() > 1)
+  {
+    vtkNew<vtkDBSLead> frame;
+    frame->SetTarget(out.Tip);
+    frame->SetEntry(tipPoint.x + axis.x, tipPoint.y + axis.y, tipPoint.z + axis.z);
+    double e1[3], e2[3];
+    frame->GetReferenceDirection(e1);
+    frame->GetSecondDirection(e2);
+    const glm::dvec3 g1(e1[0], e1[1], e1[2]), g2(e2[0], e2[1], e2[2]);
+    const double sm = tip + lastEnd + P.MarkerGap + 0.5 * P.MarkerLength;
+    const glm::dvec2 hm = Harmonic(sample, curve, sm, g1);
+    std::vector<glm::dvec2> refs;
+    glm::dvec2 mean(0.0);
+    for (double d : { 2.5, 3.5, 4.5, 5.5, 6.5 })
+    {
+      refs.push_back(Harmonic(sample, curve, sm + P.MarkerLength + d, g1));
+      mean += refs.back();
+    }
+    mean /= static_cast<double>(refs.size());
+    double spread = 0.0;
+    for (const glm::dvec2& r : refs)
+    {
+      spread += glm::dot(r - mean, r - mean);
+    }
+    spread = std::sqrt(spread / refs.size());
+    const glm::dvec2 m = hm - mean;
+    // Harmonic() measures angles from e1 projected normal to the local
+    // tangent; at the marker that is the lead frame's angle.
+    out.Rotation = std::atan2(m.y, m.x) * 180.0 / Pi;
+    (void)g2;
+    const double inPlane = std::max(f.Spacing[0], f.Spacing[1]);
+    if (inPlane > P.MaximumOrientationSpacing)
+    {
+      n << "; orientation not resolved: in-plane spacing " << Format(inPlane, 2)
+        << " mm > MaximumOrientationSpacing " << Format(P.MaximumOrientationSpacing, 2) << " mm";
+    }
+    else if (!(glm::length(m) > OrientationSpreadFactor * spread))
+    {
+      n << "; orientation not resolved: the marker's asymmetry (" << Format(glm::length(m), 0)
+        << " HU) is below " << OrientationSpreadFactor << " times the shaft's ("
+        << Format(spread, 0) << " HU)";
+    }
+    else
+    {
+      out.Resolved = true;
+      n << "; orientation from the marker: " << Format(out.Rotation) << " deg";
+    }
+  }
+  out.Note = n.str();
+  return true;
+}
+} // namespace
+
+//------------------------------------------------------------------------------
+int vtkDBSLeadReconstruction::LoadAndCheckUnits(
+  vtkImageData* input, vtkDataArray* scalars, std::vector<float>& values)
+{
+  const vtkIdType n = scalars->GetNumberOfTuples();
+  values.resize(static_cast<size_t>(n));
+  dbs::tissue::InputScan scan;
+  switch (scalars->GetDataType())
+  {
+    vtkTemplateMacro({
+      const VTK_TT* data = static_cast<const VTK_TT*>(scalars->GetVoidPointer(0));
+      dbs::tissue::ScanInput(data, n, 0, scan);
+      vtkSMPTools::For(0, n, [&](vtkIdType b, vtkIdType e) {
+        for (vtkIdType i = b; i < e; ++i)
+        {
+          const double x = static_cast<double>(data[i]);
+          values[i] = std::isfinite(x) ? static_cast<float>(x) : -1024.0f;
+        }
+      });
+    });
+    default:
+      vtkErrorMacro("Unsupported CT scalar type " << scalars->GetDataTypeAsString() << ".");
+      return 0;
+  }
+  (void)input;
+  if (!dbs::tissue::LooksLikeHounsfieldCT(scan))
+  {
+    const double percent = scan.Finite ? 100.0 * scan.BelowAirHU / scan.Finite : 0.0;
+    vtkErrorMacro("Only " << Format(percent) << " % of the voxels are below "
+                          << dbs::tissue::AirHU << " (range " << scan.Min << " .. " << scan.Max
+                          << "; a head CT in Hounsfield units has more than "
+                          << 100.0 * dbs::tissue::HounsfieldAirFraction
+                          << " % air near -1000): this is not a CT in HU (stored with an offset, "
+                             "or another image); rescale it to HU first.");
+    return 0;
+  }
+  this->ImageMaximum = scan.Max;
+  return 1;
+}
+
+//------------------------------------------------------------------------------
+int vtkDBSLeadReconstruction::ChooseThreshold(const std::vector<float>& values)
+{
+  std::vector<float> bone;
+  for (float x : values)
+  {
+    if (x > BoneHU)
+    {
+      bone.push_back(x);
+    }
+  }
+  this->MetalThresholdUsed = 0.0;
+  if (bone.empty())
+  {
+    this->BoneLevel = BoneHU;
+    this->StatusMessage = "no lead found: no voxel above " + Format(BoneHU, 0) + " HU (no bone, no metal)";
+    return 1;
+  }
+  const size_t q = static_cast<size_t>(BonePercentile * (bone.size() - 1));
+  std::nth_element(bone.begin(), bone.begin() + q, bone.end());
+  this->BoneLevel = bone[q];
+  if (this->MetalThreshold > 0.0)
+  {
+    this->MetalThresholdUsed = this->MetalThreshold;
+    return 1;
+  }
+  const double contrast = this->ImageMaximum - this->BoneLevel;
+  if (contrast < this->MinimumMetalContrast)
+  {
+    this->StatusMessage = "no lead found: the brightest voxel (" + Format(this->ImageMaximum, 0) +
+      " HU) is only " + Format(contrast, 0) + " HU above bone (" + Format(this->BoneLevel, 0) +
+      " HU, 99th percentile above " + Format(BoneHU, 0) + " HU); metal needs " +
+      Format(this->MinimumMetalContrast, 0) + " HU (MinimumMetalContrast)";
+    return 1;
+  }
+  this->MetalThresholdUsed = this->BoneLevel + this->MetalFraction * contrast;
+  return 1;
+}
+
+//------------------------------------------------------------------------------
+std::vector<vtkSmartPointer<vtkDBSElectrodeModel>> vtkDBSLeadReconstruction::CandidateModels() const
+{
+  std::vector<vtkSmartPointer<vtkDBSElectrodeModel>> models;
+  vtkNew<vtkStringArray> names;
+  if (this->ModelName.empty())
+  {
+    vtkDBSElectrodeModel::GetKnownModelNames(names);
+  }
+  else
+  {
+    names->InsertNextValue(this->ModelName);
+  }
+  for (vtkIdType i = 0; i < names->GetNumberOfValues(); ++i)
+  {
+    auto model = vtkSmartPointer<vtkDBSElectrodeModel>::New();
+    if (model->Load(names->GetValue(i)))
+    {
+      models.push_back(model);
+    }
+  }
+  return models;
+}
+
+//------------------------------------------------------------------------------
+void vtkDBSLeadReconstruction::BuildOutput(vtkPolyData* output) const
+{
+  vtkNew<vtkPoints> points;
+  vtkNew<vtkCellArray> lines;
+  vtkNew<vtkDoubleArray> arc;
+  arc->SetName("ArcLength");
+  vtkNew<vtkIntArray> index;
+  index->SetName("Lead");
+  for (size_t l = 0; l < this->Leads.size(); ++l)
+  {
+    const std::vector<double>& t = this->Leads[l].Trajectory;
+    const vtkIdType n = static_cast<vtkIdType>(t.size() / 3);
+    lines->InsertNextCell(n);
+    for (vtkIdType i = 0; i < n; ++i)
+    {
+      lines->InsertCellPoint(points->InsertNextPoint(&t[3 * i]));
+      arc->InsertNextValue(static_cast<double>(i));
+    }
+    index->InsertNextValue(static_cast<int>(l));
+  }
+  output->SetPoints(points);
+  output->SetLines(lines);
+  output->GetPointData()->AddArray(arc);
+  output->GetCellData()->AddArray(index);
+}
+
+//------------------------------------------------------------------------------
+int vtkDBSLeadReconstruction::RequestData(
+  vtkInformation*, vtkInformationVector** inputVector, vtkInformationVector* outputVector)
+{
+  this->Leads.clear();
+  this->Rejected.clear();
+  this->StatusMessage.clear();
+  vtkImageData* input = vtkImageData::GetData(inputVector[0]);
+  vtkPolyData* output = vtkPolyData::GetData(outputVector);
+  vtkDataArray* scalars = input ? input->GetPointData()->GetScalars() : nullptr;
+  if (!scalars || scalars->GetNumberOfComponents() != 1 || input->GetDataDimension() != 3)
+  {
+    vtkErrorMacro("The input must be a 3-D CT image with one scalar component (HU).");
+    return 0;
+  }
+  double spacing[3];
+  input->GetSpacing(spacing);
+  for (double h : spacing)
+  {
+    if (!(h > 0.0) || !std::isfinite(h))
+    {
+      vtkErrorMacro("The CT spacing must be positive and finite.");
+      return 0;
+    }
+  }
+  const ImageFrame f(input);
+  std::vector<float> values;
+  if (!this->LoadAndCheckUnits(input, scalars, values) || !this->ChooseThreshold(values))
+  {
+    return 0;
+  }
+  if (this->MetalThresholdUsed <= 0.0)
+  {
+    return 1; // no metal: StatusMessage says so
+  }
+  const ImageSampler sample{ f, values, -1024.0 };
+  const std::vector<Component> components = LabelComponents(f, values, this->MetalThresholdUsed);
+  const glm::dvec3 head = HeadCentre(f, values);
+  std::vector<vtkSmartPointer<vtkDBSElectrodeModel>> models = this->CandidateModels();
+  if (models.empty())
+  {
+    vtkErrorMacro("The electrode catalogue holds no model.");
+    return 0;
+  }
+  const Params P{ this->MinimumLength, this->MaximumRadius, this->SampleStep,
+    this->CrossSectionRadius, this->MarkerGap, this->MarkerLength, this->MarkerArc,
+    this->MaximumOrientationSpacing, this->PolynomialDegree, this->Iterations };
+  for (size_t c = 0; c < components.size(); ++c)
+  {
+    Result lead;
+    std::string note;
+    if (ReconstructLead(P, f, values, sample, this->MetalThresholdUsed, components[c], head, models,
+          lead, note))
+    {
+      this->Leads.push_back(lead);
+    }
+    else
+    {
+      this->Rejected.push_back(note);
+    }
+    this->UpdateProgress((c + 1.0) / components.size());
+    if (this->AbortExecute)
+    {
+      vtkErrorMacro("Lead reconstruction aborted after " << (c + 1) << " of " << components.size()
+                                                         << " metal components.");
+      this->Leads.clear();
+      return 0;
+    }
+  }
+  this->BuildOutput(output);
+  std::ostringstream status;
+  status << this->Leads.size() << (this->Leads.size() == 1 ? " lead" : " leads")
+         << " found (metal threshold " << Format(this->MetalThresholdUsed, 0) << " HU, bone "
+         << Format(this->BoneLevel, 0) << " HU, " << this->Rejected.size()
+         << " other metal components)";
+  if (this->Leads.empty())
+  {
+    status.str("");
+    status << "no lead found: " << components.size() << " metal components above "
+           << Format(this->MetalThresholdUsed, 0) << " HU, none lead-shaped";
+  }
+  this->StatusMessage = status.str();
+  return 1;
+}
+
+//------------------------------------------------------------------------------
+void vtkDBSLeadReconstruction::PrintSelf(ostream& os, vtkIndent indent)
+{
+  this->Superclass::PrintSelf(os, indent);
+  os << indent << "ModelName: " << (this->ModelName.empty() ? "(best fit)" : this->ModelName) << "\n";
+  os << indent << "MetalThreshold: " << this->MetalThreshold << "\n";
+  os << indent << "MetalFraction: " << this->MetalFraction << "\n";
+  os << indent << "MinimumMetalContrast: " << this->MinimumMetalContrast << "\n";
+  os << indent << "MinimumLength: " << this->MinimumLength << "\n";
+  os << indent << "MaximumRadius: " << this->MaximumRadius << "\n";
+  os << indent << "PolynomialDegree: " << this->PolynomialDegree << "\n";
+  os << indent << "Iterations: " << this->Iterations << "\n";
+  os << indent << "SampleStep: " << this->SampleStep << "\n";
+  os << indent << "CrossSectionRadius: " << this->CrossSectionRadius << "\n";
+  os << indent << "MarkerGap: " << this->MarkerGap << "\n";
+  os << indent << "MarkerLength: " << this->MarkerLength << "\n";
+  os << indent << "MarkerArc: " << this->MarkerArc << "\n";
+  os << indent << "MaximumOrientationSpacing: " << this->MaximumOrientationSpacing << "\n";
+  os << indent << "MetalThresholdUsed: " << this->MetalThresholdUsed << "\n";
+  os << indent << "BoneLevel: " << this->BoneLevel << "\n";
+  os << indent << "Leads: " << this->Leads.size() << "\n";
+  os << indent << "StatusMessage: " << this->StatusMessage << "\n";
+}
