@@ -36,6 +36,7 @@ LAYERS = {
     "dbsplan.meshing": 3,              # tetrahedral meshing
     "dbsplan.meshquality": 3,          # mesh quality report
     "dbsplan.field": 3,                # electric field: mesh, solve, resample
+    "dbsplan.reconstruction": 3,       # leads from a post-operative CT, comparison with the plan
     # 4: everything that draws.
     "dbsplan.views": 4,
     "dbsplan.views.offscreen": 4,      # offscreen window, pixels, PNG
@@ -46,10 +47,12 @@ LAYERS = {
     "dbsplan.views.registration": 4,   # registration_check.png
     "dbsplan.views.fusion": 4,         # fused MRI + CT + fields + leads
     "dbsplan.views.meshpicture": 4,    # mesh.png
+    "dbsplan.views.reconstruction": 4, # reconstruction.png: planned and implanted leads
     # 5: the plan, its report, the command line, the render-test harness.
     "dbsplan.pipeline": 5,
     "dbsplan.report": 5,
     "dbsplan.cli": 5,
+    "dbsplan.postop": 5,               # dbsplan reconstruct: leads.json, reconstruction.md/.png
     "dbsplan.testing": 5,
     "dbsplan.__main__": 5,
 }

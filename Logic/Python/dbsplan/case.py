@@ -105,6 +105,10 @@ class Lead:
     entry: List[float]
     rotation_deg: float = 0.0
     contacts: List[Contact] = field(default_factory=list)
+    #: A lead reconstructed from a post-operative CT (dbsplan reconstruct):
+    #: its distal end and fitted centre line from the tip outwards, world mm.
+    tip: Optional[List[float]] = None
+    trajectory: Optional[List[List[float]]] = None
 
 
 @dataclass
@@ -386,8 +390,8 @@ def _contact(value: Any, key: str, model: catalogue.ElectrodeModel) -> Contact:
 
 
 def _lead(value: Any, key: str, number: int) -> Lead:
-    data = _object(value, key, ["name", "model", "target", "entry", "rotation_deg", "contacts"],
-                   ["model", "target", "entry"])
+    data = _object(value, key, ["name", "model", "target", "entry", "rotation_deg", "contacts",
+                                "tip", "trajectory"], ["model", "target", "entry"])
     name = _string(data.get("name", f"lead{number}"), f"{key}.name")
     if not re.fullmatch(r"[A-Za-z0-9_.-]{1,40}", name):
         raise CaseError(f"{key}.name", f"{_show(name)} must be 1-40 letters, digits, '_', '.' or '-'")
@@ -413,8 +417,17 @@ def _lead(value: Any, key: str, number: int) -> Lead:
         if c.index in seen:
             raise CaseError(f"{key}.contacts[{i}].index", f"contact {c.index} is listed twice")
         seen.add(c.index)
+    tip = _vector(data["tip"], f"{key}.tip", 3, -1000, 1000) if "tip" in data else None
+    trajectory = None
+    if "trajectory" in data:
+        value = data["trajectory"]
+        if not isinstance(value, list) or len(value) < 2:
+            raise CaseError(f"{key}.trajectory", f"expected an array of at least 2 points, got {_show(value)}")
+        trajectory = [[float(v) for v in _vector(p, f"{key}.trajectory[{i}]", 3, -1000, 1000)]
+                      for i, p in enumerate(value)]
     return Lead(name=name, model=model.name, target=[float(v) for v in target],
-                entry=[float(v) for v in entry], rotation_deg=float(rotation), contacts=contacts)
+                entry=[float(v) for v in entry], rotation_deg=float(rotation), contacts=contacts,
+                tip=[float(v) for v in tip] if tip else None, trajectory=trajectory)
 
 
 def _meshing(value: Any, case: Case) -> None:

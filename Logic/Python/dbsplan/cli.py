@@ -1,4 +1,4 @@
-"""The command line of DBSPlan (`./dbsplan run|solve|render|mesh|validate|info|strip`).
+"""The command line of DBSPlan (`./dbsplan run|solve|render|mesh|validate|info|strip|reconstruct`).
 
 The launcher script handles set-up, building and tests; everything that
 works on plans and images lives here so it can be used from Python too.
@@ -10,7 +10,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from . import imageio
+from . import imageio, postop
 from .case import load_case
 from .errors import DBSPlanError, ImageIOError
 from .pipeline import Plan
@@ -146,6 +146,22 @@ def _strip(args) -> int:
     return 0
 
 
+def _reconstruct(args) -> int:
+    """`dbsplan reconstruct POSTOP_CT`: the implanted leads (dbsplan.postop)."""
+    result = postop.run(args.ct, args.output, args.case, args.model, args.ct_to_mri)
+    if not args.quiet:
+        print(f"dbsplan: {result.reconstruction.status}")
+        for entry, lead in zip(result.entries, result.reconstruction.leads):
+            print(f"  {entry['name']}: {lead.note}")
+        for c in result.comparisons:
+            print(f"  {c.found} vs {c.planned}: {c.error_mm:.2f} mm (radial {c.radial_mm:.2f}, "
+                  f"depth {c.depth_mm:+.2f}), {c.angle_deg:.1f} deg; nearest the target now: "
+                  f"contact {c.nearest_contact}")
+        for path in result.outputs:
+            print(f"  {path}")
+    return 0
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(prog="dbsplan", description="Deep brain stimulation planning on VTK.")
     sub = parser.add_subparsers(dest="command", required=True)
@@ -214,6 +230,20 @@ def main(argv=None) -> int:
                                                       "1-7 into DIR (stepN_NAME.nii.gz)")
     strip.add_argument("-q", "--quiet", action="store_true", help="print nothing on success")
     strip.set_defaults(func=_strip)
+
+    recon = sub.add_parser("reconstruct", help="find the implanted leads in a post-operative CT",
+                           description="Reconstruct every lead of POSTOP_CT (HU; vtkDBSLeadReconstruction, "
+                                       "Documentation/Reconstruction.md) into LEADS.json in the case "
+                                       "file's lead schema plus tip and trajectory; with --case also "
+                                       "reconstruction.md and reconstruction.png comparing them with the plan.")
+    recon.add_argument("ct", metavar="POSTOP_CT", help="post-operative CT in HU (.nii, .nii.gz, .nrrd, .vti, DICOM folder as the readers accept)")
+    recon.add_argument("-o", "--output", metavar="LEADS.json", required=True)
+    recon.add_argument("--case", metavar="CASE.json", help="the plan to compare with")
+    recon.add_argument("--model", metavar="NAME", help="electrode model of every lead (default: best fit)")
+    recon.add_argument("--ct-to-mri", metavar="MATRIX.json", help="CT->MRI matrix (a 4x4 JSON array, "
+                                                                  "or a file with ct_to_mri, as a case)")
+    recon.add_argument("-q", "--quiet", action="store_true", help="print nothing on success")
+    recon.set_defaults(func=_reconstruct)
 
     args = parser.parse_args(argv)
     try:

@@ -65,6 +65,10 @@ class RenderError(DBSPlanError, RuntimeError):
     """A picture that could not be rendered or written."""
 
 
+class ReconstructionError(DBSPlanError, RuntimeError):
+    """A post-operative CT whose leads could not be reconstructed (wrong units, no lead)."""
+
+
 class PipelineError(DBSPlanError, RuntimeError):
     """A plan stage that failed; the message names the stage and the cause."""
 
