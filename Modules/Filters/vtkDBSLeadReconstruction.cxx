@@ -32,6 +32,7 @@
 #include <limits>
 #include <numeric>
 #include <sstream>
+#include <unordered_map>
 
 vtkStandardNewMacro(vtkDBSLeadReconstruction);
 
@@ -252,21 +253,58 @@ struct Component
   std::vector<vtkIdType> Voxels;
 };
 
-std::vector<Component> LabelComponents(const ImageFrame& f, const std::vector<float>& v, double t)
+// Groups of metal voxels (>= t) in which every voxel lies within `gap` mm
+// of another of its group: 26-connected components, bridged across the
+// short gaps where a thin shaft passes between voxel centres.
+std::vector<Component> LabelComponents(
+  const ImageFrame& f, const std::vector<float>& v, double t, double gap)
 {
   const int nx = f.Size(0), ny = f.Size(1), nz = f.Size(2);
-  const vtkIdType n = static_cast<vtkIdType>(nx) * ny * nz;
-  std::vector<int> label(n, 0);
+  std::vector<vtkIdType> metal;
+  for (vtkIdType id = 0; id < static_cast<vtkIdType>(v.size()); ++id)
+  {
+    if (v[id] >= t)
+    {
+      metal.push_back(id);
+    }
+  }
+  // Neighbour offsets (in voxels) within the gap, by the image's spacing.
+  const int r[3] = { std::max(1, static_cast<int>(gap / f.Spacing[0])),
+    std::max(1, static_cast<int>(gap / f.Spacing[1])),
+    std::max(1, static_cast<int>(gap / f.Spacing[2])) };
+  std::vector<std::array<int, 3>> offsets;
+  for (int dk = -r[2]; dk <= r[2]; ++dk)
+  {
+    for (int dj = -r[1]; dj <= r[1]; ++dj)
+    {
+      for (int di = -r[0]; di <= r[0]; ++di)
+      {
+        const double x = di * f.Spacing[0], y = dj * f.Spacing[1], z = dk * f.Spacing[2];
+        const bool adjacent = std::abs(di) <= 1 && std::abs(dj) <= 1 && std::abs(dk) <= 1;
+        if ((di || dj || dk) && (adjacent || x * x + y * y + z * z <= gap * gap))
+        {
+          offsets.push_back({ di, dj, dk });
+        }
+      }
+    }
+  }
+  std::unordered_map<vtkIdType, int> label;
+  label.reserve(metal.size() * 2);
+  for (vtkIdType id : metal)
+  {
+    label[id] = 0;
+  }
   std::vector<Component> out;
   std::vector<vtkIdType> stack;
-  for (vtkIdType seed = 0; seed < n; ++seed)
+  for (vtkIdType seed : metal)
   {
-    if (label[seed] || !(v[seed] >= t))
+    if (label[seed])
     {
       continue;
     }
     Component c;
-    label[seed] = static_cast<int>(out.size()) + 1;
+    const int name = static_cast<int>(out.size()) + 1;
+    label[seed] = name;
     stack.assign(1, seed);
     while (!stack.empty())
     {
@@ -275,24 +313,19 @@ std::vector<Component> LabelComponents(const ImageFrame& f, const std::vector<fl
       c.Voxels.push_back(id);
       const int i = static_cast<int>(id % nx), j = static_cast<int>((id / nx) % ny),
                 k = static_cast<int>(id / (static_cast<vtkIdType>(nx) * ny));
-      for (int dk = -1; dk <= 1; ++dk)
+      for (const auto& d : offsets)
       {
-        for (int dj = -1; dj <= 1; ++dj)
+        const int a = i + d[0], b = j + d[1], cc = k + d[2];
+        if (a < 0 || b < 0 || cc < 0 || a >= nx || b >= ny || cc >= nz)
         {
-          for (int di = -1; di <= 1; ++di)
-          {
-            const int a = i + di, b = j + dj, cc = k + dk;
-            if (a < 0 || b < 0 || cc < 0 || a >= nx || b >= ny || cc >= nz)
-            {
-              continue;
-            }
-            const vtkIdType o = a + static_cast<vtkIdType>(nx) * (b + static_cast<vtkIdType>(ny) * cc);
-            if (!label[o] && v[o] >= t)
-            {
-              label[o] = label[seed];
-              stack.push_back(o);
-            }
-          }
+          continue;
+        }
+        const vtkIdType o = a + static_cast<vtkIdType>(nx) * (b + static_cast<vtkIdType>(ny) * cc);
+        auto it = label.find(o);
+        if (it != label.end() && !it->second)
+        {
+          it->second = name;
+          stack.push_back(o);
         }
       }
     }
@@ -524,6 +557,7 @@ DBS_CHECKED_SETTER(MetalFraction, double, 0.01, 0.9)
 DBS_CHECKED_SETTER(MinimumMetalContrast, double, 100.0, 100000.0)
 DBS_CHECKED_SETTER(MinimumLength, double, 2.0, 500.0)
 DBS_CHECKED_SETTER(MaximumRadius, double, 0.5, 20.0)
+DBS_CHECKED_SETTER(MergeDistance, double, 0.0, 10.0)
 DBS_CHECKED_SETTER(PolynomialDegree, int, 1, 6)
 DBS_CHECKED_SETTER(Iterations, int, 1, 10)
 DBS_CHECKED_SETTER(SampleStep, double, 0.1, 5.0)
@@ -739,6 +773,11 @@ Candidate Analyse(const ImageFrame& f, const std::vector<float>& v, double t,
     std::swap(lo, hi);
     lo = -lo;
     hi = -hi;
+  }
+  if (!std::isfinite(lo) || !std::isfinite(hi) || !std::isfinite(axis.x))
+  {
+    lo = hi = 0.0; // a single voxel (or one plane of them) has no axis
+    axis = glm::dvec3(0.0, 0.0, 1.0);
   }
   out.Axis = axis;
   out.Lo = lo;
@@ -989,7 +1028,7 @@ bool ReconstructLead(const Params& P, const ImageFrame& f, const std::vector<flo
   const std::string where = "metal component of " + std::to_string(comp.Voxels.size()) +
     " voxels at " + Point(cand.Centre) + ", " + Format(length) + " mm long, equivalent radius " +
     Format(cand.Radius, 2) + " mm";
-  if (length < P.MinimumLength)
+  if (!(length >= P.MinimumLength))
   {
     note = where + ": shorter than MinimumLength " + Format(P.MinimumLength) + " mm";
     return false;
@@ -1337,7 +1376,8 @@ int vtkDBSLeadReconstruction::RequestData(
     return 1; // no metal: StatusMessage says so
   }
   const ImageSampler sample{ f, values, -1024.0 };
-  const std::vector<Component> components = LabelComponents(f, values, this->MetalThresholdUsed);
+  const std::vector<Component> components =
+    LabelComponents(f, values, this->MetalThresholdUsed, this->MergeDistance);
   const glm::dvec3 head = HeadCentre(f, values);
   std::vector<vtkSmartPointer<vtkDBSElectrodeModel>> models = this->CandidateModels();
   if (models.empty())
@@ -1396,6 +1436,7 @@ void vtkDBSLeadReconstruction::PrintSelf(ostream& os, vtkIndent indent)
   os << indent << "MinimumMetalContrast: " << this->MinimumMetalContrast << "\n";
   os << indent << "MinimumLength: " << this->MinimumLength << "\n";
   os << indent << "MaximumRadius: " << this->MaximumRadius << "\n";
+  os << indent << "MergeDistance: " << this->MergeDistance << "\n";
   os << indent << "PolynomialDegree: " << this->PolynomialDegree << "\n";
   os << indent << "Iterations: " << this->Iterations << "\n";
   os << indent << "SampleStep: " << this->SampleStep << "\n";

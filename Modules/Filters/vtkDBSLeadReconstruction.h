@@ -20,7 +20,9 @@
  *     T = B + MetalFraction (M - B). When M - B < MinimumMetalContrast
  *     there is no metal: no lead, GetStatusMessage() says so. A positive
  *     MetalThreshold replaces T.
- *  3. Components: 26-connected components of the voxels >= T. A component
+ *  3. Components: groups of the voxels >= T, each voxel within
+ *     MergeDistance mm of another of its group (26-connectivity bridged
+ *     across the gaps of a thin shaft between voxel centres). A component
  *     is a lead when it is at least MinimumLength mm long along its
  *     principal axis and its equivalent radius sqrt(volume / (pi length))
  *     is at most MaximumRadius mm (skull spots, frame posts and bolts fail).
@@ -113,6 +115,10 @@ public:
   vtkGetMacro(MinimumLength, double);
   void SetMaximumRadius(double value);
   vtkGetMacro(MaximumRadius, double);
+  /// Metal voxels this close (mm, [0, 10], default 2.5) join one component
+  /// (a thin shaft passing between voxel centres breaks 26-connectivity).
+  void SetMergeDistance(double value);
+  vtkGetMacro(MergeDistance, double);
   ///@}
 
   ///@{
@@ -199,6 +205,7 @@ protected:
   double MinimumMetalContrast = 1000.0;
   double MinimumLength = 10.0;
   double MaximumRadius = 3.0;
+  double MergeDistance = 2.5;
   int PolynomialDegree = 3;
   int Iterations = 3;
   double SampleStep = 0.5;
