@@ -55,6 +55,7 @@ constexpr double ProfileRadius = 0.4;     // mm: the profile averages a small di
 constexpr double TipSearch = 1.5;         // mm around the artefact end for the model fit
 constexpr double TipSearchStep = 0.05;    // mm
 constexpr double OrientationSpreadFactor = 3.0;
+constexpr double AmbiguousRatio = 1.25;   // next model's residual within 25 %: ambiguous
 
 std::string Format(double v, int digits = 1)
 {
@@ -1146,6 +1147,11 @@ bool ReconstructLead(const Params& P, const ImageFrame& f, const std::vector<flo
     n << "; next " << fits[1].second << " " << Format(fits[1].first, 3);
   }
   n << ")";
+  if (fits.size() > 1 && fits[1].first < AmbiguousRatio * fits[0].first)
+  {
+    n << "; the model is ambiguous (" << fits[1].second
+      << " fits the profile almost as well): give the model if it is known";
+  }
   if (cand.FarCut)
   {
     n << "; the lead leaves the image: the trajectory ends at the border";
