@@ -84,37 +84,54 @@ def _sphere(centre, colour, radius=0.5) -> vtkActor:
     return actor
 
 
+def _legend():
+    actor = caption("blue: planned, gold: implanted (CT), thin gold: fitted centre line\n"
+                    "contacts orange / blue: cathode / anode\nwhite ball: planned target", 11)
+    actor.GetTextProperty().SetVerticalJustificationToBottom()
+    actor.GetPositionCoordinate().SetValue(0.01, 0.01)
+    return actor
+
+
 def comparison_picture(planned: Sequence, implanted: Sequence[dict], path: Path,
-                       size=(1000, 560), field_mm: float = 40.0) -> Path:
-    """Writes the picture: `planned` case leads (dbsplan.case.Lead), the
-    `implanted` case-file lead dicts of the reconstruction; `field_mm` is the
-    height of each view around the targets."""
-    targets = [np.asarray(p.target, float) for p in planned] + \
-              [np.asarray(e["tip"], float) for e in implanted]
-    focus = np.mean(targets, axis=0) + np.array([0.0, 0.0, 0.3 * field_mm])
-    window = offscreen_window(size)
-    views = [("coronal, seen from anterior", (0.0, 1.0, 0.0)),
-             ("sagittal, seen from the right", (1.0, 0.0, 0.0))]
-    for v, (title, direction) in enumerate(views):
-        renderer = vtkRenderer()
-        renderer.SetViewport(v / len(views), 0.0, (v + 1) / len(views), 1.0)
-        renderer.SetBackground(*BACKGROUND)
-        for lead in planned:
-            renderer.AddActor(_coloured(lead, PLANNED_COLOUR))
-            renderer.AddActor(_sphere(lead.target, (1.0, 1.0, 1.0)))
-        for entry in implanted:
+                       column_size=(300, 560), field_mm: float = 36.0) -> Path:
+    """Writes the picture: for each implanted lead (case-file lead dicts of
+    dbsplan.reconstruction.lead_entries) two close-ups around its tip, seen
+    from anterior (coronal) and from the right (sagittal), with the `planned`
+    case lead (dbsplan.case.Lead) whose target is nearest its tip;
+    `field_mm` is the height of each view."""
+    views = [("coronal, from anterior", (0.0, 1.0, 0.0)),
+             ("sagittal, from the right", (1.0, 0.0, 0.0))]
+    columns = max(1, len(implanted)) * len(views)
+    window = offscreen_window((column_size[0] * columns, column_size[1]))
+    column = 0
+    for entry in implanted:
+        axis = np.subtract(entry["entry"], entry["target"])
+        axis = axis / np.linalg.norm(axis)
+        focus = np.asarray(entry["tip"], float) + 0.35 * field_mm * axis
+        # Each lead's columns show it and the planned lead nearest its tip.
+        nearest = min(planned, key=lambda p: np.linalg.norm(np.subtract(p.target, entry["tip"])),
+                      default=None)
+        for title, direction in views:
+            renderer = vtkRenderer()
+            renderer.SetViewport(column / columns, 0.0, (column + 1) / columns, 1.0)
+            renderer.SetBackground(*BACKGROUND)
+            if nearest is not None:
+                renderer.AddActor(_coloured(nearest, PLANNED_COLOUR))
+                renderer.AddActor(_sphere(nearest.target, (1.0, 1.0, 1.0)))
             renderer.AddActor(_coloured(implanted_lead(entry), IMPLANTED_COLOUR))
             renderer.AddActor(_tube(entry["trajectory"], IMPLANTED_COLOUR))
-        renderer.AddActor2D(caption(f"{title}\nblue: planned, gold: implanted (CT)\n"
-                                    "orange / blue contacts: cathode / anode; white: planned target"))
-        camera = renderer.GetActiveCamera()
-        camera.ParallelProjectionOn()
-        camera.SetFocalPoint(*focus)
-        camera.SetPosition(*(focus + 300.0 * np.asarray(direction)))
-        camera.SetViewUp(0.0, 0.0, 1.0)
-        camera.SetParallelScale(field_mm / 2.0)
-        renderer.ResetCameraClippingRange()
-        window.AddRenderer(renderer)
+            renderer.AddActor2D(caption(f"{entry['name']}\n{title}", 12))
+            if column == 0:
+                renderer.AddActor2D(_legend())
+            camera = renderer.GetActiveCamera()
+            camera.ParallelProjectionOn()
+            camera.SetFocalPoint(*focus)
+            camera.SetPosition(*(focus + 300.0 * np.asarray(direction)))
+            camera.SetViewUp(0.0, 0.0, 1.0)
+            camera.SetParallelScale(field_mm / 2.0)
+            renderer.ResetCameraClippingRange()
+            window.AddRenderer(renderer)
+            column += 1
     window.Render()
     image = capture(window)
     check_not_blank(image, "reconstruction picture")
