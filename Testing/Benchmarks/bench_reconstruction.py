@@ -112,6 +112,35 @@ def measure(post, lead_index, found, model_name):
             "directional": model.segments_per_ring > 1}
 
 
+_CACHE = {}
+
+
+def run(ct, lead, model, inplane, slice_mm, noise, cache=None):
+    """The reconstructed lead nearest `lead`'s tip (None when none is within 3 mm)."""
+    try:
+        key = (id(ct), cache)
+        if cache is not None and key in _CACHE:
+            result = _CACHE[key]
+        else:
+            result = reconstruct(ct, model=model)
+            if cache is not None:
+                _CACHE.clear()
+                _CACHE[key] = result
+    except Exception as error:  # counted as not found, and said
+        print(f"bench: {inplane} x {slice_mm} mm, {noise:g} HU, {lead[0]}: {error}")
+        return None
+    found = min(result.leads, key=lambda f: np.linalg.norm(f.tip - lead[1]))
+    return found if np.linalg.norm(found.tip - lead[1]) < 3.0 else None
+
+
+def row_of(post, i, lead, found, mode, inplane, slice_mm, noise):
+    row = {"inplane": inplane, "slice": slice_mm, "noise": noise, "mode": mode, "model": lead[0],
+           "found": found is not None, "chosen_model": found.model if found else ""}
+    if found is not None:
+        row.update(measure(post, i, found, found.model if mode == "chosen" else lead[0]))
+    return row
+
+
 def main():
     rng = np.random.default_rng(17)
     load = os.getloadavg()
@@ -130,28 +159,17 @@ def main():
                     post.AddLead(lead[0], lead[1], lead[2], lead[3], lead[4])
                 post.Update()
                 ct = post.GetOutput()
-                for mode in ("given", "chosen"):
-                    for i, lead in enumerate(truth):
-                        start = time.perf_counter()
-                        try:
-                            # One lead per run with its model given (two different models
-                            # can share a scan); the whole scan when the filter chooses.
-                            result = reconstruct(ct, model=lead[0] if mode == "given" else None)
-                            found = min(result.leads, key=lambda f: np.linalg.norm(f.tip - lead[1]))
-                            ok = np.linalg.norm(found.tip - lead[1]) < 3.0
-                        except Exception as error:  # counted as not found, said in the table
-                            found, ok = None, False
-                            print(f"bench: {inplane}/{slice_mm} mm, {noise} HU: {error}")
-                        elapsed = time.perf_counter() - start
-                        if mode == "given":
-                            seconds += elapsed
-                            lead_count += 1
-                        row = {"inplane": inplane, "slice": slice_mm, "noise": noise, "mode": mode,
-                               "model": lead[0], "found": ok,
-                               "chosen_model": found.model if found else ""}
-                        if ok:
-                            row.update(measure(post, i, found, found.model if mode == "chosen" else lead[0]))
-                        rows.append(row)
+                # The model given: one run per lead (two models may share a scan).
+                for i, lead in enumerate(truth):
+                    start = time.perf_counter()
+                    found = run(ct, lead, lead[0], inplane, slice_mm, noise)
+                    seconds += time.perf_counter() - start
+                    lead_count += 1
+                    rows.append(row_of(post, i, lead, found, "given", inplane, slice_mm, noise))
+                # The model chosen by the filter: one run for the scan.
+                for i, lead in enumerate(truth):
+                    found = run(ct, lead, None, inplane, slice_mm, noise, cache=(trial, noise))
+                    rows.append(row_of(post, i, lead, found, "chosen", inplane, slice_mm, noise))
         print(f"bench: grid {inplane} x {slice_mm} mm done", flush=True)
     write_results(rows, seconds / max(lead_count, 1), load)
 
@@ -251,14 +269,15 @@ def write_results(rows, seconds_per_lead, load):
               "## For scale: PaCER", "",
               "Husch, Petersen, Gemmar, Goncalves, Hertel: *PaCER — A fully automated method for "
               "electrode trajectory and contact reconstruction in deep brain stimulation*, "
-              "NeuroImage: Clinical 17 (2018) 80-89. On phantom CTs (leads in a phantom head "
-              "with known geometry) the authors report sub-voxel accuracy of the reconstructed "
-              "trajectory (mean errors of the order of 0.1-0.2 mm) and contact positions of "
-              "the same order, and on clinical data a close agreement with expert manual "
-              "reconstruction. Their phantoms are real scans; ours is simulated (Gaussian PSF, "
-              "no beam hardening or photon starvation), so our numbers are an upper bound on "
-              "what the method reaches here, not a head-to-head comparison. PaCER itself "
-              "(MATLAB) was not run.", "",
+              "NeuroImage: Clinical 17 (2018) 80-89. In their high-accuracy phantom with known "
+              "ground truth (a real CT of a physical phantom) the trajectory error was "
+              "0.046 +- 0.025 mm (below 100 um) and the individual contacts were detected in "
+              "the high-resolution CT; on clinical data (44 electrodes, several centres) every "
+              "trajectory was found (found fraction 1.0). Their phantom is a real scan, ours "
+              "is simulated (Gaussian PSF, streaks, no beam hardening or photon starvation), "
+              "and their error is measured against a physical ground truth, ours against the "
+              "simulated one: the numbers are for scale, not a head-to-head comparison. "
+              "PaCER itself (MATLAB) was not run.", "",
               f"Headlines: all grids and noise levels, the model given; {len(given)} leads.", "",
               f"bench reconstruction tip_error_mm {tip:.3f}",
               f"bench reconstruction trajectory_error_mm {trajectory:.3f}",
