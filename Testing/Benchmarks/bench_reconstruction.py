@@ -49,6 +49,12 @@ GRIDS = [(0.5, 0.5), (0.5, 0.75), (0.5, 1.0), (0.5, 1.25), (1.0, 1.0)]  # (in-pl
 NOISES = [5.0, 20.0, 50.0]
 MODELS = ["Medtronic 3389", "Medtronic 3387", "Boston Scientific Vercise", "Abbott Infinity 6172"]
 FOV = (110.0, 110.0, 190.0)
+#: Harder conditions on the 0.5 x 1.0 mm grid, 20 HU noise unless said (vtkDBSPostOpCTSource settings).
+STRESS = [("12-bit scanner: clamped at 3071 HU", {"MaximumHU": 3071.0}),
+          ("weak metal: contacts 8000, shaft 3000 HU", {"ContactHU": 8000.0, "ShaftHU": 3000.0}),
+          ("noise 150 HU", {"NoiseHU": 150.0}),
+          ("streaks 500 HU", {"StreakHU": 500.0}),
+          ("blurrier: in-plane FWHM 1.2 mm, slice FWHM 2 mm", {"InPlaneFWHM": 1.2, "SliceFWHM": 2.0})]
 
 
 def head_ct(inplane, slice_mm):
@@ -171,7 +177,27 @@ def main():
                     found = run(ct, lead, None, inplane, slice_mm, noise, cache=(trial, noise))
                     rows.append(row_of(post, i, lead, found, "chosen", inplane, slice_mm, noise))
         print(f"bench: grid {inplane} x {slice_mm} mm done", flush=True)
-    write_results(rows, seconds / max(lead_count, 1), load)
+    stress = []
+    source = head_ct(0.5, 1.0)
+    for name, settings in STRESS:
+        for trial in range(TRIALS):
+            post = vtkDBSPostOpCTSource()
+            post.SetInputConnection(source.GetOutputPort(1))
+            post.SetNoiseHU(20.0)
+            post.SetSeed(int(rng.integers(1, 1 << 30)))
+            for key, value in settings.items():
+                getattr(post, "Set" + key)(value)
+            truth = [random_lead(rng, side) for side in (1, -1)]
+            for lead in truth:
+                post.AddLead(lead[0], lead[1], lead[2], lead[3], lead[4])
+            post.Update()
+            for i, lead in enumerate(truth):
+                found = run(post.GetOutput(), lead, lead[0], 0.5, 1.0, 20.0)
+                row = row_of(post, i, lead, found, "given", 0.5, 1.0, 20.0)
+                row["condition"] = name
+                stress.append(row)
+    print("bench: harder conditions done", flush=True)
+    write_results(rows, seconds / max(lead_count, 1), load, stress)
 
 
 def median(values):
@@ -221,7 +247,7 @@ def chart(rows, path):
     write_png(capture(view.GetRenderWindow()), path)
 
 
-def write_results(rows, seconds_per_lead, load):
+def write_results(rows, seconds_per_lead, load, stress=()):
     given = [r for r in rows if r["mode"] == "given"]
     chosen = [r for r in rows if r["mode"] == "chosen"]
     lines = ["# Benchmark: lead reconstruction from a post-operative CT", "",
@@ -262,6 +288,20 @@ def write_results(rows, seconds_per_lead, load):
         right = [r for r in ok if r["chosen_model"] == r["model"]]
         lines.append(f"| {slice_mm} | {len(cell)} | {len(ok)} | {len(right)} | "
                      f"{median([r['tip'] for r in right]):.3f} | {median([r['tip'] for r in ok]):.3f} |")
+    lines += ["", "## Harder conditions (0.5 x 1.0 mm grid, model given; not in the headlines)", "",
+              "| condition | leads | found | tip error median (mm) | tip error max (mm) | "
+              "trajectory mean distance (mm) | contact error median (mm) |", "|---|---|---|---|---|---|---|"]
+    for name, _ in STRESS:
+        cell = [r for r in stress if r["condition"] == name]
+        ok = [r for r in cell if r["found"]]
+        lines.append(f"| {name} | {len(cell)} | {len(ok)} | {median([r['tip'] for r in ok]):.3f} | "
+                     f"{max([r['tip'] for r in ok], default=float('nan')):.3f} | "
+                     f"{mean([r['trajectory'] for r in ok]):.3f} | "
+                     f"{median([r['contacts'] for r in ok]):.3f} |")
+    lines += ["", "The phantom blurs the lead with the same kind of model (a Gaussian PSF of "
+              "piecewise-constant metal) that the contact-pattern fit assumes, so on it the fit "
+              "is nearly exact; a real CT's PSF, beam hardening and partial saturation are not "
+              "modelled, and the errors on real scans will be larger.", ""]
     tip = median([r["tip"] for r in found_given])
     trajectory = mean([r["trajectory"] for r in found_given])
     fraction = len(found_given) / max(len(given), 1)
