@@ -155,6 +155,23 @@ def test_a_straight_line_is_not_enough(scan):
     assert worst > 0.5
 
 
+def test_merging_bridges_a_thin_shaft(scan):
+    # At 1 mm voxels the shaft's voxels above the threshold are not all
+    # 26-connected: without MergeDistance a lead falls apart into pieces, and
+    # a piece's deep end is taken for a tip.
+    source, post = scan
+    rec = vtkDBSLeadReconstruction()
+    rec.SetInputConnection(post.GetOutputPort())
+    rec.SetMergeDistance(0.0)
+    rec.Update()
+    tips = []
+    for i in range(rec.GetNumberOfLeads()):
+        tip = [0.0] * 3
+        rec.GetTip(i, tip)
+        tips.append(nearest_truth(post, tip)[1])
+    assert rec.GetNumberOfLeads() != 2 or max(tips) > 1.0
+
+
 def test_directional_orientation_from_the_marker():
     source = phantom(spacing=(0.5, 0.5, 1.0), fov=(110.0, 110.0, 190.0))
     leads = [("Abbott Infinity 6172",) + LEADS[0][1:4] + (30.0,),
@@ -275,3 +292,6 @@ def test_cli_reconstruct_against_a_plan(tmp_path_factory):
     # Bad inputs are one line, exit 2, and the leads file is never an input.
     assert cli.main(["reconstruct", str(ct_path), "-o", str(ct_path)]) == 2
     assert cli.main(["reconstruct", str(ct_path), "--model", "Nope", "-o", str(out)]) == 2
+    (folder / "scaled.json").write_text(json.dumps((2.0 * np.eye(4)).tolist()))
+    assert cli.main(["reconstruct", str(ct_path), "--ct-to-mri", str(folder / "scaled.json"),
+                     "-o", str(out)]) == 2
