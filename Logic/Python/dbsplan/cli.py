@@ -236,7 +236,7 @@ def main(argv=None) -> int:
                                        "Documentation/Reconstruction.md) into LEADS.json in the case "
                                        "file's lead schema plus tip and trajectory; with --case also "
                                        "reconstruction.md and reconstruction.png comparing them with the plan.")
-    recon.add_argument("ct", metavar="POSTOP_CT", help="post-operative CT in HU (.nii, .nii.gz, .nrrd, .vti, DICOM folder as the readers accept)")
+    recon.add_argument("ct", metavar="POSTOP_CT", help="post-operative CT in HU (.nii, .nii.gz, .nrrd, .nhdr, .vti; DICOM after conversion, e.g. dcm2niix)")
     recon.add_argument("-o", "--output", metavar="LEADS.json", required=True)
     recon.add_argument("--case", metavar="CASE.json", help="the plan to compare with")
     recon.add_argument("--model", metavar="NAME", help="electrode model of every lead (default: best fit)")
