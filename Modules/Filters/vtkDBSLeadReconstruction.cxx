@@ -55,6 +55,7 @@ constexpr double ProfileRadius = 0.4;     // mm: the profile averages a small di
 constexpr double TipSearch = 1.5;         // mm around the artefact end for the model fit
 constexpr double TipSearchStep = 0.05;    // mm
 constexpr double OrientationSpreadFactor = 3.0;
+constexpr double SaturatedWarning = 0.1; // metal voxels at the image maximum: a clamping scanner
 constexpr double AmbiguousRatio = 1.25;   // next model's residual within 25 %: ambiguous
 
 std::string Format(double v, int digits = 1)
@@ -1292,6 +1293,17 @@ int vtkDBSLeadReconstruction::ChooseThreshold(const std::vector<float>& values)
     return 1;
   }
   this->MetalThresholdUsed = this->BoneLevel + this->MetalFraction * contrast;
+  // A scanner that clamps (12-bit: 3071 HU) flattens the contacts' bands.
+  long long metal = 0, clamped = 0;
+  for (float x : values)
+  {
+    if (x >= this->MetalThresholdUsed)
+    {
+      ++metal;
+      clamped += (x >= this->ImageMaximum - 0.5);
+    }
+  }
+  this->SaturatedFraction = metal ? static_cast<double>(clamped) / metal : 0.0;
   return 1;
 }
 
@@ -1353,6 +1365,7 @@ int vtkDBSLeadReconstruction::RequestData(
   this->Leads.clear();
   this->Rejected.clear();
   this->StatusMessage.clear();
+  this->SaturatedFraction = 0.0;
   vtkImageData* input = vtkImageData::GetData(inputVector[0]);
   vtkPolyData* output = vtkPolyData::GetData(outputVector);
   vtkDataArray* scalars = input ? input->GetPointData()->GetScalars() : nullptr;
@@ -1414,6 +1427,16 @@ int vtkDBSLeadReconstruction::RequestData(
                                                          << " metal components.");
       this->Leads.clear();
       return 0;
+    }
+  }
+  if (this->SaturatedFraction > SaturatedWarning)
+  {
+    for (Result& lead : this->Leads)
+    {
+      lead.Note += "; the CT is clamped at " + Format(this->ImageMaximum, 0) + " HU (" +
+        Format(100.0 * this->SaturatedFraction, 0) +
+        " % of the metal voxels): the contact bands are flattened, so the tip and contacts "
+        "may be off by up to a voxel";
     }
   }
   this->BuildOutput(output);

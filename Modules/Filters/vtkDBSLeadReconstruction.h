@@ -218,6 +218,7 @@ protected:
   double MetalThresholdUsed = 0.0;
   double BoneLevel = 0.0;
   double ImageMaximum = 0.0;
+  double SaturatedFraction = 0.0;
   std::string StatusMessage;
 
 public:

@@ -191,6 +191,18 @@ def test_directional_orientation_from_the_marker():
                for lead in coarse.leads)
 
 
+def test_clamping_scanner_is_said(scan):
+    source, _ = scan
+    post = vtkDBSPostOpCTSource()
+    post.SetInputConnection(source.GetOutputPort(1))
+    post.SetMaximumHU(3071.0)
+    post.AddLead(*LEADS[0])
+    post.Update()
+    result = reconstruct(post.GetOutput())
+    assert len(result.leads) == 1 and "clamped at 3071 HU" in result.leads[0].note
+    assert np.linalg.norm(result.leads[0].tip - np.array(LEADS[0][1])) < 1.0
+
+
 def test_ct_without_leads_says_none_found(scan):
     source, _ = scan
     with pytest.raises(ReconstructionError, match="no lead found"):
