@@ -85,7 +85,7 @@ def _sphere(centre, colour, radius=0.5) -> vtkActor:
 
 
 def _legend():
-    actor = caption("blue: planned, gold: implanted (CT), thin gold: fitted centre line\n"
+    actor = caption("blue: planned, gold: implanted (CT)\nthin gold: fitted centre line\n"
                     "contacts orange / blue: cathode / anode\nwhite ball: planned target", 11)
     actor.GetTextProperty().SetVerticalJustificationToBottom()
     actor.GetPositionCoordinate().SetValue(0.01, 0.01)
