@@ -12,6 +12,11 @@ set(BUILD_SHARED_LIBS ON)
 
 include(GNUInstallDirs)
 option(DBSPLAN_BUILD_TESTING "Build the C++ tests and register all tests with ctest" ON)
+# ASan + UBSan build (./dbsplan test --sanitize, build-sanitize/): Testing/Sanitizers.
+option(DBSPLAN_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+if (DBSPLAN_SANITIZE)
+  include("${CMAKE_CURRENT_SOURCE_DIR}/Testing/Sanitizers/Sanitizers.cmake")
+endif ()
 
 # Python wrapping works only with the interpreter that VTK itself was wrapped
 # for; on Debian 12 that is /usr/bin/python3 (the launcher passes it).

@@ -30,6 +30,9 @@ foreach (test IN LISTS dbs_cxx_tests)
   target_include_directories(${test} PRIVATE "${CMAKE_CURRENT_SOURCE_DIR}/Cxx")
   add_test(NAME ${test} COMMAND ${test} "${dbs_test_temp}")
   set_tests_properties(${test} PROPERTIES LABELS unit)
+  if (DBSPLAN_SANITIZE)
+    set_tests_properties(${test} PROPERTIES ENVIRONMENT "${DBSPLAN_SANITIZER_ENV}")
+  endif ()
 endforeach ()
 
 # --- Python tests (pytest through the interpreter VTK was wrapped for) -----
@@ -39,6 +42,10 @@ set(dbs_python_env
   "DBSPLAN_SOURCE_DIR=${CMAKE_SOURCE_DIR}"
   "DBSPLAN_BASELINE_DIR=${CMAKE_CURRENT_SOURCE_DIR}/Baseline"
   "DBSPLAN_TEMP_DIR=${dbs_test_temp}")
+if (DBSPLAN_SANITIZE)
+  # The uninstrumented interpreter gets the sanitizer runtimes preloaded.
+  list(APPEND dbs_python_env ${DBSPLAN_SANITIZER_PYTHON_ENV} "DBSPLAN_SANITIZE=1")
+endif ()
 
 file(GLOB dbs_python_tests CONFIGURE_DEPENDS
   RELATIVE "${CMAKE_CURRENT_SOURCE_DIR}/Python"
@@ -83,3 +90,6 @@ add_test(NAME install.package
     "-DWORK_DIR=${dbs_test_temp}/install" "-DPYTHON=${Python3_EXECUTABLE}"
     -P "${CMAKE_CURRENT_SOURCE_DIR}/Install/TestInstalledPackage.cmake")
 set_tests_properties(install.package PROPERTIES LABELS unit TIMEOUT 900)
+if (DBSPLAN_SANITIZE)
+  set_tests_properties(install.package PROPERTIES ENVIRONMENT "${DBSPLAN_SANITIZER_PYTHON_ENV}")
+endif ()
