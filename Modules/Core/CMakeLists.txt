@@ -4,8 +4,12 @@ set(classes
   vtkDBSLeadGeometry
   vtkDBSResources)
 
+# The resource guard (dbs::AvailableMemory, CheckAllocation, ...) is public
+# C++ for the other modules (readers, mesher, solver, renderer), not wrapped.
 vtk_module_add_module(DBS::Core
-  CLASSES ${classes})
+  CLASSES ${classes}
+  SOURCES dbsResourceGuard.cxx
+  NOWRAP_HEADERS dbsResourceGuard.h)
 
 # No path into the source tree is compiled in: vtkDBSResources finds the
 # resources relative to this library, through the install layout that the

@@ -606,6 +606,129 @@ vtkDBSAnisotropicDiffusion::vtkDBSAnisotropicDiffusion()
 }
 
 //------------------------------------------------------------------------------
+// Setters refuse an out-of-range value with an error and keep the old one:
+// a silent clamp (TimeStep 1e9 -> 1e6, Conductance -5 -> 1e-30) would run a
+// different filter than the one asked for.
+void vtkDBSAnisotropicDiffusion::SetNumberOfIterations(int iterations)
+{
+  if (iterations < 0 || iterations > 100000)
+  {
+    vtkErrorMacro("NumberOfIterations " << iterations << " is out of range [0, 100000]; kept "
+                                        << this->NumberOfIterations << ".");
+    return;
+  }
+  if (iterations != this->NumberOfIterations)
+  {
+    this->NumberOfIterations = iterations;
+    this->Modified();
+  }
+}
+
+void vtkDBSAnisotropicDiffusion::SetTimeStep(double tau)
+{
+  if (!(tau >= 1e-9 && tau <= 1e6))
+  {
+    vtkErrorMacro("TimeStep " << tau << " is out of range [1e-09, 1e+06]; kept " << this->TimeStep
+                              << ".");
+    return;
+  }
+  if (tau != this->TimeStep)
+  {
+    this->TimeStep = tau;
+    this->Modified();
+  }
+}
+
+void vtkDBSAnisotropicDiffusion::SetConductance(double k)
+{
+  if (!(k >= 1e-30 && k <= 1e30))
+  {
+    vtkErrorMacro("Conductance " << k << " is out of range [1e-30, 1e+30]; kept "
+                                 << this->Conductance << ".");
+    return;
+  }
+  if (k != this->Conductance)
+  {
+    this->Conductance = k;
+    this->Modified();
+  }
+}
+
+void vtkDBSAnisotropicDiffusion::SetConductanceFunction(int function)
+{
+  if (function != Exponential && function != Rational)
+  {
+    vtkErrorMacro("ConductanceFunction " << function
+                                         << " is not Exponential (0) or Rational (1); kept "
+                                         << this->ConductanceFunction << ".");
+    return;
+  }
+  if (function != this->ConductanceFunction)
+  {
+    this->ConductanceFunction = function;
+    this->Modified();
+  }
+}
+
+void vtkDBSAnisotropicDiffusion::SetScheme(int scheme)
+{
+  if (scheme != Explicit && scheme != AOS)
+  {
+    vtkErrorMacro("Scheme " << scheme << " is not Explicit (0) or AOS (1); kept " << this->Scheme
+                            << ".");
+    return;
+  }
+  if (scheme != this->Scheme)
+  {
+    this->Scheme = scheme;
+    this->Modified();
+  }
+}
+
+void vtkDBSAnisotropicDiffusion::SetStabilityPolicy(int policy)
+{
+  if (policy != SplitSteps && policy != Error)
+  {
+    vtkErrorMacro("StabilityPolicy " << policy << " is not SplitSteps (0) or Error (1); kept "
+                                     << this->StabilityPolicy << ".");
+    return;
+  }
+  if (policy != this->StabilityPolicy)
+  {
+    this->StabilityPolicy = policy;
+    this->Modified();
+  }
+}
+
+void vtkDBSAnisotropicDiffusion::SetMaximumNumberOfSteps(double steps)
+{
+  if (!(steps >= 1.0 && steps <= 1e9))
+  {
+    vtkErrorMacro("MaximumNumberOfSteps " << steps << " is out of range [1, 1e+09]; kept "
+                                          << this->MaximumNumberOfSteps << ".");
+    return;
+  }
+  if (steps != this->MaximumNumberOfSteps)
+  {
+    this->MaximumNumberOfSteps = steps;
+    this->Modified();
+  }
+}
+
+//------------------------------------------------------------------------------
+double vtkDBSAnisotropicDiffusion::ComputeNumberOfSteps(const double spacing[3]) const
+{
+  const double tauMax = ComputeMaximumStableTimeStep(this->Neighbourhood, spacing);
+  double steps = this->NumberOfIterations;
+  if (this->Scheme == Explicit && this->StabilityPolicy == SplitSteps && tauMax > 0.0 &&
+    this->TimeStep > tauMax)
+  {
+    steps *= std::ceil(this->TimeStep / tauMax * (1.0 - 1e-12));
+  }
+  return steps;
+}
+
+//------------------------------------------------------------------------------
 double vtkDBSAnisotropicDiffusion::ComputeMaximumStableTimeStep(
   int neighbourhood, const double spacing[3])
 {
@@ -702,7 +825,23 @@ int vtkDBSAnisotropicDiffusion::RequestData(
       return 0;
     }
     // Equal sub-steps no larger than tau_max (a relative slack of 1e-12
-    // keeps a step equal to the limit from being split by rounding).
+    // keeps a step equal to the limit from being split by rounding). The
+    // count is computed in double and checked before any work.
+    const double total = this->ComputeNumberOfSteps(spacing);
+    if (total > this->MaximumNumberOfSteps)
+    {
+      vtkErrorMacro("TimeStep " << tau << " is " << tau / tauMax
+                                << " times the explicit stability limit " << tauMax
+                                << " for Neighbourhood " << this->Neighbourhood << " and spacing ("
+                                << spacing[0] << ", " << spacing[1] << ", " << spacing[2]
+                                << ") mm: SplitSteps would run " << total << " steps ("
+                                << this->NumberOfIterations << " iterations x "
+                                << total / std::max(1, this->NumberOfIterations)
+                                << " sub-steps), more than MaximumNumberOfSteps "
+                                << this->MaximumNumberOfSteps
+                                << "; use a smaller step or the AOS scheme.");
+      return 0;
+    }
     const int split = static_cast<int>(std::ceil(tau / tauMax * (1.0 - 1e-12)));
     steps *= split;
     tau /= split;
@@ -775,6 +914,13 @@ int vtkDBSAnisotropicDiffusion::RequestData(
   const bool ok = outScalars->GetDataType() == VTK_DOUBLE
     ? run(static_cast<double*>(outScalars->GetVoidPointer(0)))
     : run(static_cast<float*>(outScalars->GetVoidPointer(0)));
+  if (!ok)
+  {
+    // A failed execution leaves no image behind (it would hold the input
+    // copied for the first step, unfiltered).
+    output->Initialize();
+    return 0;
+  }
   if (ok && this->AbortExecute)
   {
     // A half-diffused image is no result: nothing is returned.
@@ -801,4 +947,5 @@ void vtkDBSAnisotropicDiffusion::PrintSelf(ostream& os, vtkIndent indent)
      << "\n";
   os << indent << "MaximumStableTimeStep: " << this->MaximumStableTimeStep << "\n";
   os << indent << "NumberOfExecutedSteps: " << this->NumberOfExecutedSteps << "\n";
+  os << indent << "MaximumNumberOfSteps: " << this->MaximumNumberOfSteps << "\n";
 }

@@ -88,26 +88,29 @@ public:
   };
 
   ///@{
-  /// Number of time steps, [0, 100000]. Default 5.
-  vtkSetClampMacro(NumberOfIterations, int, 0, 100000);
+  /// Number of time steps, [0, 100000]. Default 5. A value outside is an
+  /// error (the value is kept), never clamped.
+  virtual void SetNumberOfIterations(int iterations);
   vtkGetMacro(NumberOfIterations, int);
   ///@}
 
   ///@{
-  /// Time step in s of unit-diffusivity time (mm^2), [1e-9, 1e6]. Default 0.0625.
-  vtkSetClampMacro(TimeStep, double, 1e-9, 1e6);
+  /// Time step in s of unit-diffusivity time (mm^2), [1e-9, 1e6]. Default
+  /// 0.0625. Out of range or NaN: an error, the value is kept.
+  virtual void SetTimeStep(double tau);
   vtkGetMacro(TimeStep, double);
   ///@}
 
   ///@{
-  /// K, the edge threshold, in intensity units per mm, [1e-30, 1e30]. Default 10.
-  vtkSetClampMacro(Conductance, double, 1e-30, 1e30);
+  /// K, the edge threshold, in intensity units per mm, [1e-30, 1e30].
+  /// Default 10. Out of range or NaN: an error, the value is kept.
+  virtual void SetConductance(double k);
   vtkGetMacro(Conductance, double);
   ///@}
 
   ///@{
   /// The conductance function (Exponential or Rational). Default Exponential.
-  vtkSetClampMacro(ConductanceFunction, int, Exponential, Rational);
+  virtual void SetConductanceFunction(int function);
   vtkGetMacro(ConductanceFunction, int);
   void SetConductanceFunctionToExponential() { this->SetConductanceFunction(Exponential); }
   void SetConductanceFunctionToRational() { this->SetConductanceFunction(Rational); }
@@ -122,7 +125,7 @@ public:
 
   ///@{
   /// Explicit (default) or AOS.
-  vtkSetClampMacro(Scheme, int, Explicit, AOS);
+  virtual void SetScheme(int scheme);
   vtkGetMacro(Scheme, int);
   void SetSchemeToExplicit() { this->SetScheme(Explicit); }
   void SetSchemeToAOS() { this->SetScheme(AOS); }
@@ -130,11 +133,26 @@ public:
 
   ///@{
   /// What the explicit scheme does with TimeStep > tau_max. Default SplitSteps.
-  vtkSetClampMacro(StabilityPolicy, int, SplitSteps, Error);
+  virtual void SetStabilityPolicy(int policy);
   vtkGetMacro(StabilityPolicy, int);
   void SetStabilityPolicyToSplitSteps() { this->SetStabilityPolicy(SplitSteps); }
   void SetStabilityPolicyToError() { this->SetStabilityPolicy(Error); }
   ///@}
+
+  ///@{
+  /// The most time steps one execution may run, [1, 1e9]. Default 100000.
+  /// With SplitSteps, NumberOfIterations x ceil(TimeStep / tau_max) is
+  /// computed before any work; above this limit RequestData fails with an
+  /// error naming both numbers (e.g. TimeStep 1e6 at 1 mm spacing: 6e6
+  /// sub-steps per iteration, hours of work) instead of running.
+  virtual void SetMaximumNumberOfSteps(double steps);
+  vtkGetMacro(MaximumNumberOfSteps, double);
+  ///@}
+
+  /// Time steps that NumberOfIterations, TimeStep, Scheme and StabilityPolicy
+  /// ask for at `spacing` (explicit with SplitSteps: iterations x sub-steps),
+  /// in double (it may exceed any int). Neighbourhood must be valid.
+  double ComputeNumberOfSteps(const double spacing[3]) const;
 
   /// tau_max of the explicit scheme for the current input spacing and
   /// Neighbourhood (after UpdateInformation() or Update(); 0 before).
@@ -161,6 +179,7 @@ protected:
   int Neighbourhood;
   int Scheme;
   int StabilityPolicy;
+  double MaximumNumberOfSteps = 100000.0;
   double MaximumStableTimeStep;
   int NumberOfExecutedSteps;
 

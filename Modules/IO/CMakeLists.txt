@@ -9,8 +9,7 @@ set(classes
 set(private_classes
   dbsNiftiHeader
   dbsNrrdFile
-  dbsReaderErrors
-  dbsResourceGuard)
+  dbsReaderErrors)
 
 vtk_module_add_module(DBS::IO
   CLASSES ${classes}

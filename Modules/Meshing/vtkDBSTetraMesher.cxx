@@ -2,6 +2,7 @@
 #include "vtkDBSTetraMesher.h"
 
 #include "dbsMesh3.h"
+#include "dbsResourceGuard.h"
 #include "vtkDBSElectrodeModel.h"
 #include "vtkDBSLead.h"
 #include "vtkDBSLeadGeometry.h"
@@ -26,7 +27,6 @@
 #include "vtkSmartPointer.h"
 #include "vtkStringArray.h"
 #include "vtkUnstructuredGrid.h"
-#include <vtksys/SystemInformation.hxx>
 
 #include <glm/glm.hpp>
 #include <glm/gtc/type_ptr.hpp>
@@ -758,18 +758,22 @@ bool vtkDBSTetraMesher::EstimateMemory(Work& work)
   // vertices plus this filter's copies).
   this->EstimatedNumberOfCells = 2.0 * cells;
   this->EstimatedMemory = this->EstimatedNumberOfCells * 1024.0 / (1024.0 * 1024.0);
+  // The process's own limit (RLIMIT_AS, cgroup), not the machine's free
+  // memory: a process under a 4 GiB limit on a 64 GiB machine has 4 GiB.
   double limit = this->MemoryLimit;
+  std::string source = "MemoryLimit";
   if (limit <= 0.0)
   {
-    vtksys::SystemInformation info;
-    limit = (info.GetHostMemoryTotal() - info.GetHostMemoryUsed()) / 1024.0;
+    const std::uint64_t available = dbs::AvailableMemory(&source);
+    limit = available / (1024.0 * 1024.0);
   }
   if (this->EstimatedMemory > limit)
   {
     vtkErrorMacro("the mesh would need about " << this->EstimatedMemory << " MiB ("
                                                << this->EstimatedNumberOfCells
                                                << " cells estimated) but " << limit
-                                               << " MiB are available: raise CellSize or the "
+                                               << " MiB are available (limit: " << source
+                                               << "): raise CellSize or the "
                                                   "per-label cell sizes");
     return false;
   }

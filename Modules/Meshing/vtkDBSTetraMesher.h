@@ -219,7 +219,8 @@ public:
   ///@}
 
   ///@{
-  /// Memory limit (MiB) for the estimate; 0 = the memory available now.
+  /// Memory limit (MiB) for the estimate; 0 = what this process may still
+  /// allocate (dbs::AvailableMemory: RLIMIT_AS, cgroup limit), not the machine's free memory.
   vtkSetClampMacro(MemoryLimit, double, 0.0, 1.0e9);
   vtkGetMacro(MemoryLimit, double);
   ///@}

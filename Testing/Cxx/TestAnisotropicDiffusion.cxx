@@ -306,6 +306,8 @@ int main(int, char*[])
     DBS_CHECK(!run.Ok && run.Errors[0].find("(3, 4, 5)") != std::string::npos &&
         run.Errors[0].find("nan") != std::string::npos,
       "NaN error names the first bad voxel");
+    DBS_CHECK(run.Output->GetPointData()->GetScalars() == nullptr,
+      "a failed run leaves no image (not the unfiltered input)");
     Run stencil = Diffuse(noise, 5, F::Explicit, 0.1, 1, 1.0);
     DBS_CHECK(!stencil.Ok && stencil.Errors[0].find("Neighbourhood 5") != std::string::npos, "unknown stencil");
     auto vectors = MakeImage(4, 4, 4, VTK_FLOAT, one);
@@ -314,11 +316,42 @@ int main(int, char*[])
     DBS_CHECK(!components.Ok && components.Errors[0].find("3 components") != std::string::npos, "components");
   }
 
-  // Clamped properties and PrintSelf.
+  // Out-of-range properties are errors and keep the old value (no clamp).
   vtkNew<F> filter;
+  vtkNew<dbstest::MessageCollector> setterMessages;
+  setterMessages->Watch(filter);
   filter->SetTimeStep(-1.0);
+  filter->SetTimeStep(1e9);
+  filter->SetTimeStep(std::nan(""));
   filter->SetNumberOfIterations(-3);
-  DBS_CHECK(filter->GetTimeStep() == 1e-9 && filter->GetNumberOfIterations() == 0, "clamped setters");
+  filter->SetConductance(-5.0);
+  filter->SetScheme(7);
+  filter->SetStabilityPolicy(-1);
+  filter->SetConductanceFunction(2);
+  filter->SetMaximumNumberOfSteps(0.0);
+  DBS_CHECK(filter->GetTimeStep() == 0.0625 && filter->GetNumberOfIterations() == 5 &&
+      filter->GetConductance() == 10.0 && filter->GetScheme() == F::Explicit &&
+      filter->GetStabilityPolicy() == F::SplitSteps && filter->GetConductanceFunction() == F::Exponential &&
+      filter->GetMaximumNumberOfSteps() == 100000.0,
+    "refused setters keep the old values");
+  DBS_CHECK(setterMessages->Errors.size() == 9 && setterMessages->ErrorContains("TimeStep 1e+09 is out of range") &&
+      setterMessages->ErrorContains("Conductance -5 is out of range"),
+    "each refused setter is one error naming the value (" << setterMessages->Errors.size() << ")");
+
+  // TimeStep 1e6 with SplitSteps: the sub-step count is computed and refused
+  // before any work (6e6 sub-steps per iteration at 1 mm, 6-neighbourhood).
+  {
+    auto small = MakeImage(4, 4, 4, VTK_FLOAT, one);
+    const double unit[3] = { 1.0, 1.0, 1.0 };
+    vtkNew<F> probe;
+    probe->SetTimeStep(1e6);
+    probe->SetNumberOfIterations(5);
+    DBS_CHECK_NEAR(probe->ComputeNumberOfSteps(unit), 3.0e7, 1.0, "5 x 6e6 steps computed");
+    Run huge = Diffuse(small, 6, F::Explicit, 1e6, 5, 10.0);
+    DBS_CHECK(!huge.Ok && huge.Steps == 0 && huge.Errors[0].find("3e+07 steps") != std::string::npos &&
+        huge.Errors[0].find("MaximumNumberOfSteps 100000") != std::string::npos,
+      "1e6 s with SplitSteps is refused naming the count: " << (huge.Errors.empty() ? "" : huge.Errors[0]));
+  }
   std::ostringstream printed;
   filter->Print(printed);
   DBS_CHECK(printed.str().find("MaximumStableTimeStep") != std::string::npos, "PrintSelf");
