@@ -28,6 +28,7 @@ LAYERS = {
     "dbsplan.imageio": 2,              # image reading/writing, voxel-to-world geometry
     "dbsplan.leads": 2,                # case leads as vtkDBSLead
     "dbsplan.files": 2,                # atomic file writes
+    "dbsplan.runfolder": 2,            # output folder checks, dbsplan-run.json manifest
     "dbsplan.meshfiles": 2,            # Medit and .vtu files
     "dbsplan.progress": 2,             # the progress display of a run
     # 3: computation.

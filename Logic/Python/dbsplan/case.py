@@ -8,12 +8,14 @@ key path (``leads[1].target``) and the offending value.
 import json
 import math
 import re
+import stat
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Dict, List, Optional, Sequence
 
 from . import catalogue
 from .errors import CaseError, FieldError
+from .resources import parse_json
 from .tissues import conductivities
 
 SCHEMA_VERSION = 1
@@ -38,10 +40,12 @@ OUTPUTS = {
 #: The optional "meshing" object: case key -> (vtkDBSTetraMesher property, kind, low, high).
 #: A criterion must be > 0 (low is exclusive for those marked "positive").
 MESHING_KEYS = {
-    "facet_angle": ("FacetAngle", "positive", 0.0, 90.0),
+    # CGAL's termination guarantee: facet angle <= 30 degrees, radius-edge
+    # ratio >= 2 (Documentation/Meshing.md); beyond, refinement may not end.
+    "facet_angle": ("FacetAngle", "positive", 0.0, 30.0),
     "facet_size": ("FacetSize", "positive", 0.0, 1.0e6),
     "facet_distance": ("FacetDistance", "positive", 0.0, 1.0e6),
-    "cell_radius_edge_ratio": ("CellRadiusEdgeRatio", "positive", 0.0, 1.0e6),
+    "cell_radius_edge_ratio": ("CellRadiusEdgeRatio", "positive", 2.0, 1.0e6),
     "cell_size": ("CellSize", "positive", 0.0, 1.0e6),
     "lead_cell_size": ("LeadCellSize", "number", 0.0, 1.0e6),
     "insulation_cell_size": ("InsulationCellSize", "number", 0.0, 1.0e6),
@@ -225,6 +229,22 @@ def _boolean(value: Any, key: str) -> bool:
     return value
 
 
+def _not_a_file(path: Path) -> str:
+    """What `path` is when it is not a plain file (after links), for a message."""
+    try:
+        mode = path.stat().st_mode
+    except FileNotFoundError:
+        return "does not exist"
+    except OSError as error:
+        return f"cannot be opened ({error.strerror or error})"
+    for test, what in ((stat.S_ISDIR, "a folder"), (stat.S_ISFIFO, "a FIFO (named pipe)"),
+                       (stat.S_ISCHR, "a character device"), (stat.S_ISBLK, "a block device"),
+                       (stat.S_ISSOCK, "a socket")):
+        if test(mode):
+            return f"is {what}, not a regular file"
+    return "is not a regular file"
+
+
 def _input_file(value: Any, key: str, base: Path) -> Path:
     text = _string(value, key)
     path = Path(text) if Path(text).is_absolute() else (base / text)
@@ -232,7 +252,7 @@ def _input_file(value: Any, key: str, base: Path) -> Path:
         raise CaseError(key, f"{_show(text)} has an unknown image format "
                              f"(expected {', '.join(INPUT_SUFFIXES)})")
     if not path.is_file():
-        raise CaseError(key, f"file {_show(str(path))} does not exist")
+        raise CaseError(key, f"file {_show(str(path))} {_not_a_file(path)}")
     return path.resolve()
 
 
@@ -382,6 +402,14 @@ def _contact(value: Any, key: str, model: catalogue.ElectrodeModel) -> Contact:
         if "amplitude" not in data:
             raise CaseError(f"{key}.amplitude", f"missing: a {state} needs an amplitude in {unit}")
         amplitude = _number(data["amplitude"], f"{key}.amplitude", -limit, limit)
+        # A cathode is negative, an anode positive (CaseFile.md): 0 or the
+        # wrong sign would solve a different stimulation than the one named.
+        if state == "cathode" and not amplitude < 0:
+            raise CaseError(f"{key}.amplitude", f"a cathode's amplitude is negative "
+                                                f"(in [-{limit:g}, 0) {unit}), got {_show(amplitude)}")
+        if state == "anode" and not amplitude > 0:
+            raise CaseError(f"{key}.amplitude", f"an anode's amplitude is positive "
+                                                f"(in (0, {limit:g}] {unit}), got {_show(amplitude)}")
     return Contact(index=index, state=state, amplitude=float(amplitude), unit=unit)
 
 
@@ -389,8 +417,9 @@ def _lead(value: Any, key: str, number: int) -> Lead:
     data = _object(value, key, ["name", "model", "target", "entry", "rotation_deg", "contacts"],
                    ["model", "target", "entry"])
     name = _string(data.get("name", f"lead{number}"), f"{key}.name")
-    if not re.fullmatch(r"[A-Za-z0-9_.-]{1,40}", name):
-        raise CaseError(f"{key}.name", f"{_show(name)} must be 1-40 letters, digits, '_', '.' or '-'")
+    if not re.fullmatch(r"[A-Za-z0-9_.-]{1,40}", name) or set(name) == {"."}:
+        raise CaseError(f"{key}.name", f"{_show(name)} must be 1-40 letters, digits, '_', '.' or "
+                                       "'-', not only dots")
     model_name = _string(data["model"], f"{key}.model")
     try:
         model = catalogue.find_model(model_name)
@@ -413,6 +442,14 @@ def _lead(value: Any, key: str, number: int) -> Lead:
         if c.index in seen:
             raise CaseError(f"{key}.contacts[{i}].index", f"contact {c.index} is listed twice")
         seen.add(c.index)
+    # One lead is voltage- or current-controlled, not both: mixed, the
+    # "impedance" of a contact is not defined (it gave -247 ohm).
+    units = [c.unit for c in contacts if c.state != "off"]
+    for i, c in enumerate(contacts):
+        if c.state != "off" and c.unit != units[0]:
+            raise CaseError(f"{key}.contacts[{i}].unit", f"{_show(c.unit)} mixed with "
+                            f"{_show(units[0])} on one lead: every active contact of a lead "
+                            "is in V or every one in mA")
     return Lead(name=name, model=model.name, target=[float(v) for v in target],
                 entry=[float(v) for v in entry], rotation_deg=float(rotation), contacts=contacts)
 
@@ -456,8 +493,10 @@ def _field(value: Any, case: Case, base: Path) -> None:
         table = conductivities(case.field_options.get("conductivity"))
     except FieldError as error:
         raise CaseError("field.conductivity", str(error)) from None
-    if "tissue" in section:
-        tissue = _string(section["tissue"], "field.tissue")
+    # The tissue that fills the sphere is checked also when it is the default
+    # ("brain"): a table with brain 0 S/m used to pass.
+    if "tissue" in section or "conductivity" in section:
+        tissue = _string(section.get("tissue", FieldOptions.tissue), "field.tissue")
         if tissue not in table or tissue == "insulation" or table[tissue] <= 0:
             conducting = sorted(k for k, v in table.items() if v > 0)
             raise CaseError("field.tissue", f"{_show(tissue)} is not a conducting tissue of "
@@ -486,6 +525,16 @@ def _outputs(value: Any, case: Case) -> None:
         case.outputs.append(name)
 
 
+#: Width and height of a picture, pixels (snapshot.size, `render --size`).
+SNAPSHOT_SIZE_RANGE = (64, 4096)
+
+
+def snapshot_size(value: Any, key: str) -> List[int]:
+    """A picture size [W, H], each in SNAPSHOT_SIZE_RANGE; CaseError naming `key` otherwise."""
+    return _vector(list(value) if isinstance(value, tuple) else value, key, 2,
+                   *SNAPSHOT_SIZE_RANGE, integer=True)
+
+
 def validate(data: Any, path: Path) -> Case:
     """Checks a parsed case document completely; returns the typed Case."""
     top = _object(data, "", ["version", "name", "description", "inputs", "preprocessing", "leads",
@@ -495,8 +544,11 @@ def validate(data: Any, path: Path) -> Case:
     if version != SCHEMA_VERSION:
         raise CaseError("version", f"schema version {version} is not supported (this is {SCHEMA_VERSION})")
     name = _string(top.get("name", path.stem), "name")
-    if not re.fullmatch(r"[A-Za-z0-9_.-]{1,64}", name):
-        raise CaseError("name", f"{_show(name)} must be 1-64 letters, digits, '_', '.' or '-'")
+    # The name is the default output folder (out/<name>): '.' or '..' would
+    # write into out/ or the current folder.
+    if not re.fullmatch(r"[A-Za-z0-9_.-]{1,64}", name) or set(name) == {"."}:
+        raise CaseError("name", f"{_show(name)} must be 1-64 letters, digits, '_', '.' or '-', "
+                                "not only dots")
     if "description" in top:
         _string(top["description"], "description")
     case = Case(path=path, name=name, raw=data)
@@ -514,7 +566,7 @@ def validate(data: Any, path: Path) -> Case:
     if "snapshot" in top:
         snap = _object(top["snapshot"], "snapshot", ["size"])
         if "size" in snap:
-            case.snapshot_size = _vector(snap["size"], "snapshot.size", 2, 64, 4096, integer=True)
+            case.snapshot_size = snapshot_size(snap["size"], "snapshot.size")
     if "meshing" in top:
         _meshing(top["meshing"], case)
     if "field" in top:
@@ -533,10 +585,12 @@ def load_case(path) -> Case:
     except (OSError, UnicodeDecodeError) as error:
         raise CaseError("case", f"cannot read {_show(str(path))}: {error}") from None
     try:
-        data = json.loads(text, parse_constant=lambda c: float(c))
+        data = parse_json(text)
     except json.JSONDecodeError as error:
         raise CaseError("case", f"invalid JSON at line {error.lineno} column {error.colno}: {error.msg}",
                         path) from None
+    except ValueError as error:
+        raise CaseError("case", str(error), path) from None
     try:
         return validate(data, path.resolve())
     except CaseError as error:

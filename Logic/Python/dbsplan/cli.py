@@ -11,10 +11,11 @@ import sys
 from pathlib import Path
 
 from . import imageio
-from .case import load_case
+from .case import load_case, snapshot_size
 from .errors import DBSPlanError, ImageIOError
 from .pipeline import Plan
 from .report import write_report
+from .runfolder import check_not_inputs
 from .skullstrip import strip
 from .vtkDBSFilters import vtkDBSSkullStrip
 
@@ -32,6 +33,7 @@ def _run(args) -> int:
 def _run_case(case, args) -> int:
     summary = _execute(case, args)
     report = write_report(summary)
+    summary.manifest.add({"report": report})
     if not args.quiet:
         print(f"dbsplan: {len(summary.stages)} stages in {summary.seconds:.1f} s; "
               f"report: {report}")
@@ -55,8 +57,8 @@ def _solve(args) -> int:
 def _render(args) -> int:
     """The fused 3D picture of a case (fused.png) and nothing else."""
     case = load_case(args.case)
-    if args.size:
-        case.snapshot_size = list(args.size)
+    if args.size is not None:
+        case.snapshot_size = snapshot_size(args.size, "--size")
     case.outputs = ["fused"]
     summary = _execute(case, args)
     for note in summary.notes:
@@ -85,8 +87,7 @@ def _mesh(args) -> int:
 def _validate(args) -> int:
     case = load_case(args.case)
     plan = Plan(case, Path("."), show_progress=False)
-    plan.check_leads_inside()
-    stages = plan.needed()
+    stages = plan.check()
     print(f"{args.case}: valid; outputs {', '.join(case.outputs)}; stages {', '.join(stages)}")
     return 0
 
@@ -118,6 +119,10 @@ def _strip(args) -> int:
         if not str(path).lower().endswith((".nii", ".nii.gz", ".vti")):
             print(f"dbsplan: error: '{path}': output must end in .nii, .nii.gz or .vti", file=sys.stderr)
             return 2
+    outputs = [args.output] + ([args.masked] if args.masked else [])
+    check_not_inputs(outputs, [("IN", Path(args.image))])
+    if args.masked:
+        check_not_inputs([args.masked], [("-o MASK", Path(args.output))])
     image = imageio.read_image(args.image)
     statistics = None
     if args.statistics:

@@ -55,6 +55,38 @@ def world_bounds_of(algorithm, port: int = 0) -> tuple:
     return (low[0], high[0], low[1], high[1], low[2], high[2])
 
 
+def read_header(path) -> dict:
+    """What an image file's header says, without reading its voxels:
+    "dimensions", "spacing" (mm) and "bounds" (world_bounds_of). Raises
+    ImageIOError naming the file (the readers check the whole header:
+    datatype, sizes against the file's length, geometry)."""
+    reader = vtkDBSImageReader()
+    catcher = ErrorCatcher(reader)
+    reader.SetFileName(str(path))
+    reader.UpdateInformation()
+    if catcher.messages:
+        raise ImageIOError(f"cannot read '{path}': {last_line(catcher.messages)}")
+    info = reader.GetOutputInformation(0)
+    extent = info.Get(vtkStreamingDemandDrivenPipeline.WHOLE_EXTENT())
+    return {"dimensions": tuple(extent[2 * a + 1] - extent[2 * a] + 1 for a in range(3)),
+            "spacing": tuple(info.Get(vtkDataObject.SPACING()) or (1.0, 1.0, 1.0)),
+            "bounds": world_bounds_of(reader)}
+
+
+def check_finite(image: vtkImageData, name) -> None:
+    """Raises ImageIOError when `image` has no finite voxel (an all-NaN MRI
+    would run to the end and give blank pictures), naming the count."""
+    array = image.GetPointData().GetScalars()
+    if array is None or array.GetNumberOfTuples() == 0:
+        raise ImageIOError(f"'{name}' has no voxels")
+    values = vtk_to_numpy(array)
+    if values.dtype.kind == "f":
+        finite = np.isfinite(values)
+        if not finite.any():
+            raise ImageIOError(f"'{name}': none of its {values.size} voxel values is finite "
+                               "(all NaN or infinite)")
+
+
 def read_world_bounds(path) -> tuple:
     """The world bounds of an image file from its header only (world_bounds_of);
     raises ImageIOError naming the file."""

@@ -17,17 +17,20 @@ from typing import Callable, Dict, List
 import numpy as np
 from vtkmodules.util.numpy_support import numpy_to_vtk
 from vtkmodules.vtkCommonDataModel import vtkImageData
+from vtkmodules.vtkCommonExecutionModel import vtkStreamingDemandDrivenPipeline
 from vtkmodules.vtkCommonMath import vtkMatrix4x4
 from vtkmodules.vtkCommonTransforms import vtkTransform
 from vtkmodules.vtkImagingCore import vtkImageReslice
 
 from . import field as fieldmodel
-from . import imageio, leads, meshing
-from .case import Case
-from .errors import CaseError, DBSPlanError, ErrorCatcher, PipelineError, last_line
+from . import imageio, leads, meshing, runfolder
+from .case import MESHING_KEYS, Case
+from .errors import (CaseError, DBSPlanError, ErrorCatcher, FieldError, ImageIOError,
+                     MeshingError, PipelineError, last_line)
 from .files import write_text
 from .meshfiles import write_medit, write_vtu
 from .meshquality import quality, quality_markdown
+from . import preprocessing
 from .preprocessing import apply_steps
 from .progress import Progress
 from .skullstrip import strip
@@ -66,6 +69,8 @@ class RunSummary:
     ct_to_mri: np.ndarray = None
     seconds: float = 0.0
     fields: List[object] = field(default_factory=list)  # dbsplan.field.LeadField per solved lead
+    #: dbsplan-run.json of the output folder (dbsplan.runfolder.Manifest), once the run began.
+    manifest: object = None
 
 
 # Which stage produces each output a case can ask for.
@@ -113,6 +118,28 @@ def resample_onto(moving: vtkImageData, moving_to_fixed: np.ndarray, fixed: vtkI
     out.ShallowCopy(reslice.GetOutput())
     out.SetDirectionMatrix(fixed.GetDirectionMatrix())
     return out
+
+
+#: Ohm: the impedance above which a contact is taken to have no return path
+#: (a DBS contact in tissue is 0.5-2 kOhm, ~2 MOhm at the lowest conductivity
+#: a table may hold, 1e-4 S/m; a contact with no conducting path to the
+#: ground or another contact gave 2.6e11 Ohm).
+MAXIMUM_IMPEDANCE_OHM = 1.0e8
+
+
+def check_contacts(result) -> None:
+    """Raises FieldError for an active contact whose solution is no
+    stimulation: a non-finite impedance or current, no current, or an
+    impedance above MAXIMUM_IMPEDANCE_OHM (no return path)."""
+    for c in result.contacts:
+        where = f"lead '{result.lead}', contact {c.index} ({c.state})"
+        if not (np.isfinite(c.impedance_ohm) and np.isfinite(c.current_a)):
+            raise FieldError(f"{where}: the solve gave impedance {c.impedance_ohm:g} ohm, "
+                             f"current {c.current_a:g} A: no defined stimulation")
+        if c.current_a == 0 or abs(c.impedance_ohm) > MAXIMUM_IMPEDANCE_OHM:
+            raise FieldError(f"{where}: impedance {c.impedance_ohm:.3g} ohm (current "
+                             f"{1e3 * c.current_a:.3g} mA): above {MAXIMUM_IMPEDANCE_OHM:g} ohm, "
+                             "the contact has no return path through conducting tissue")
 
 
 class Plan:
@@ -226,10 +253,82 @@ class Plan:
                                 f"lead '{lead.name}': ({where}) mm lies outside {image} "
                                 f"(x, y, z within {box} mm)", self.case.path)
 
-    def run(self) -> RunSummary:
+    def check(self) -> List[str]:
+        """Everything that can be checked before any work, cheaply (headers,
+        not voxels): the stages, every input image's header, the leads
+        inside the MRI, the preprocessing and meshing work the case asks
+        for. Returns the stages a run needs. Raises CaseError / ImageIOError."""
         names = self.needed()
+        headers = self.check_inputs()
         self.check_leads_inside()
-        self.outdir.mkdir(parents=True, exist_ok=True)
+        self.check_work(names, headers)
+        return names
+
+    def check_inputs(self) -> Dict[str, dict]:
+        """Opens the header of every input image (size, geometry; the readers
+        check datatype, sizes against the file's length and the memory limit),
+        so that a broken CT or label image fails before the MRI is written."""
+        headers = {}
+        for key, path in (("mri", self.case.mri), ("ct", self.case.ct),
+                          ("reference_labels", self.case.reference_labels)):
+            if path is not None:
+                try:
+                    headers[key] = imageio.read_header(path)
+                except ImageIOError as error:
+                    raise CaseError(f"inputs.{key}", str(error), self.case.path) from None
+        if self.phantom:
+            self.phantom.UpdateInformation()
+            extent = self.phantom.GetOutputInformation(0).Get(
+                vtkStreamingDemandDrivenPipeline.WHOLE_EXTENT())
+            grid = {"dimensions": tuple(extent[2 * a + 1] - extent[2 * a] + 1 for a in range(3)),
+                    "spacing": tuple(self.case.phantom.spacing),
+                    "bounds": imageio.world_bounds_of(self.phantom,
+                                                      vtkDBSHeadPhantomSource.MRIPort)}
+            headers["mri"] = headers["reference_labels"] = grid
+        return headers
+
+    def check_work(self, names: List[str], headers: Dict[str, dict]) -> None:
+        """Refuses, before it starts, work that would not end in reasonable
+        time: diffusion sub-steps above vtkDBSAnisotropicDiffusion's
+        MaximumNumberOfSteps at the MRI's / CT's spacing, and mesh criteria
+        whose surface facets alone would exceed meshing.MAXIMUM_FACETS."""
+        for image, steps in self.case.preprocessing.items():
+            if f"preprocess_{image}" not in names or image not in headers:
+                continue
+            for number, step in enumerate(steps):
+                if step.filter == "anisotropic_diffusion":
+                    count, limit = preprocessing.diffusion_steps(step, headers[image]["spacing"])
+                    if count > limit:
+                        raise CaseError(f"preprocessing.{image}[{number}].time_step",
+                                        f"{step.parameters['time_step']:g} s needs {count:.3g} "
+                                        f"explicit steps at the image's spacing "
+                                        f"{headers[image]['spacing']} mm "
+                                        f"({step.parameters['iterations']} iterations x "
+                                        f"{count / max(1, step.parameters['iterations']):.3g} "
+                                        f"stable sub-steps), more than {limit:g}: use a smaller "
+                                        "time_step or \"scheme\": \"aos\"", self.case.path)
+        if "mesh" in names and "reference_labels" in headers:
+            keys = {prop: key for key, (prop, *_rest) in MESHING_KEYS.items()}
+            try:
+                meshing.check_criteria(self.case.meshing, headers["reference_labels"])
+            except MeshingError as error:
+                prop = getattr(error, "property", None)
+                raise CaseError(f"meshing.{keys.get(prop, prop)}" if prop else "meshing",
+                                str(error), self.case.path) from None
+
+    def run(self) -> RunSummary:
+        names = self.check()
+        runfolder.check_output_folder(self.outdir)
+        runfolder.check_inputs_kept(self.case, self.outdir)
+        try:
+            self.outdir.mkdir(parents=True, exist_ok=True)
+        except OSError as error:
+            raise runfolder.OutputError(f"cannot create the output folder '{self.outdir}': "
+                                        f"{error.strerror or error}") from None
+        self.summary.manifest = runfolder.Manifest(self.case, self.outdir)
+        self.summary.manifest.begin()
+        if self.summary.manifest.previous_incomplete:
+            self.summary.notes.append(f"output folder: {self.summary.manifest.previous_incomplete}")
         self.progress = Progress(len(names), enabled=self.show_progress)
         started = time.monotonic()
         for name in names:
@@ -242,6 +341,7 @@ class Plan:
             seconds = self.progress.finish()
             self.summary.stages.append(StageRecord(name, stage.title, seconds))
         self.summary.seconds = time.monotonic() - started
+        self.summary.manifest.complete(self.summary.outputs)
         return self.summary
 
     # -- sources ---------------------------------------------------------------
@@ -275,6 +375,10 @@ class Plan:
                                     "spacing": image.GetSpacing(),
                                     "scalar type": image.GetScalarTypeAsString()}
         self.summary.notes += [f"{key}: {w}" for w in info["warnings"]]
+        try:
+            imageio.check_finite(image, path)
+        except ImageIOError as error:
+            raise ImageIOError(f"{key}: {error}") from None
         return image
 
     def _describe_phantom(self, key: str, image: vtkImageData) -> None:
@@ -368,6 +472,8 @@ class Plan:
                                                  self.progress))
         if not results:
             raise PipelineError("nothing to solve: every contact of every lead is off")
+        for result in results:
+            check_contacts(result)
         self.summary.fields = results
         return results
 
@@ -375,6 +481,11 @@ class Plan:
         images = fieldmodel.resample(self.values["solve_field"], self._image("mri"),
                                      self.case.field_settings().vta_threshold)
         paths = []
+        if not np.any(imageio.scalars(images[1]) > 0):
+            names = ", ".join(f.lead for f in self.values["solve_field"])
+            raise FieldError(f"the field of lead(s) {names} reaches no voxel of the MRI "
+                             "(|E| is 0 on its whole grid): the active contacts lie outside "
+                             "the image")
         for image, name in zip(images, ("field_potential", "field_magnitude", "vta")):
             path = self.outdir / f"{name}.{self.case.output_format}"
             imageio.write_image(image, path)

@@ -52,6 +52,15 @@ def make_filter(step: PreprocessingStep):
     return f
 
 
+def diffusion_steps(step: PreprocessingStep, spacing) -> tuple:
+    """(time steps, the filter's limit) that an anisotropic_diffusion step
+    would run on an image of `spacing` mm: with the explicit scheme and the
+    "split" policy, iterations x ceil(time_step / tau_max) (see
+    vtkDBSAnisotropicDiffusion::ComputeNumberOfSteps), computed before any work."""
+    f = make_filter(step)
+    return f.ComputeNumberOfSteps(tuple(float(h) for h in spacing)), f.GetMaximumNumberOfSteps()
+
+
 def describe(step: PreprocessingStep, f) -> str:
     """One line for the report: the filter, its parameters, what it ran."""
     text = f"{step.filter}(" + ", ".join(f"{k}={v}" for k, v in step.parameters.items()) + ")"

@@ -34,6 +34,8 @@ def render_report(summary: RunSummary) -> str:
                f"DBSPlan {__version__}, VTK {vtkVersion.GetVTKVersion()}, "
                f"Python {platform.python_version()}")
     out.append(f"- Total time: {summary.seconds:.2f} s")
+    out.append(f"- Run status: complete ({len(summary.stages)} stages); `dbsplan-run.json` "
+               "lists every file this run wrote (a file it does not list is not from this run)")
     out.append("")
 
     out += ["## Inputs", ""]

@@ -15,6 +15,10 @@ from .errors import FieldError
 from .resources import load_json, resource
 
 
+#: S/m: the values a conducting tissue may have (0 is a non-conductor).
+CONDUCTIVITY_RANGE = (1e-4, 100.0)
+
+
 def conductivities(path=None) -> Dict[str, float]:
     """The conductivity table (tissue name -> S/m)."""
     path = Path(path) if path else resource("Conductivity", "default.json")
@@ -31,6 +35,13 @@ def conductivities(path=None) -> Dict[str, float]:
                 or not np.isfinite(value):
             raise FieldError(f"conductivity table '{path}': '{name}' is {value!r}; "
                              "expected a number >= 0 S/m")
+        # 0 marks a non-conductor; a conducting tissue lies in a range that
+        # holds every biological tissue (bone ~0.01, CSF ~1.8 S/m) with
+        # margin: 1e12 S/m gave a 0 ohm contact, 1e-9 an "impedance" of 1e11.
+        low, high = CONDUCTIVITY_RANGE
+        if value != 0 and not low <= value <= high:
+            raise FieldError(f"conductivity table '{path}': '{name}' is {value!r} S/m; "
+                             f"expected 0 (non-conducting) or a value in [{low:g}, {high:g}] S/m")
     if "insulation" not in table:
         raise FieldError(f"conductivity table '{path}': tissue 'insulation' is missing")
     return {k: float(v) for k, v in table.items()}
