@@ -1,6 +1,8 @@
 // DBSPlan — BSD 3-Clause licence, see LICENSE.
 #include "vtkDBSFieldSolver.h"
 
+#include "dbsResourceGuard.h"
+
 #include "dbsFieldLinearSolver.h"
 #include "dbsTetraBasis.h"
 
@@ -771,6 +773,18 @@ int vtkDBSFieldSolver::AssembleSystem(Problem& p)
   const int nloc = p.Local, nfree = p.NumberOfFree, ndir = p.NumberOfDirichlet;
   const size_t nk = static_cast<size_t>(nloc) * nloc;
   std::vector<Triplet> tA, tB, tC;
+  // The triplets, then the compressed matrix beside them: checked against
+  // the process's memory limit before the first allocation (issue 18).
+  std::uint64_t triplets = 0, bytes = 0;
+  std::string memoryError;
+  if (!dbs::CheckedMultiply(static_cast<std::uint64_t>(ncells), nk, triplets) ||
+    !dbs::CheckedMultiply(triplets, 2 * sizeof(Triplet), bytes) ||
+    !dbs::CheckAllocation(bytes,
+      "the stiffness matrix of " + std::to_string(ncells) + " cells", memoryError))
+  {
+    vtkErrorMacro(<< (memoryError.empty() ? "the stiffness matrix size overflows" : memoryError));
+    return 0;
+  }
   tA.reserve(static_cast<size_t>(ncells) * nk);
   for (vtkIdType c = 0; c < ncells; ++c)
   {

@@ -28,7 +28,8 @@ for name in nifti nrrd vti medit; do
   log="$FUZZ_BUILD/fuzz_$name.log"
   # The working corpus grows between runs; the seeds are the committed files.
   # UBSan reports are fatal (-fno-sanitize-recover); leaks are reported at exit.
-  ASAN_OPTIONS="detect_leaks=1:allocator_may_return_null=1" \
+  ASAN_OPTIONS="detect_leaks=1:allocator_may_return_null=1:fast_unwind_on_malloc=0" \
+  LSAN_OPTIONS="suppressions=$ROOT/Testing/Sanitizers/lsan.supp:print_suppressions=0" \
   UBSAN_OPTIONS="print_stacktrace=1" \
   "$FUZZ_BUILD/fuzz_$name" -max_total_time="$SECONDS_PER_TARGET" -timeout=10 \
     -rss_limit_mb=2048 -malloc_limit_mb=1024 -max_len=8192 -seed=18 -print_final_stats=1 \

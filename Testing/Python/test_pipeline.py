@@ -31,7 +31,8 @@ def test_run_writes_outputs_and_report(tmp_path, small_case):
     out = tmp_path / "out"
     result = run_cli("run", case_path, "-o", out)
     assert result.returncode == 0, result.stderr
-    assert sorted(p.name for p in out.iterdir()) == ["labels.nii.gz", "mri.nii.gz", "report.md"]
+    assert sorted(p.name for p in out.iterdir()) == ["dbsplan-run.json", "labels.nii.gz", "mri.nii.gz",
+                                                     "report.md"]
     report = (out / "report.md").read_text()
     for words in ("# DBSPlan report: small", "| phantom MRI |", "[mri.nii.gz](mri.nii.gz)",
                   "Medtronic 3389", "2: cathode -3 V"):

@@ -113,7 +113,10 @@ def resample_onto(moving: vtkImageData, moving_to_fixed: np.ndarray, fixed: vtkI
     reslice.SetBackgroundLevel(background)
     if progress:
         progress.watch(reslice)
+    catcher = ErrorCatcher(reslice)
     reslice.Update()
+    if catcher.messages:
+        raise PipelineError(f"resampling: {last_line(catcher.messages)}")
     out = vtkImageData()
     out.ShallowCopy(reslice.GetOutput())
     out.SetDirectionMatrix(fixed.GetDirectionMatrix())
@@ -278,7 +281,7 @@ class Plan:
                     raise CaseError(f"inputs.{key}", str(error), self.case.path) from None
         if self.phantom:
             self.phantom.UpdateInformation()
-            extent = self.phantom.GetOutputInformation(0).Get(
+            extent = self.phantom.GetOutputInformation(vtkDBSHeadPhantomSource.MRIPort).Get(
                 vtkStreamingDemandDrivenPipeline.WHOLE_EXTENT())
             grid = {"dimensions": tuple(extent[2 * a + 1] - extent[2 * a] + 1 for a in range(3)),
                     "spacing": tuple(self.case.phantom.spacing),
@@ -362,7 +365,10 @@ class Plan:
 
     def _phantom_output(self, port: int) -> vtkImageData:
         self.progress.watch(self.phantom)
+        catcher = ErrorCatcher(self.phantom)
         self.phantom.Update(port)
+        if catcher.messages:
+            raise PipelineError(f"phantom: {last_line(catcher.messages)}")
         image = vtkImageData()
         image.ShallowCopy(self.phantom.GetOutput(port))
         return image

@@ -15,7 +15,16 @@ from ..errors import RenderError
 from ..files import atomic
 
 
+#: The largest side of an offscreen window, pixels (the case and `render
+#: --size` allow [64, 4096]; a window of 0 used to become 300 x 300 silently,
+#: 20000 x 20000 aborted in bad_alloc).
+MAXIMUM_WINDOW_SIDE = 8192
+
+
 def offscreen_window(size: Sequence[int]) -> vtkRenderWindow:
+    if len(size) != 2 or not all(1 <= int(s) <= MAXIMUM_WINDOW_SIDE for s in size):
+        raise RenderError(f"window size {list(size)} is outside [1, {MAXIMUM_WINDOW_SIDE}] "
+                          "pixels per side")
     window = vtkRenderWindow()
     window.SetOffScreenRendering(1)
     window.SetSize(int(size[0]), int(size[1]))
