@@ -13,6 +13,7 @@
 #include "vtkNew.h"
 #include "vtkPointData.h"
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 #include <random>
@@ -206,7 +207,9 @@ int main(int, char*[])
     auto extreme = Noise(12, -scale, scale, 3);
     for (int scheme : { F::Explicit, F::AOS })
     {
-      Run run = Diffuse(extreme, 6, scheme, 0.5, 3, scale * 0.1);
+      // K = scale / 10, at least the smallest Conductance (1e-30): a smaller K
+      // is refused now, no longer clamped.
+      Run run = Diffuse(extreme, 6, scheme, 0.5, 3, std::max(scale * 0.1, 1e-30));
       double range[2];
       Range(run.Output, range);
       DBS_CHECK(run.Ok && std::isfinite(range[0]) && std::isfinite(range[1]) &&

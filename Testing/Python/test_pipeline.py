@@ -58,13 +58,14 @@ def test_bad_case_exits_non_zero_and_writes_nothing(tmp_path, small_case, change
     assert not out.exists()
 
 
-def test_unreadable_input_fails_in_its_stage(tmp_path):
+def test_unreadable_input_fails_before_any_stage(tmp_path):
+    # Every input's header is opened before the first stage (issue 18).
     (tmp_path / "t1.nii.gz").write_bytes(b"not gzip at all")
     path = write_case(tmp_path, {"inputs": {"mri": "t1.nii.gz"}, "outputs": ["mri"]})
     result = run_cli("run", path, "-o", tmp_path / "out")
     assert result.returncode == 2
-    assert "stage 'read MRI' failed" in result.stderr and "t1.nii.gz" in result.stderr
-    assert not (tmp_path / "out" / "mri.nii.gz").exists()
+    assert "inputs.mri: cannot read" in result.stderr and "t1.nii.gz" in result.stderr
+    assert not (tmp_path / "out").exists()
 
 
 def test_validate_and_info(tmp_path, small_case):

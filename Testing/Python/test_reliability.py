@@ -10,6 +10,7 @@ import os
 import struct
 import subprocess
 import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -109,7 +110,7 @@ def test_a_broken_label_image_fails_before_anything_is_written(tmp_path, small_c
 def test_an_output_over_its_input_is_refused(tmp_path, small_case, mri_file):
     case = write_case(tmp_path, file_case(small_case, mri="mri.nii.gz"))
     before = mri_file.read_bytes()
-    assert_one_line(run_cli("run", case, "-o", "."), "is the input inputs.mri", cwd=tmp_path)
+    assert_one_line(run_cli("run", case, "-o", ".", cwd=tmp_path), "is the input inputs.mri")
     assert_one_line(run_cli("run", case, "-o", tmp_path), "is the input inputs.mri")
     assert mri_file.read_bytes() == before
     assert not (tmp_path / runfolder.MANIFEST).exists()
@@ -205,9 +206,11 @@ def test_conductivity_out_of_range(tmp_path, small_case, brain):
     table = tmp_path / "sigma.json"
     table.write_text(json.dumps({"tissues": {"brain": brain, "insulation": 0}}))
     small_case["field"] = {"conductivity": "sigma.json"}
-    line = assert_one_line(run_cli("validate", write_case(tmp_path, small_case)),
-                           "field.conductivity")
-    assert ("[0.0001, 100]" in line) or ("not a conducting tissue" in line), line
+    line = assert_one_line(run_cli("validate", write_case(tmp_path, small_case)))
+    if brain == 0:  # a valid table (0 is a non-conductor) without a conducting tissue
+        assert "field.tissue: 'brain' is not a conducting tissue" in line, line
+    else:
+        assert "field.conductivity" in line and "[0.0001, 100] S/m" in line, line
 
 
 class _Contact:
@@ -246,7 +249,7 @@ def test_an_all_nan_mri_is_refused(tmp_path, small_case):
     imageio.write_image(nan, tmp_path / "nan.nii.gz")
     small_case = file_case(small_case, mri="nan.nii.gz")
     small_case["outputs"] = ["snapshot"]
-    assert_one_line(run_cli("run", write_case(tmp_path, small_case), "-o", tmp_path / "out"),
+    assert_one_line(run_cli("run", write_case(tmp_path, small_case), "-o", tmp_path / "out", "-q"),
                     "nan.nii.gz", "is finite")
 
 
@@ -292,3 +295,24 @@ def test_a_fifo_or_folder_input_is_named(tmp_path, small_case):
     for name, what in (("pipe.nii", "FIFO"), ("dir.nii", "folder")):
         case = write_case(tmp_path, file_case(dict(small_case), mri=name))
         assert_one_line(run_cli("validate", case), "inputs.mri", what)
+
+
+# -- fuzz findings, kept as regression inputs --------------------------------------
+
+def test_fuzz_findings_read_as_one_line_errors():
+    """Each input a fuzz target found (Testing/Fuzz/corpus/*/regression_*)
+    fails to read with one line naming the file."""
+    corpus = Path(os.environ.get("DBSPLAN_SOURCE_DIR", Path(__file__).parents[2])) / "Testing" / "Fuzz" / "corpus"
+    found = sorted(corpus.glob("*/regression_*"))
+    assert found, "the regression inputs are missing"
+    for path in found:
+        if path.suffix == ".mesh":
+            code = ("import sys; from dbsplan.vtkDBSIO import vtkDBSMeditReader as R; "
+                    "from dbsplan.errors import ErrorCatcher; r = R(); c = ErrorCatcher(r); "
+                    f"r.SetFileName({str(path)!r}); r.Update(); "
+                    "print(c.messages[-1].splitlines()[-1] if c.messages else '', file=sys.stderr); "
+                    "sys.exit(2 if c.messages else 0)")
+            result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+            assert result.returncode == 2, result.stderr
+        else:
+            assert_one_line(run_cli("info", path), path.name)

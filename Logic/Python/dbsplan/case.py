@@ -500,7 +500,8 @@ def _field(value: Any, case: Case, base: Path) -> None:
         if tissue not in table or tissue == "insulation" or table[tissue] <= 0:
             conducting = sorted(k for k, v in table.items() if v > 0)
             raise CaseError("field.tissue", f"{_show(tissue)} is not a conducting tissue of "
-                            f"the table (one of {', '.join(conducting)})")
+                            "the table (" + (f"one of {', '.join(conducting)}" if conducting
+                                             else "it has none") + ")")
         case.field_options["tissue"] = tissue
     options = case.field_settings()
     if options.lead_cell_size > options.brain_cell_size:
