@@ -166,8 +166,8 @@ def main(argv=None) -> int:
                 args.artifacts.mkdir(parents=True, exist_ok=True)
                 saved = args.artifacts / f"case-finding-{findings}.json"
                 saved.write_text(text, encoding="utf-8", errors="surrogatepass")
-                print(f"fuzz case: finding {findings} ({saved}):", file=sys.stderr)
-                traceback.print_exc()
+                kind = traceback.format_exc().strip().splitlines()[-1]
+                print(f"fuzz case: finding {findings} ({saved}): {kind[:300]}", file=sys.stderr)
                 if findings >= 10:
                     break
     seconds = time.monotonic() - started

@@ -299,6 +299,15 @@ def test_a_fifo_or_folder_input_is_named(tmp_path, small_case):
 
 # -- fuzz findings, kept as regression inputs --------------------------------------
 
+@pytest.mark.parametrize("name, text", [("regression_name_too_long.json", "File name too long"),
+                                        ("regression_nul_in_path.json", "NUL character")])
+def test_case_fuzz_findings_are_one_line(name, text):
+    """fuzz_case.py found an input path that the file system refuses (a
+    300-character name: OSError ENAMETOOLONG) to end in a traceback."""
+    corpus = Path(os.environ.get("DBSPLAN_SOURCE_DIR", Path(__file__).parents[2])) / "Testing" / "Fuzz" / "corpus"
+    assert_one_line(run_cli("validate", corpus / "case" / name), "inputs.mri", text)
+
+
 def test_fuzz_findings_read_as_one_line_errors():
     """Each input a fuzz target found (Testing/Fuzz/corpus/*/regression_*)
     fails to read with one line naming the file."""

@@ -229,14 +229,18 @@ def _boolean(value: Any, key: str) -> bool:
     return value
 
 
-def _not_a_file(path: Path) -> str:
-    """What `path` is when it is not a plain file (after links), for a message."""
+def _not_a_file(path: Path) -> Optional[str]:
+    """None for a plain file (after links); else what `path` is, for a message."""
     try:
         mode = path.stat().st_mode
     except FileNotFoundError:
         return "does not exist"
-    except OSError as error:
+    except OSError as error:  # a name too long, a loop of links, no permission
         return f"cannot be opened ({error.strerror or error})"
+    except ValueError:  # a NUL character
+        return "is not a valid path (it holds a NUL character)"
+    if stat.S_ISREG(mode):
+        return None
     for test, what in ((stat.S_ISDIR, "a folder"), (stat.S_ISFIFO, "a FIFO (named pipe)"),
                        (stat.S_ISCHR, "a character device"), (stat.S_ISBLK, "a block device"),
                        (stat.S_ISSOCK, "a socket")):
@@ -251,8 +255,9 @@ def _input_file(value: Any, key: str, base: Path) -> Path:
     if not text.lower().endswith(INPUT_SUFFIXES):
         raise CaseError(key, f"{_show(text)} has an unknown image format "
                              f"(expected {', '.join(INPUT_SUFFIXES)})")
-    if not path.is_file():
-        raise CaseError(key, f"file {_show(str(path))} {_not_a_file(path)}")
+    problem = _not_a_file(path)
+    if problem:
+        raise CaseError(key, f"file {_show(str(path))} {problem}")
     return path.resolve()
 
 
@@ -485,8 +490,9 @@ def _field(value: Any, case: Case, base: Path) -> None:
         table = Path(text) if Path(text).is_absolute() else base / text
         if not text.lower().endswith(".json"):
             raise CaseError("field.conductivity", f"{_show(text)} must be a .json table")
-        if not table.is_file():
-            raise CaseError("field.conductivity", f"file {_show(str(table))} does not exist")
+        problem = _not_a_file(table)
+        if problem:
+            raise CaseError("field.conductivity", f"file {_show(str(table))} {problem}")
         case.field_options["conductivity"] = table
     # The table is read now, so a bad table or tissue name fails before anything runs.
     try:
