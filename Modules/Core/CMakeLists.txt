@@ -4,12 +4,13 @@ set(classes
   vtkDBSLeadGeometry
   vtkDBSResources)
 
-# The resource guard (dbs::AvailableMemory, CheckAllocation, ...) is public
-# C++ for the other modules (readers, mesher, solver, renderer), not wrapped.
+# The resource guard (dbs::AvailableMemory, CheckAllocation, ...): exported
+# for the other modules of this build (readers, mesher, solver), not wrapped
+# and not installed (no installed header needs it).
 vtk_module_add_module(DBS::Core
   CLASSES ${classes}
   SOURCES dbsResourceGuard.cxx
-  NOWRAP_HEADERS dbsResourceGuard.h)
+  PRIVATE_HEADERS dbsResourceGuard.h)
 
 # No path into the source tree is compiled in: vtkDBSResources finds the
 # resources relative to this library, through the install layout that the

@@ -50,3 +50,34 @@ foreach (target fuzz_nifti fuzz_nrrd fuzz_vti fuzz_medit)
   target_link_options(${target} PRIVATE -fsanitize=fuzzer,address,undefined)
   target_link_libraries(${target} PRIVATE dbs_fuzz_readers)
 endforeach ()
+
+# The C++ tests of the readers, the writer and the diffusion filter, built
+# with the same sanitizers (no libFuzzer) against the same sources: a quick
+# sanitized run of those tests (`run_fuzz.sh` runs them first) that does not
+# wait for the full sanitizer build of every module (build-sanitize/).
+file(WRITE "${CMAKE_CURRENT_BINARY_DIR}/generated/vtkDBSFiltersModule.h"
+  "#pragma once\n#define VTKDBSFILTERS_EXPORT\n#define VTKDBSFILTERS_NO_EXPORT\n")
+set(dbs_sanitize_only -fsanitize=address,undefined -fno-omit-frame-pointer
+  -fno-sanitize-recover=undefined -fsanitize=float-cast-overflow)
+add_library(dbs_sanitized_units STATIC
+  "${dbs_root}/Modules/Core/dbsResourceGuard.cxx"
+  "${dbs_root}/Modules/IO/dbsAtomicFile.cxx"
+  "${dbs_root}/Modules/IO/dbsNiftiHeader.cxx"
+  "${dbs_root}/Modules/IO/dbsNrrdFile.cxx"
+  "${dbs_root}/Modules/IO/dbsReaderErrors.cxx"
+  "${dbs_root}/Modules/IO/vtkDBSImageReader.cxx"
+  "${dbs_root}/Modules/IO/vtkDBSImageWriter.cxx"
+  "${dbs_root}/Modules/IO/vtkDBSMeditReader.cxx"
+  "${dbs_root}/Modules/Filters/vtkDBSAnisotropicDiffusion.cxx")
+target_include_directories(dbs_sanitized_units PUBLIC
+  "${CMAKE_CURRENT_BINARY_DIR}/generated" "${dbs_root}/Modules/IO" "${dbs_root}/Modules/Core"
+  "${dbs_root}/Modules/Filters" "${dbs_root}/Testing/Cxx")
+target_compile_options(dbs_sanitized_units PUBLIC ${dbs_sanitize_only})
+target_link_options(dbs_sanitized_units PUBLIC -fsanitize=address,undefined)
+target_link_libraries(dbs_sanitized_units PUBLIC
+  VTK::CommonCore VTK::CommonDataModel VTK::CommonExecutionModel VTK::CommonMath
+  VTK::CommonSystem VTK::IOCore VTK::IOImage VTK::IOXML VTK::vtksys VTK::zlib)
+foreach (test TestMalformedInputs TestImageIO TestAnisotropicDiffusion)
+  add_executable(sanitized_${test} "${dbs_root}/Testing/Cxx/${test}.cxx")
+  target_link_libraries(sanitized_${test} PRIVATE dbs_sanitized_units)
+endforeach ()

@@ -194,8 +194,8 @@ def test_solve_cli_writes_volumes_and_report(tmp_path, small_case):
     result = run_cli("solve", write_case(tmp_path, small_case), "-o", out)
     assert result.returncode == 0, result.stderr
     names = sorted(p.name for p in out.iterdir())
-    assert names == ["field_magnitude.nii.gz", "field_potential.nii.gz", "report.md",
-                     "vta.nii.gz"], names
+    assert names == ["dbsplan-run.json", "field_magnitude.nii.gz", "field_potential.nii.gz",
+                     "report.md", "vta.nii.gz"], names
     report = (out / "report.md").read_text()
     assert "## Field" in report and "impedance (Ω)" in report and "VTA of the lead (mm³)" in report
     assert "radius 8 mm" in report
