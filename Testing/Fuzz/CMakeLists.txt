@@ -21,10 +21,10 @@ find_package(VTK 9.1 REQUIRED COMPONENTS
 get_filename_component(dbs_root "${CMAKE_CURRENT_SOURCE_DIR}/../.." ABSOLUTE)
 # The export headers vtk_module_build would generate: nothing is exported
 # from an executable.
-file(WRITE "${CMAKE_CURRENT_BINARY_DIR}/generated/vtkDBSIOModule.h"
-  "#pragma once\n#define VTKDBSIO_EXPORT\n#define VTKDBSIO_NO_EXPORT\n")
-file(WRITE "${CMAKE_CURRENT_BINARY_DIR}/generated/vtkDBSCoreModule.h"
-  "#pragma once\n#define VTKDBSCORE_EXPORT\n#define VTKDBSCORE_NO_EXPORT\n")
+file(CONFIGURE OUTPUT "${CMAKE_CURRENT_BINARY_DIR}/generated/vtkDBSIOModule.h"
+  CONTENT "#pragma once\n#define VTKDBSIO_EXPORT\n#define VTKDBSIO_NO_EXPORT\n")
+file(CONFIGURE OUTPUT "${CMAKE_CURRENT_BINARY_DIR}/generated/vtkDBSCoreModule.h"
+  CONTENT "#pragma once\n#define VTKDBSCORE_EXPORT\n#define VTKDBSCORE_NO_EXPORT\n")
 
 set(dbs_fuzz_flags -fsanitize=fuzzer,address,undefined -fno-omit-frame-pointer
   -fno-sanitize-recover=undefined -fsanitize=float-cast-overflow)
@@ -55,8 +55,8 @@ endforeach ()
 # with the same sanitizers (no libFuzzer) against the same sources: a quick
 # sanitized run of those tests (`run_fuzz.sh` runs them first) that does not
 # wait for the full sanitizer build of every module (build-sanitize/).
-file(WRITE "${CMAKE_CURRENT_BINARY_DIR}/generated/vtkDBSFiltersModule.h"
-  "#pragma once\n#define VTKDBSFILTERS_EXPORT\n#define VTKDBSFILTERS_NO_EXPORT\n")
+file(CONFIGURE OUTPUT "${CMAKE_CURRENT_BINARY_DIR}/generated/vtkDBSFiltersModule.h"
+  CONTENT "#pragma once\n#define VTKDBSFILTERS_EXPORT\n#define VTKDBSFILTERS_NO_EXPORT\n")
 set(dbs_sanitize_only -fsanitize=address,undefined -fno-omit-frame-pointer
   -fno-sanitize-recover=undefined -fsanitize=float-cast-overflow)
 add_library(dbs_sanitized_units STATIC
