@@ -20,8 +20,22 @@ if [ ! -f "$FUZZ_BUILD/build.ninja" ]; then
     -DCMAKE_CXX_COMPILER=clang++-14 -DCMAKE_C_COMPILER=clang-14 >/dev/null || exit 2
 fi
 cmake --build "$FUZZ_BUILD" || exit 2
-mkdir -p "$FUZZ_BUILD/artifacts"
+mkdir -p "$FUZZ_BUILD/artifacts" "$FUZZ_BUILD/Temporary"
 status=0
+# First the C++ tests of the readers, the writer and the diffusion filter,
+# built with the same sanitizers (CMakeLists.txt here): leaks checked.
+for test in TestMalformedInputs TestImageIO TestAnisotropicDiffusion; do
+  if ASAN_OPTIONS="detect_leaks=1:fast_unwind_on_malloc=0" \
+    LSAN_OPTIONS="suppressions=$ROOT/Testing/Sanitizers/lsan.supp:print_suppressions=0" \
+    UBSAN_OPTIONS="print_stacktrace=1" \
+    "$FUZZ_BUILD/sanitized_$test" "$FUZZ_BUILD/Temporary" >"$FUZZ_BUILD/sanitized_$test.log" 2>&1; then
+    printf 'sanitized %s passed\n' "$test"
+  else
+    status=1
+    printf 'sanitized %s FAILED (see %s)\n' "$test" "$FUZZ_BUILD/sanitized_$test.log"
+    grep -m3 -E "ERROR: |SUMMARY: |runtime error|check failed" "$FUZZ_BUILD/sanitized_$test.log" >&2 || true
+  fi
+done
 for name in nifti nrrd vti medit; do
   work="$FUZZ_BUILD/corpus-$name"
   mkdir -p "$work"
