@@ -28,6 +28,17 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+
+#if defined(__SANITIZE_ADDRESS__)
+#define DBS_ADDRESS_SANITIZER 1
+#elif defined(__has_feature)
+#if __has_feature(address_sanitizer)
+#define DBS_ADDRESS_SANITIZER 1
+#endif
+#endif
+#ifndef DBS_ADDRESS_SANITIZER
+#define DBS_ADDRESS_SANITIZER 0
+#endif
 namespace
 {
 std::string Folder;
@@ -87,8 +98,14 @@ bool RefusedInChild(const std::string& name, const std::string& expected, bool m
   if (child == 0)
   {
     alarm(60);
+#if !DBS_ADDRESS_SANITIZER
+    // AddressSanitizer reserves terabytes of address space for its shadow
+    // memory, so RLIMIT_AS cannot be set under it; its allocator limit
+    // (ASAN_OPTIONS max_allocation_size_mb, set by the sanitized runs) does
+    // the same job there.
     struct rlimit limit = { 4ull << 30, 4ull << 30 };
     setrlimit(RLIMIT_AS, &limit);
+#endif
     vtkNew<dbstest::MessageCollector> errors;
     if (medit)
     {

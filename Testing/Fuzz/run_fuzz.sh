@@ -25,7 +25,7 @@ status=0
 # First the C++ tests of the readers, the writer and the diffusion filter,
 # built with the same sanitizers (CMakeLists.txt here): leaks checked.
 for test in TestMalformedInputs TestImageIO TestAnisotropicDiffusion; do
-  if ASAN_OPTIONS="detect_leaks=1:fast_unwind_on_malloc=0" \
+  if ASAN_OPTIONS="detect_leaks=1:fast_unwind_on_malloc=0:allocator_may_return_null=1:max_allocation_size_mb=4096" \
     LSAN_OPTIONS="suppressions=$ROOT/Testing/Sanitizers/lsan.supp:print_suppressions=0" \
     UBSAN_OPTIONS="print_stacktrace=1" \
     "$FUZZ_BUILD/sanitized_$test" "$FUZZ_BUILD/Temporary" >"$FUZZ_BUILD/sanitized_$test.log" 2>&1; then

@@ -29,7 +29,7 @@ get_filename_component(dbs_libasan "${dbs_libasan}" REALPATH)
 get_filename_component(dbs_libubsan "${dbs_libubsan}" REALPATH)
 set(dbs_sanitizer_dir "${CMAKE_CURRENT_LIST_DIR}")
 set(DBSPLAN_SANITIZER_ENV
-  "ASAN_OPTIONS=detect_leaks=1:fast_unwind_on_malloc=0:abort_on_error=0:exitcode=86:strict_string_checks=1:detect_stack_use_after_return=0:check_initialization_order=1:suppressions=${dbs_sanitizer_dir}/asan.supp"
+  "ASAN_OPTIONS=detect_leaks=1:fast_unwind_on_malloc=0:allocator_may_return_null=1:max_allocation_size_mb=4096:abort_on_error=0:exitcode=86:strict_string_checks=1:detect_stack_use_after_return=0:check_initialization_order=1:suppressions=${dbs_sanitizer_dir}/asan.supp"
   "LSAN_OPTIONS=suppressions=${dbs_sanitizer_dir}/lsan.supp:print_suppressions=0"
   "UBSAN_OPTIONS=halt_on_error=1:print_stacktrace=1:exitcode=87:suppressions=${dbs_sanitizer_dir}/ubsan.supp")
 # CPython frees little at exit by design: leak checking is off in Python
