@@ -11,8 +11,7 @@ set(private_classes
   dbsDICOMGeometry
   dbsNiftiHeader
   dbsNrrdFile
-  dbsReaderErrors
-  dbsResourceGuard)
+  dbsReaderErrors)
 
 vtk_module_add_module(DBS::IO
   CLASSES ${classes}

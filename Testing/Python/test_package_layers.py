@@ -29,6 +29,7 @@ LAYERS = {
     "dbsplan.dicom": 2,                # DICOM series: scan, choose, read (vtkDBSDICOMSeriesReader)
     "dbsplan.leads": 2,                # case leads as vtkDBSLead
     "dbsplan.files": 2,                # atomic file writes
+    "dbsplan.runfolder": 2,            # output folder checks, dbsplan-run.json manifest
     "dbsplan.meshfiles": 2,            # Medit and .vtu files
     "dbsplan.progress": 2,             # the progress display of a run
     # 3: computation.

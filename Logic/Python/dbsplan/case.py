@@ -8,12 +8,14 @@ key path (``leads[1].target``) and the offending value.
 import json
 import math
 import re
+import stat
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Dict, List, Optional, Sequence
 
 from . import catalogue
 from .errors import CaseError, FieldError
+from .resources import parse_json
 from .tissues import conductivities
 
 SCHEMA_VERSION = 1
@@ -38,10 +40,12 @@ OUTPUTS = {
 #: The optional "meshing" object: case key -> (vtkDBSTetraMesher property, kind, low, high).
 #: A criterion must be > 0 (low is exclusive for those marked "positive").
 MESHING_KEYS = {
-    "facet_angle": ("FacetAngle", "positive", 0.0, 90.0),
+    # CGAL's termination guarantee: facet angle <= 30 degrees, radius-edge
+    # ratio >= 2 (Documentation/Meshing.md); beyond, refinement may not end.
+    "facet_angle": ("FacetAngle", "positive", 0.0, 30.0),
     "facet_size": ("FacetSize", "positive", 0.0, 1.0e6),
     "facet_distance": ("FacetDistance", "positive", 0.0, 1.0e6),
-    "cell_radius_edge_ratio": ("CellRadiusEdgeRatio", "positive", 0.0, 1.0e6),
+    "cell_radius_edge_ratio": ("CellRadiusEdgeRatio", "positive", 2.0, 1.0e6),
     "cell_size": ("CellSize", "positive", 0.0, 1.0e6),
     "lead_cell_size": ("LeadCellSize", "number", 0.0, 1.0e6),
     "insulation_cell_size": ("InsulationCellSize", "number", 0.0, 1.0e6),
@@ -263,14 +267,35 @@ def _dicom_folder(value: Any, key: str, base: Path) -> Path:
     return path.resolve()
 
 
+def _not_a_file(path: Path) -> Optional[str]:
+    """None for a plain file (after links); else what `path` is, for a message."""
+    try:
+        mode = path.stat().st_mode
+    except FileNotFoundError:
+        return "does not exist"
+    except OSError as error:  # a name too long, a loop of links, no permission
+        return f"cannot be opened ({error.strerror or error})"
+    except ValueError:  # a NUL character
+        return "is not a valid path (it holds a NUL character)"
+    if stat.S_ISREG(mode):
+        return None
+    for test, what in ((stat.S_ISDIR, "a folder"), (stat.S_ISFIFO, "a FIFO (named pipe)"),
+                       (stat.S_ISCHR, "a character device"), (stat.S_ISBLK, "a block device"),
+                       (stat.S_ISSOCK, "a socket")):
+        if test(mode):
+            return f"is {what}, not a regular file"
+    return "is not a regular file"
+
+
 def _input_file(value: Any, key: str, base: Path) -> Path:
     text = _string(value, key)
     path = Path(text) if Path(text).is_absolute() else (base / text)
     if not text.lower().endswith(INPUT_SUFFIXES):
         raise CaseError(key, f"{_show(text)} has an unknown image format "
                              f"(expected {', '.join(INPUT_SUFFIXES)} or a DICOM folder)")
-    if not path.is_file():
-        raise CaseError(key, f"file {_show(str(path))} does not exist")
+    problem = _not_a_file(path)
+    if problem:
+        raise CaseError(key, f"file {_show(str(path))} {problem}")
     return path.resolve()
 
 
@@ -421,6 +446,14 @@ def _contact(value: Any, key: str, model: catalogue.ElectrodeModel) -> Contact:
         if "amplitude" not in data:
             raise CaseError(f"{key}.amplitude", f"missing: a {state} needs an amplitude in {unit}")
         amplitude = _number(data["amplitude"], f"{key}.amplitude", -limit, limit)
+        # A cathode is negative, an anode positive (CaseFile.md): 0 or the
+        # wrong sign would solve a different stimulation than the one named.
+        if state == "cathode" and not amplitude < 0:
+            raise CaseError(f"{key}.amplitude", f"a cathode's amplitude is negative "
+                                                f"(in [-{limit:g}, 0) {unit}), got {_show(amplitude)}")
+        if state == "anode" and not amplitude > 0:
+            raise CaseError(f"{key}.amplitude", f"an anode's amplitude is positive "
+                                                f"(in (0, {limit:g}] {unit}), got {_show(amplitude)}")
     return Contact(index=index, state=state, amplitude=float(amplitude), unit=unit)
 
 
@@ -428,8 +461,9 @@ def _lead(value: Any, key: str, number: int) -> Lead:
     data = _object(value, key, ["name", "model", "target", "entry", "rotation_deg", "contacts",
                                 "tip", "trajectory"], ["model", "target", "entry"])
     name = _string(data.get("name", f"lead{number}"), f"{key}.name")
-    if not re.fullmatch(r"[A-Za-z0-9_.-]{1,40}", name):
-        raise CaseError(f"{key}.name", f"{_show(name)} must be 1-40 letters, digits, '_', '.' or '-'")
+    if not re.fullmatch(r"[A-Za-z0-9_.-]{1,40}", name) or set(name) == {"."}:
+        raise CaseError(f"{key}.name", f"{_show(name)} must be 1-40 letters, digits, '_', '.' or "
+                                       "'-', not only dots")
     model_name = _string(data["model"], f"{key}.model")
     try:
         model = catalogue.find_model(model_name)
@@ -452,6 +486,14 @@ def _lead(value: Any, key: str, number: int) -> Lead:
         if c.index in seen:
             raise CaseError(f"{key}.contacts[{i}].index", f"contact {c.index} is listed twice")
         seen.add(c.index)
+    # One lead is voltage- or current-controlled, not both: mixed, the
+    # "impedance" of a contact is not defined (it gave -247 ohm).
+    units = [c.unit for c in contacts if c.state != "off"]
+    for i, c in enumerate(contacts):
+        if c.state != "off" and c.unit != units[0]:
+            raise CaseError(f"{key}.contacts[{i}].unit", f"{_show(c.unit)} mixed with "
+                            f"{_show(units[0])} on one lead: every active contact of a lead "
+                            "is in V or every one in mA")
     tip = _vector(data["tip"], f"{key}.tip", 3, -1000, 1000) if "tip" in data else None
     trajectory = None
     if "trajectory" in data:
@@ -496,20 +538,24 @@ def _field(value: Any, case: Case, base: Path) -> None:
         table = Path(text) if Path(text).is_absolute() else base / text
         if not text.lower().endswith(".json"):
             raise CaseError("field.conductivity", f"{_show(text)} must be a .json table")
-        if not table.is_file():
-            raise CaseError("field.conductivity", f"file {_show(str(table))} does not exist")
+        problem = _not_a_file(table)
+        if problem:
+            raise CaseError("field.conductivity", f"file {_show(str(table))} {problem}")
         case.field_options["conductivity"] = table
     # The table is read now, so a bad table or tissue name fails before anything runs.
     try:
         table = conductivities(case.field_options.get("conductivity"))
     except FieldError as error:
         raise CaseError("field.conductivity", str(error)) from None
-    if "tissue" in section:
-        tissue = _string(section["tissue"], "field.tissue")
+    # The tissue that fills the sphere is checked also when it is the default
+    # ("brain"): a table with brain 0 S/m used to pass.
+    if "tissue" in section or "conductivity" in section:
+        tissue = _string(section.get("tissue", FieldOptions.tissue), "field.tissue")
         if tissue not in table or tissue == "insulation" or table[tissue] <= 0:
             conducting = sorted(k for k, v in table.items() if v > 0)
             raise CaseError("field.tissue", f"{_show(tissue)} is not a conducting tissue of "
-                            f"the table (one of {', '.join(conducting)})")
+                            "the table (" + (f"one of {', '.join(conducting)}" if conducting
+                                             else "it has none") + ")")
         case.field_options["tissue"] = tissue
     options = case.field_settings()
     if options.lead_cell_size > options.brain_cell_size:
@@ -534,6 +580,16 @@ def _outputs(value: Any, case: Case) -> None:
         case.outputs.append(name)
 
 
+#: Width and height of a picture, pixels (snapshot.size, `render --size`).
+SNAPSHOT_SIZE_RANGE = (64, 4096)
+
+
+def snapshot_size(value: Any, key: str) -> List[int]:
+    """A picture size [W, H], each in SNAPSHOT_SIZE_RANGE; CaseError naming `key` otherwise."""
+    return _vector(list(value) if isinstance(value, tuple) else value, key, 2,
+                   *SNAPSHOT_SIZE_RANGE, integer=True)
+
+
 def validate(data: Any, path: Path) -> Case:
     """Checks a parsed case document completely; returns the typed Case."""
     top = _object(data, "", ["version", "name", "description", "inputs", "preprocessing", "leads",
@@ -543,8 +599,11 @@ def validate(data: Any, path: Path) -> Case:
     if version != SCHEMA_VERSION:
         raise CaseError("version", f"schema version {version} is not supported (this is {SCHEMA_VERSION})")
     name = _string(top.get("name", path.stem), "name")
-    if not re.fullmatch(r"[A-Za-z0-9_.-]{1,64}", name):
-        raise CaseError("name", f"{_show(name)} must be 1-64 letters, digits, '_', '.' or '-'")
+    # The name is the default output folder (out/<name>): '.' or '..' would
+    # write into out/ or the current folder.
+    if not re.fullmatch(r"[A-Za-z0-9_.-]{1,64}", name) or set(name) == {"."}:
+        raise CaseError("name", f"{_show(name)} must be 1-64 letters, digits, '_', '.' or '-', "
+                                "not only dots")
     if "description" in top:
         _string(top["description"], "description")
     case = Case(path=path, name=name, raw=data)
@@ -562,7 +621,7 @@ def validate(data: Any, path: Path) -> Case:
     if "snapshot" in top:
         snap = _object(top["snapshot"], "snapshot", ["size"])
         if "size" in snap:
-            case.snapshot_size = _vector(snap["size"], "snapshot.size", 2, 64, 4096, integer=True)
+            case.snapshot_size = snapshot_size(snap["size"], "snapshot.size")
     if "meshing" in top:
         _meshing(top["meshing"], case)
     if "field" in top:
@@ -581,10 +640,12 @@ def load_case(path) -> Case:
     except (OSError, UnicodeDecodeError) as error:
         raise CaseError("case", f"cannot read {_show(str(path))}: {error}") from None
     try:
-        data = json.loads(text, parse_constant=lambda c: float(c))
+        data = parse_json(text)
     except json.JSONDecodeError as error:
         raise CaseError("case", f"invalid JSON at line {error.lineno} column {error.colno}: {error.msg}",
                         path) from None
+    except ValueError as error:
+        raise CaseError("case", str(error), path) from None
     try:
         return validate(data, path.resolve())
     except CaseError as error:
