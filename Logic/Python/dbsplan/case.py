@@ -253,7 +253,11 @@ def _input_image(value: Any, key: str, base: Path, case: "Case") -> Path:
         return folder
     text = _string(value, key)
     path = Path(text) if Path(text).is_absolute() else (base / text)
-    if path.is_dir():
+    try:
+        folder = path.is_dir()
+    except (OSError, ValueError):  # a name too long, a NUL: _input_file says which
+        folder = False
+    if folder:
         case.series[name] = None
         return path.resolve()
     return _input_file(value, key, base)
@@ -262,8 +266,12 @@ def _input_image(value: Any, key: str, base: Path, case: "Case") -> Path:
 def _dicom_folder(value: Any, key: str, base: Path) -> Path:
     text = _string(value, key)
     path = Path(text) if Path(text).is_absolute() else (base / text)
-    if not path.is_dir():
-        raise CaseError(key, f"DICOM folder {_show(str(path))} does not exist")
+    try:
+        folder = path.is_dir()
+    except (OSError, ValueError):  # a name too long, a NUL
+        folder = False
+    if not folder:
+        raise CaseError(key, f"DICOM folder {_show(str(path))} does not exist or is not a folder")
     return path.resolve()
 
 
