@@ -197,6 +197,7 @@ void vtkDBSFieldSolver::PrintSelf(ostream& os, vtkIndent indent)
   os << indent << "OuterBoundaryPotential: " << this->OuterBoundaryPotential << "\n";
   os << indent << "BoundaryPotentialFunction: " << this->BoundaryPotentialFunction << "\n";
   os << indent << "VTAThreshold: " << this->VTAThreshold << "\n";
+  os << indent << "CellConductivityArrayName: " << this->CellConductivityArrayName << "\n";
   for (const auto& c : this->Conductivities)
   {
     os << indent << "Conductivity of label " << c.first << ": " << c.second << " S/m\n";
@@ -444,6 +445,17 @@ int vtkDBSFieldSolver::ClassifyCells(Problem& p)
     p.ConditionLabels.push_back(c.first);
     p.ConditionType.push_back(c.second.Type);
   }
+  vtkDataArray* cellSigma = nullptr;
+  if (!this->CellConductivityArrayName.empty())
+  {
+    cellSigma = p.Input->GetCellData()->GetArray(this->CellConductivityArrayName.c_str());
+    if (!cellSigma || cellSigma->GetNumberOfComponents() != 1)
+    {
+      vtkErrorMacro("the mesh has no one-component cell array '"
+        << this->CellConductivityArrayName << "' (CellConductivityArrayName)");
+      return 0;
+    }
+  }
   for (vtkIdType c = 0; c < ncells; ++c)
   {
     const double value = p.Labels->GetComponent(c, 0);
@@ -451,7 +463,19 @@ int vtkDBSFieldSolver::ClassifyCells(Problem& p)
     const auto ci = conditionIndex.find(label);
     p.CellCondition[c] = ci == conditionIndex.end() ? -1 : ci->second;
     const auto it = this->Conductivities.find(label);
-    if (it == this->Conductivities.end())
+    if (it == this->Conductivities.end() && cellSigma && p.CellCondition[c] < 0)
+    {
+      const double sigma = cellSigma->GetComponent(c, 0);
+      if (!(sigma >= 0.0 && std::isfinite(sigma)))
+      {
+        vtkErrorMacro("cell " << c << " (label " << label << ") has conductivity " << sigma
+                              << " in '" << this->CellConductivityArrayName
+                              << "'; expected a finite value >= 0 S/m");
+        return 0;
+      }
+      p.CellSigma[c] = sigma;
+    }
+    else if (it == this->Conductivities.end())
     {
       if (p.CellCondition[c] < 0)
       {

@@ -79,6 +79,7 @@
 
 #include <map>    // For the label tables
 #include <memory> // For the solution state
+#include <string> // For the cell conductivity array name
 #include <vector> // For the solution state
 
 class vtkImplicitFunction;
@@ -115,6 +116,17 @@ public:
   void SetLabelConductivity(int label, double siemensPerMetre);
   double GetLabelConductivity(int label) const; ///< -1 when not set
   void RemoveAllLabelConductivities();
+  ///@}
+
+  ///@{
+  /// Name of a cell array of conductivities (S/m, one per cell: e.g. sampled
+  /// from a tissue map) used for every cell whose label has no
+  /// SetLabelConductivity and no contact condition; a label's conductivity,
+  /// when set, wins (insulation, metal). Empty (default): no such array. A
+  /// named array missing from the input, or a negative or non-finite value in
+  /// a cell that uses it, is an error.
+  vtkSetStdStringFromCharMacro(CellConductivityArrayName);
+  vtkGetCharFromStdStringMacro(CellConductivityArrayName);
   ///@}
 
   ///@{
@@ -242,6 +254,7 @@ private:
   vtkImplicitFunction* BoundaryPotentialFunction = nullptr;
   double VTAThreshold = 0.2;
   std::map<int, double> Conductivities;
+  std::string CellConductivityArrayName;
   std::map<int, Condition> Conditions;
 
   int Iterations = 0;

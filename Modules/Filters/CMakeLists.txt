@@ -4,7 +4,8 @@ set(classes
   vtkDBSHistogramEqualization
   vtkDBSLeadVoxelizer
   vtkDBSPowerLawContrast
-  vtkDBSSkullStrip)
+  vtkDBSSkullStrip
+  vtkDBSTissueClassifier)
 
 # Skull stripping's binary morphology and tissue statistics (not VTK classes).
 set(private_classes

@@ -35,6 +35,7 @@ LAYERS = {
     "dbsplan.skullstrip": 3,           # skull stripping
     "dbsplan.meshing": 3,              # tetrahedral meshing
     "dbsplan.meshquality": 3,          # mesh quality report
+    "dbsplan.tissuemap": 3,            # tissue classes, conductivity per cell, encapsulation
     "dbsplan.field": 3,                # electric field: mesh, solve, resample
     # 4: everything that draws.
     "dbsplan.views": 4,
@@ -46,6 +47,7 @@ LAYERS = {
     "dbsplan.views.registration": 4,   # registration_check.png
     "dbsplan.views.fusion": 4,         # fused MRI + CT + fields + leads
     "dbsplan.views.meshpicture": 4,    # mesh.png
+    "dbsplan.views.tissuepicture": 4,  # tissues.png
     # 5: the plan, its report, the command line, the render-test harness.
     "dbsplan.pipeline": 5,
     "dbsplan.report": 5,

@@ -32,6 +32,7 @@ OUTPUTS = {
     "lead_labels": "lead_labels.<format>: the voxels inside each lead (insulation, contacts) over brain/outside",
     "field": "field_potential, field_magnitude and vta .<format>: the finite-element field of the active contacts on the MRI grid",
     "fused": "fused.png: brain (masked MRI), skull (CT), fields around the active contacts and the leads in one volume rendering (vtkDBSMultiVolumeMapper)",
+    "tissues": "tissues.<format>, tissue_csf/tissue_grey/tissue_white.<format>, tissues.png: CSF / grey / white matter of the skull-stripped MRI (or inputs.tissues) with partial-volume fractions",
     "mesh": "mesh.mesh (Medit), mesh.vtu, mesh_quality.md/.json, mesh.png: CGAL tetrahedral mesh of the brain with the leads as exact geometry",
 }
 
@@ -64,8 +65,10 @@ FIELD_NUMBERS = {
     "ground_radius": ("ground_radius", 3.0, 100.0),
     "near_radius": ("near_radius", 0.0, 50.0),
     "near_cell_size": ("near_cell_size", 0.05, 5.0),
+    "encapsulation_thickness": ("encapsulation_thickness", 0.0, 2.0),
 }
-FIELD_CHOICES = {"inactive_contacts": ("inactive", ("floating", "insulating"))}
+FIELD_CHOICES = {"inactive_contacts": ("inactive", ("floating", "insulating")),
+                 "tissues": ("tissues", ("homogeneous", "patient"))}
 IMAGE_FORMATS = ("nii.gz", "nii", "vti")
 INPUT_SUFFIXES = (".nii", ".nii.gz", ".nrrd", ".nhdr", ".vti")
 CONTACT_STATES = ("off", "cathode", "anode")
@@ -122,6 +125,9 @@ class FieldOptions:
     near_radius: float = 0.0       #: mm, a finer zone around the active contacts (0: none)
     near_cell_size: float = 0.5    #: mm, cells in that zone
     render_spacing: float = 0.25   #: mm, grid of the field volume in the fused picture
+    tissues: str = "homogeneous"   #: "homogeneous" (`tissue`) or "patient" (per cell, Tissues.md)
+    encapsulation_thickness: float = 0.0  #: mm, the table's encapsulation around each lead (0: none)
+    outside_tissue: str = "csf"    #: the table's tissue outside the tissue map's brain
 
 
 @dataclass
@@ -139,6 +145,8 @@ class Case:
     ct: Optional[Path] = None
     ct_to_mri: Optional[List[List[float]]] = None
     reference_labels: Optional[Path] = None
+    tissues: Optional[Path] = None  #: a tissue label map (inputs.tissues)
+    tissue_labels: Dict[int, str] = field(default_factory=dict)  #: its label -> table tissue
     leads: List[Lead] = field(default_factory=list)
     outputs: List[str] = field(default_factory=list)
     output_format: str = "nii.gz"
@@ -282,7 +290,10 @@ def _phantom(value: Any, key: str) -> Phantom:
 
 
 def _inputs(value: Any, case: Case, base: Path) -> None:
-    data = _object(value, "inputs", ["phantom", "mri", "ct", "ct_to_mri", "reference_labels"])
+    data = _object(value, "inputs", ["phantom", "mri", "ct", "ct_to_mri", "reference_labels",
+                                     "tissues", "tissue_labels"])
+    if "tissues" in data or "tissue_labels" in data:
+        _tissue_inputs(data, case, base)
     if "phantom" in data:
         for other in ("mri", "ct", "ct_to_mri", "reference_labels"):
             if other in data:
@@ -303,6 +314,27 @@ def _inputs(value: Any, case: Case, base: Path) -> None:
         raise CaseError("inputs.ct_to_mri", "given without inputs.ct")
     if "reference_labels" in data:
         case.reference_labels = _input_file(data["reference_labels"], "inputs.reference_labels", base)
+
+
+def _tissue_inputs(data: dict, case: Case, base: Path) -> None:
+    """inputs.tissues (a label map on the MRI grid) with inputs.tissue_labels
+    (label value -> tissue of the conductivity table; checked against the
+    table in validate())."""
+    if "tissues" not in data or "tissue_labels" not in data:
+        missing = "tissue_labels" if "tissues" in data else "tissues"
+        raise CaseError(f"inputs.{missing}", "missing: a tissue label map needs both "
+                                             "inputs.tissues and inputs.tissue_labels")
+    case.tissues = _input_file(data["tissues"], "inputs.tissues", base)
+    mapping = _object(data["tissue_labels"], "inputs.tissue_labels", list(data["tissue_labels"])
+                      if isinstance(data["tissue_labels"], dict) else [])
+    if not mapping:
+        raise CaseError("inputs.tissue_labels", "is empty: map label values to tissues, "
+                                                'e.g. {"1": "csf", "2": "grey_matter"}')
+    for key, name in mapping.items():
+        where = f"inputs.tissue_labels.{key}"
+        if not re.fullmatch(r"[0-9]{1,5}", key) or not 1 <= int(key) <= 65535:
+            raise CaseError(where, f"label {_show(key)} must be an integer in [1, 65535]")
+        case.tissue_labels[int(key)] = _string(name, where)
 
 
 # Each preprocessing filter: its parameters as (type check, default).
@@ -432,7 +464,7 @@ def _meshing(value: Any, case: Case) -> None:
 
 
 def _field(value: Any, case: Case, base: Path) -> None:
-    keys = list(FIELD_NUMBERS) + list(FIELD_CHOICES) + ["conductivity", "tissue"]
+    keys = list(FIELD_NUMBERS) + list(FIELD_CHOICES) + ["conductivity", "tissue", "outside_tissue"]
     section = _object(value, "field", keys)
     for key, item in section.items():
         where = f"field.{key}"
@@ -463,6 +495,15 @@ def _field(value: Any, case: Case, base: Path) -> None:
             raise CaseError("field.tissue", f"{_show(tissue)} is not a conducting tissue of "
                             f"the table (one of {', '.join(conducting)})")
         case.field_options["tissue"] = tissue
+    if "outside_tissue" in section:
+        outside = _string(section["outside_tissue"], "field.outside_tissue")
+        if outside not in table:
+            raise CaseError("field.outside_tissue", f"{_show(outside)} is not a tissue of the table "
+                            f"(one of {', '.join(sorted(table))})")
+        case.field_options["outside_tissue"] = outside
+    if case.field_options.get("encapsulation_thickness", 0) > 0 and "encapsulation" not in table:
+        raise CaseError("field.encapsulation_thickness", "needs a tissue 'encapsulation' in the "
+                        "conductivity table")
     options = case.field_settings()
     if options.lead_cell_size > options.brain_cell_size:
         raise CaseError("field.lead_cell_size", "must not exceed field.brain_cell_size")
@@ -520,7 +561,30 @@ def validate(data: Any, path: Path) -> Case:
     if "field" in top:
         _field(top["field"], case, path.parent)
     _outputs(top["outputs"], case)
+    _check_tissues(case)
     return case
+
+
+def _check_tissues(case: Case) -> None:
+    """The tissue map's names against the conductivity table, and what the
+    patient's tissue needs."""
+    if not case.tissue_labels and case.field_options.get("tissues") != "patient" \
+            and "tissues" not in case.outputs:
+        return
+    try:
+        table = conductivities(case.field_options.get("conductivity"))
+    except FieldError as error:
+        raise CaseError("field.conductivity", str(error)) from None
+    for label, name in case.tissue_labels.items():
+        if name not in table or table[name] <= 0:
+            conducting = sorted(k for k, v in table.items() if v > 0)
+            raise CaseError(f"inputs.tissue_labels.{label}", f"{_show(name)} is not a conducting "
+                            f"tissue of the table (one of {', '.join(conducting)})")
+    if case.tissues is None:
+        for name in ("csf", "grey_matter", "white_matter"):
+            if name not in table:
+                raise CaseError("field.conductivity", f"the classified tissue '{name}' is not in "
+                                "the table")
 
 
 def load_case(path) -> Case:

@@ -24,7 +24,7 @@ import numpy as np
 from vtkmodules.util.numpy_support import numpy_to_vtk, vtk_to_numpy
 from vtkmodules.vtkCommonDataModel import vtkImageData
 
-from . import meshing
+from . import meshing, tissuemap
 from .case import FieldOptions
 from .errors import ErrorCatcher, FieldError, MeshingError, last_line
 from .tissues import conductivities
@@ -124,9 +124,12 @@ def mesh_lead(lead, options: FieldOptions, progress=None, criteria: Optional[dic
     return grid, centre
 
 
-def solve_lead(lead, options: FieldOptions = None, progress=None, mesh=None) -> LeadField:
+def solve_lead(lead, options: FieldOptions = None, progress=None, mesh=None,
+               tissue=None) -> LeadField:
     """Meshes (unless `mesh`, a vtkDBSTetraMesher output of this lead, is
-    given) and solves the field of one vtkDBSLead."""
+    given) and solves the field of one vtkDBSLead. With options.tissues
+    "patient" the conductivity per cell comes from `tissue` (a
+    dbsplan.tissuemap.TissueMap; Documentation/Tissues.md)."""
     options = options or FieldOptions()
     if options.inactive not in ("floating", "insulating"):
         raise FieldError(f"inactive contacts must be 'floating' or 'insulating', not "
@@ -148,8 +151,18 @@ def solve_lead(lead, options: FieldOptions = None, progress=None, mesh=None) -> 
     solver.SetInputData(mesh)
     solver.SetOrder(options.order)
     solver.SetVTAThreshold(options.vta_threshold)
-    solver.SetLabelConductivity(BRAIN, table[options.tissue])
-    solver.SetLabelConductivity(NEAR, table[options.tissue])
+    patient = tissue if options.tissues == "patient" else None
+    if options.tissues == "patient" and tissue is None:
+        raise FieldError("field.tissues 'patient' needs the tissue map (the 'tissues' stage)")
+    if patient is not None or options.encapsulation_thickness > 0:
+        # Conductivity per tissue cell (tissue map, encapsulation): the solver's cell array.
+        mesh = tissuemap.with_cell_conductivity(
+            mesh, tissuemap.lead_conductivity(mesh, lead, options, table, patient))
+        solver.SetInputData(mesh)
+        solver.SetCellConductivityArrayName(tissuemap.CELL_ARRAY)
+    else:
+        solver.SetLabelConductivity(BRAIN, table[options.tissue])
+        solver.SetLabelConductivity(NEAR, table[options.tissue])
     geometry = vtkDBSLeadGeometry()
     if not geometry.Build(lead, INSULATION):
         raise FieldError(lead.GetValidationMessage())

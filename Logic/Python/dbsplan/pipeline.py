@@ -15,14 +15,14 @@ from pathlib import Path
 from typing import Callable, Dict, List
 
 import numpy as np
-from vtkmodules.util.numpy_support import numpy_to_vtk
+from vtkmodules.util.numpy_support import numpy_to_vtk, vtk_to_numpy
 from vtkmodules.vtkCommonDataModel import vtkImageData
 from vtkmodules.vtkCommonMath import vtkMatrix4x4
 from vtkmodules.vtkCommonTransforms import vtkTransform
 from vtkmodules.vtkImagingCore import vtkImageReslice
 
 from . import field as fieldmodel
-from . import imageio, leads, meshing
+from . import imageio, leads, meshing, tissuemap
 from .case import Case
 from .errors import CaseError, DBSPlanError, ErrorCatcher, PipelineError, last_line
 from .files import write_text
@@ -33,6 +33,7 @@ from .progress import Progress
 from .skullstrip import strip
 from .views import fusion, leadviews, registration, snapshot
 from .views.meshpicture import picture
+from .views.tissuepicture import tissue_picture
 from .views.offscreen import capture, check_not_blank, write_png
 from .vtkDBSFilters import vtkDBSHeadPhantomSource, vtkDBSLeadVoxelizer
 
@@ -83,6 +84,7 @@ OUTPUT_STAGES = {
     "field": "write_field",
     "fused": "fused",
     "mesh": "write_mesh",
+    "tissues": "write_tissues",
 }
 
 
@@ -151,7 +153,14 @@ class Plan:
                   lambda: self._write_strip("mask", "brain_mask")),
             Stage("write_brain", "write brain", ["skull_strip"],
                   lambda: self._write_strip("brain", "brain")),
-            Stage("solve_field", "solve the electric field", [], self._solve_field),
+            # The patient's tissue: classified from the skull-stripped MRI, or a given map.
+            Stage("tissues", "classify CSF / grey / white matter",
+                  [mri] + ([] if c.tissues else ["skull_strip"]), self._tissues),
+            Stage("write_tissues", "write the tissue map and its picture", [mri, "tissues"],
+                  self._write_tissues),
+            Stage("solve_field", "solve the electric field",
+                  ["tissues"] if c.field_settings().tissues == "patient" else [],
+                  self._solve_field),
             Stage("write_field", "write potential, |E| and VTA", [mri, "solve_field"],
                   self._write_field),
         ]
@@ -365,11 +374,54 @@ class Plan:
             if all(c.state == "off" for c in lead.contacts):
                 continue
             results.append(fieldmodel.solve_lead(leads.vtk_lead(lead), self.case.field_settings(),
-                                                 self.progress))
+                                                 self.progress, tissue=self.values.get("tissues")))
         if not results:
             raise PipelineError("nothing to solve: every contact of every lead is off")
         self.summary.fields = results
         return results
+
+    def _tissues(self) -> "tissuemap.TissueMap":
+        """vtkDBSTissueClassifier inside the skull strip's mask, or the case's
+        tissue label map (Documentation/Tissues.md)."""
+        mri = self._image("mri")
+        if self.case.tissues:
+            labels = self._read("tissues", self.case.tissues)
+            if labels.GetDimensions() != mri.GetDimensions():
+                raise PipelineError(f"inputs.tissues: grid {labels.GetDimensions()} differs from "
+                                    f"the MRI's {mri.GetDimensions()}")
+            result = tissuemap.from_label_map(labels, self.case.tissue_labels)
+            self.summary.notes.append(f"tissues: label map {self.case.tissues.name} "
+                                      f"({', '.join(result.tissues)})")
+            return result
+        result = tissuemap.classify(mri, self.values["skull_strip"].mask, progress=self.progress)
+        st = result.statistics
+        self.summary.notes.append(
+            "tissues: 3-class mixture with a mean-field Potts prior, " + ", ".join(
+                f"{n.replace('_', ' ')} {st[n + '_weight'] * 100:.0f} % (mean {st[n + '_mean']:.4g})"
+                for n in tissuemap.CLASSES) + f", {result.iterations} iterations")
+        return result
+
+    def _write_tissues(self) -> List[Path]:
+        t = self.values["tissues"]
+        fmt = self.case.output_format
+        paths = [self.outdir / f"tissues.{fmt}"]
+        imageio.write_image(t.labels, paths[0])
+        self.summary.outputs["tissues"] = paths[0]
+        fractions = vtk_to_numpy(t.fractions.GetPointData().GetScalars())
+        for k, name in enumerate(t.tissues):
+            short = {"grey_matter": "grey", "white_matter": "white"}.get(name, name)
+            image = vtkImageData()
+            image.CopyStructure(t.fractions)
+            image.GetPointData().SetScalars(numpy_to_vtk(np.ascontiguousarray(fractions[:, k]),
+                                                         deep=True))
+            path = self.outdir / f"tissue_{short}.{fmt}"
+            imageio.write_image(image, path)
+            self.summary.outputs[f"tissue_{short}"] = path
+            paths.append(path)
+        png = self.outdir / "tissues.png"
+        tissue_picture(self._image("mri"), t, self._focus(), self.case.snapshot_size, png)
+        self.summary.outputs["tissues_picture"] = png
+        return paths + [png]
 
     def _write_field(self) -> List[Path]:
         images = fieldmodel.resample(self.values["solve_field"], self._image("mri"),

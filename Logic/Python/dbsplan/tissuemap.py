@@ -1,0 +1,249 @@
+# DBSPlan — BSD 3-Clause licence, see LICENSE.
+"""The patient's tissue: CSF / grey / white matter maps and conductivity per
+mesh cell (Documentation/Tissues.md).
+
+- :func:`classify`: vtkDBSTissueClassifier on the skull-stripped T1 (labels,
+  partial-volume fractions, class statistics);
+- :func:`from_label_map`: the same fractions from a label map given in the
+  case (``inputs.tissues`` with ``inputs.tissue_labels``);
+- :func:`cell_conductivity`: σ per tetrahedron from the fractions, sampled
+  trilinearly at the cell's 4-point quadrature points (degree 2) and mixed
+  linearly (σ = Σ f_k σ_k, the fraction-weighted mean);
+- :func:`thin_layer_conductivity`: an encapsulation layer thinner than the
+  cells, as the series (harmonic) mix of layer and tissue over each cell's
+  extent normal to the lead surface;
+- :func:`lead_surface_distance`: the distance of points from a lead's
+  surface (its cylinder with a hemispherical tip).
+"""
+from dataclasses import dataclass
+from typing import Dict, List
+
+import numpy as np
+from vtkmodules.util.numpy_support import numpy_to_vtk, vtk_to_numpy
+from vtkmodules.vtkCommonDataModel import vtkImageData
+
+from .errors import ErrorCatcher, FieldError, last_line
+from .imageio import voxel_to_world
+from .vtkDBSCore import vtkDBSLead
+from .vtkDBSFilters import vtkDBSTissueClassifier
+
+#: The classes in the order of the fraction components, and their names in
+#: the conductivity tables (Resources/Conductivity/*.json).
+CLASSES = ("csf", "grey_matter", "white_matter")
+
+
+@dataclass
+class TissueMap:
+    labels: vtkImageData       #: uchar 0 outside, 1 CSF, 2 grey, 3 white
+    fractions: vtkImageData    #: float, one component per entry of `tissues`
+    tissues: List[str]         #: table names of the fraction components
+    statistics: Dict[str, float]
+    iterations: int = 0
+    source: str = "classified"
+
+
+def classify(mri: vtkImageData, mask: vtkImageData, beta: float = 0.6,
+             iterations: int = 20, progress=None) -> TissueMap:
+    """vtkDBSTissueClassifier on `mri` inside `mask` (non-zero: brain)."""
+    f = vtkDBSTissueClassifier()
+    catcher = ErrorCatcher(f)
+    ErrorCatcher(f.GetExecutive())
+    f.SetInputData(mri)
+    f.SetMaskData(mask)
+    f.SetBeta(beta)
+    f.SetMaximumIterations(iterations)
+    if progress is not None:
+        progress.watch(f)
+    f.Update()
+    if catcher.messages:
+        raise FieldError(f"tissue classification: {last_line(catcher.messages)}")
+    labels, fractions = vtkImageData(), vtkImageData()
+    labels.DeepCopy(f.GetLabelOutput())
+    fractions.DeepCopy(f.GetFractionOutput())
+    stats = {}
+    for k, name in enumerate(CLASSES):
+        stats[f"{name}_weight"] = f.GetClassWeight(k)
+        stats[f"{name}_mean"] = f.GetClassMean(k)
+        stats[f"{name}_sigma"] = f.GetClassSigma(k)
+    return TissueMap(labels, fractions, list(CLASSES), stats, f.GetIterationsRun())
+
+
+def from_label_map(labels: vtkImageData, mapping: Dict[int, str]) -> TissueMap:
+    """Fractions (indicator per tissue) from a label map and its label ->
+    tissue-name mapping; labels not in the mapping are outside."""
+    values = vtk_to_numpy(labels.GetPointData().GetScalars()).astype(np.int64).ravel()
+    names = sorted(set(mapping.values()))
+    frac = np.zeros((values.size, len(names)), np.float32)
+    out = np.zeros(values.size, np.uint8)
+    for label, name in mapping.items():
+        k = names.index(name)
+        hit = values == int(label)
+        frac[hit, k] = 1.0
+        out[hit] = k + 1
+    image = vtkImageData()
+    image.CopyStructure(labels)
+    image.GetPointData().SetScalars(numpy_to_vtk(frac, deep=True))
+    image.GetPointData().GetScalars().SetName("fractions")
+    lab = vtkImageData()
+    lab.CopyStructure(labels)
+    lab.GetPointData().SetScalars(numpy_to_vtk(out, deep=True))
+    return TissueMap(lab, image, names, {}, 0, "label map")
+
+
+def dice(a: np.ndarray, b: np.ndarray) -> float:
+    """Dice coefficient of two boolean arrays (1 when both are empty)."""
+    total = a.sum() + b.sum()
+    return 1.0 if total == 0 else 2.0 * np.logical_and(a, b).sum() / total
+
+
+def sample_fractions(tissue: TissueMap, points: np.ndarray) -> np.ndarray:
+    """Trilinear fractions at world points (n x 3); zero outside the grid."""
+    image = tissue.fractions
+    dims = np.array(image.GetDimensions())
+    ncomp = image.GetNumberOfScalarComponents()
+    data = vtk_to_numpy(image.GetPointData().GetScalars()).reshape(dims[2], dims[1], dims[0], ncomp)
+    to_ijk = np.linalg.inv(voxel_to_world(image))
+    ijk = (np.c_[points, np.ones(len(points))] @ to_ijk.T)[:, :3]
+    base = np.floor(ijk).astype(np.int64)
+    t = ijk - base
+    result = np.zeros((len(points), ncomp))
+    for corner in range(8):
+        offset = np.array([(corner >> d) & 1 for d in range(3)])
+        idx = base + offset
+        weight = np.prod(np.where(offset == 1, t, 1.0 - t), axis=1)
+        inside = np.all((idx >= 0) & (idx < dims), axis=1)
+        i, j, k = idx[inside].T
+        result[inside] += weight[inside, None] * data[k, j, i]
+    return result
+
+
+#: Barycentric coordinates of the degree-2 4-point rule on a tetrahedron.
+_A, _B = 0.5854101966249685, 0.1381966011250105
+QUADRATURE = np.array([[_A, _B, _B, _B], [_B, _A, _B, _B], [_B, _B, _A, _B], [_B, _B, _B, _A]])
+
+
+def cell_points(mesh) -> np.ndarray:
+    """The 4 vertices of each tetrahedron: cells x 4 x 3 (world mm)."""
+    points = vtk_to_numpy(mesh.GetPoints().GetData()).astype(float)
+    conn = vtk_to_numpy(mesh.GetCells().GetConnectivityArray()).reshape(-1, 4)
+    return points[conn]
+
+
+def cell_conductivity(mesh, tissue: TissueMap, table: Dict[str, float],
+                      outside: float) -> np.ndarray:
+    """σ (S/m) per tetrahedron: the fraction-weighted mean of the tissues'
+    conductivities at the cell's four quadrature points, averaged; where the
+    fractions sum to less than 1 (outside the brain mask, or its border) the
+    rest takes `outside`."""
+    missing = [name for name in tissue.tissues if name not in table]
+    if missing:
+        raise FieldError(f"conductivity table has no tissue '{missing[0]}' (the tissue map "
+                         f"names {', '.join(tissue.tissues)})")
+    sigma = np.array([table[name] for name in tissue.tissues])
+    corners = cell_points(mesh)
+    total = np.zeros(len(corners))
+    for q in QUADRATURE:
+        f = sample_fractions(tissue, np.einsum("a,cad->cd", q, corners))
+        rest = np.clip(1.0 - f.sum(axis=1), 0.0, 1.0)
+        total += f @ sigma + rest * outside
+    return total / len(QUADRATURE)
+
+
+def thin_layer_conductivity(distance: np.ndarray, thickness: float, layer: float,
+                            sigma: np.ndarray) -> np.ndarray:
+    """σ per cell with a layer of `thickness` (mm) and conductivity `layer`
+    next to a surface: `distance` (cells x 4) is each vertex's distance from
+    the surface. The part φ of the cell's extent [d_min, d_max] inside the
+    layer and the tissue σ are combined in series, 1/σ' = φ/σ_layer +
+    (1-φ)/σ: exact for current normal to a layer that is flat over the cell
+    (the layer's resistance t/σ_layer per area is kept whatever the cell
+    size). Cells wholly in the layer get σ_layer, cells beyond it keep σ."""
+    lo, hi = distance.min(axis=1), distance.max(axis=1)
+    span = np.maximum(hi - lo, 1e-12)
+    phi = np.clip((thickness - np.maximum(lo, 0.0)) / span, 0.0, 1.0)
+    phi = np.where(hi <= thickness, 1.0, np.where(lo >= thickness, 0.0, phi))
+    if layer <= 0:
+        return np.where(phi > 0, 0.0, sigma)
+    with np.errstate(divide="ignore"):
+        resistivity = phi / layer + (1.0 - phi) / np.where(sigma > 0, sigma, np.inf)
+    return np.where(resistivity > 0, 1.0 / np.maximum(resistivity, 1e-300), 0.0)
+
+
+def lead_surface_distance(points: np.ndarray, tip, direction, radius: float) -> np.ndarray:
+    """Distance (mm) of world points from a lead's surface: a cylinder of
+    `radius` along the unit `direction` from a hemispherical tip at `tip`
+    (the segment from tip + radius·direction upward, minus the radius);
+    negative inside the lead."""
+    d = np.asarray(direction, float)
+    d /= np.linalg.norm(d)
+    centre = np.asarray(tip, float) + radius * d
+    s = np.maximum((points - centre) @ d, 0.0)
+    nearest = centre + s[..., None] * d
+    return np.linalg.norm(points - nearest, axis=-1) - radius
+
+
+#: The cell array of conductivities that vtkDBSFieldSolver reads
+#: (SetCellConductivityArrayName) for the tissue cells.
+CELL_ARRAY = "tissue_conductivity"
+
+
+def _contact_outside_fraction(lead, k: int, tissue: TissueMap) -> float:
+    """The part of active contact k's surface (sampled 0.05 mm outside it)
+    where the tissue map holds less than half a tissue."""
+    model = lead.GetModel()
+    radius = model.GetRadius() + 0.05
+    s_values = np.linspace(model.GetContactStart(k), model.GetContactEnd(k), 5)
+    if model.IsContactSegment(k):
+        a0, extent = model.GetContactAngleStart(k), model.GetContactAngleExtent(k)
+        angles = a0 + np.linspace(0.0, extent, 7)
+    else:
+        angles = np.arange(0.0, 360.0, 30.0)
+    points = []
+    for s in s_values:
+        for a in angles:
+            p = [0.0, 0.0, 0.0]
+            lead.LeadToWorld([float(s), radius, float(a)], p)
+            points.append(p)
+    f = sample_fractions(tissue, np.array(points))
+    return float(np.mean(f.sum(axis=1) < 0.5))
+
+
+def lead_conductivity(mesh, lead, options, table: Dict[str, float],
+                      tissue: TissueMap = None) -> np.ndarray:
+    """σ (S/m) per cell of a lead's field mesh for the solver's cell array:
+    the tissue map's fraction-weighted conductivity (options.outside_tissue
+    where the map has no tissue) or the homogeneous options.tissue, then the
+    encapsulation layer of options.encapsulation_thickness around the lead
+    (thin_layer_conductivity). An active contact whose surface lies partly
+    outside the map's brain is an error (the tissue there is unknown)."""
+    if tissue is not None:
+        for k in range(lead.GetNumberOfContacts()):
+            if lead.GetContactState(k) == vtkDBSLead.Off:
+                continue
+            outside = _contact_outside_fraction(lead, k, tissue)
+            if outside > 0:
+                raise FieldError(
+                    f"lead '{lead.GetName()}' contact {k}: {100 * outside:.0f} % of its surface "
+                    "lies outside the brain of the tissue map, where the tissue is unknown "
+                    "(move the lead, or set field.tissues to 'homogeneous')")
+        sigma = cell_conductivity(mesh, tissue, table, table[options.outside_tissue])
+    else:
+        sigma = np.full(mesh.GetNumberOfCells(), table[options.tissue])
+    if options.encapsulation_thickness > 0:
+        axis = [0.0, 0.0, 0.0]
+        lead.GetAxis(axis)
+        distance = lead_surface_distance(cell_points(mesh), lead.GetTarget(), axis,
+                                         lead.GetModel().GetRadius())
+        sigma = thin_layer_conductivity(distance, options.encapsulation_thickness,
+                                        table["encapsulation"], sigma)
+    return sigma
+
+
+def with_cell_conductivity(mesh, sigma: np.ndarray):
+    """A shallow copy of `mesh` with `sigma` as the cell array CELL_ARRAY."""
+    copy = mesh.NewInstance()
+    copy.ShallowCopy(mesh)
+    array = numpy_to_vtk(np.ascontiguousarray(sigma, dtype=np.float64), deep=True)
+    array.SetName(CELL_ARRAY)
+    copy.GetCellData().AddArray(array)
+    return copy
