@@ -54,6 +54,7 @@ struct vtkDBSTissueClassifier::Work
   std::vector<int32_t> Neighbours;       // 6 per masked voxel (-1: none)
   std::vector<double> Y;                 // intensity of masked voxel i
   std::vector<float> Q;                  // K probabilities per masked voxel
+  std::vector<float> Next;               // the E-step's new Q
   std::array<dbs::tissue::Gaussian, K> G{};
   double SigmaFloor = 0.0;
 };
@@ -155,7 +156,11 @@ double vtkDBSTissueClassifier::GetClassSigma(int k) const
 int vtkDBSTissueClassifier::FillInputPortInformation(int port, vtkInformation* info)
 {
   info->Set(vtkAlgorithm::INPUT_REQUIRED_DATA_TYPE(), "vtkImageData");
-  (void)port;
+  if (port == 1)
+  {
+    // Checked in RequestData, so that a missing mask gets its own message.
+    info->Set(vtkAlgorithm::INPUT_IS_OPTIONAL(), 1);
+  }
   return 1;
 }
 
@@ -399,24 +404,20 @@ int vtkDBSTissueClassifier::InitialiseClasses(Work& w)
   return 1;
 }
 
-int vtkDBSTissueClassifier::RunMeanFieldEM(Work& w)
+double vtkDBSTissueClassifier::EStep(Work& w, double beta)
 {
+  // Every voxel from its likelihood and its neighbours' last q (a Jacobi sweep).
   const vtkIdType n = static_cast<vtkIdType>(w.Y.size());
-  std::vector<float> next(w.Q.size());
-  for (int it = 0; it < this->MaximumIterations; ++it)
-  {
-    if (this->GetAbortExecute())
+  std::vector<float>& next = w.Next;
+  next.resize(w.Q.size());
+  vtkSMPThreadLocal<double> change(0.0);
+  vtkSMPTools::For(0, n, [&](vtkIdType begin, vtkIdType end) {
+    double& local = change.Local();
+    for (vtkIdType i = begin; i < end; ++i)
     {
-      vtkErrorMacro("aborted after " << it << " iterations");
-      return 0;
-    }
-    // E-step: every voxel from its likelihood and its neighbours' last q.
-    vtkSMPThreadLocal<double> change(0.0);
-    vtkSMPTools::For(0, n, [&](vtkIdType begin, vtkIdType end) {
-      double& local = change.Local();
-      for (vtkIdType i = begin; i < end; ++i)
+      double prior[K] = { 0.0, 0.0, 0.0 };
+      if (beta > 0.0)
       {
-        double prior[K] = { 0.0, 0.0, 0.0 };
         for (int d = 0; d < 6; ++d)
         {
           const int32_t j = w.Neighbours[6 * i + d];
@@ -428,82 +429,122 @@ int vtkDBSTissueClassifier::RunMeanFieldEM(Work& w)
             }
           }
         }
-        double u[K], top = -std::numeric_limits<double>::infinity();
-        for (int k = 0; k < K; ++k)
-        {
-          const double z = (w.Y[i] - w.G[k].Mean) / w.G[k].Sigma;
-          u[k] = std::log(w.G[k].Weight) - std::log(w.G[k].Sigma) - 0.5 * z * z +
-            this->Beta * prior[k];
-          top = std::max(top, u[k]);
-        }
-        double sum = 0.0;
-        for (double& x : u)
-        {
-          x = std::exp(x - top);
-          sum += x;
-        }
-        for (int k = 0; k < K; ++k)
-        {
-          const float q = static_cast<float>(u[k] / sum);
-          local = std::max(local, static_cast<double>(std::abs(q - w.Q[K * i + k])));
-          next[K * i + k] = q;
-        }
       }
-    });
-    w.Q.swap(next);
-    double largest = 0.0;
-    for (double c : change)
-    {
-      largest = std::max(largest, c);
-    }
-    // M-step: weights, means and sigmas from the q-weighted moments.
-    double s0[K] = { 0, 0, 0 }, s1[K] = { 0, 0, 0 }, s2[K] = { 0, 0, 0 };
-    for (vtkIdType i = 0; i < n; ++i)
-    {
+      double u[K], top = -std::numeric_limits<double>::infinity();
       for (int k = 0; k < K; ++k)
       {
-        const double q = w.Q[K * i + k];
-        s0[k] += q;
-        s1[k] += q * w.Y[i];
+        const double z = (w.Y[i] - w.G[k].Mean) / w.G[k].Sigma;
+        u[k] = std::log(w.G[k].Weight) - std::log(w.G[k].Sigma) - 0.5 * z * z + beta * prior[k];
+        top = std::max(top, u[k]);
       }
-    }
-    for (int k = 0; k < K; ++k)
-    {
-      if (s0[k] < MinimumWeight * n)
+      double sum = 0.0;
+      for (double& x : u)
       {
-        vtkErrorMacro("the " << ClassNames[k] << " class collapsed (weight " << s0[k] / n
-                             << " < " << MinimumWeight << ") after " << it + 1
-                             << " iterations: the masked image does not show three tissues");
-        return 0;
+        x = std::exp(x - top);
+        sum += x;
       }
-      w.G[k].Mean = s1[k] / s0[k];
-    }
-    for (vtkIdType i = 0; i < n; ++i)
-    {
       for (int k = 0; k < K; ++k)
       {
-        const double d = w.Y[i] - w.G[k].Mean;
-        s2[k] += w.Q[K * i + k] * d * d;
+        const float q = static_cast<float>(u[k] / sum);
+        local = std::max(local, static_cast<double>(std::abs(q - w.Q[K * i + k])));
+        next[K * i + k] = q;
       }
     }
+  });
+  w.Q.swap(next);
+  double largest = 0.0;
+  for (double c : change)
+  {
+    largest = std::max(largest, c);
+  }
+  return largest;
+}
+
+int vtkDBSTissueClassifier::MStep(Work& w, int iteration)
+{
+  // Weights, means and sigmas from the q-weighted moments.
+  const vtkIdType n = static_cast<vtkIdType>(w.Y.size());
+  double s0[K] = { 0, 0, 0 }, s1[K] = { 0, 0, 0 }, s2[K] = { 0, 0, 0 };
+  for (vtkIdType i = 0; i < n; ++i)
+  {
     for (int k = 0; k < K; ++k)
     {
-      w.G[k].Weight = s0[k] / n;
-      w.G[k].Sigma = std::max(std::sqrt(s2[k] / s0[k]), w.SigmaFloor);
+      const double q = w.Q[K * i + k];
+      s0[k] += q;
+      s1[k] += q * w.Y[i];
     }
-    if (!(w.G[0].Mean < w.G[1].Mean && w.G[1].Mean < w.G[2].Mean))
+  }
+  for (int k = 0; k < K; ++k)
+  {
+    if (!(s0[k] >= MinimumWeight * n))
     {
-      vtkErrorMacro("the class means lost their T1 order (CSF " << w.G[0].Mean << ", grey "
-                                                                << w.G[1].Mean << ", white "
-                                                                << w.G[2].Mean << ")");
+      vtkErrorMacro("the " << ClassNames[k] << " class collapsed (weight " << s0[k] / n << " < "
+                           << MinimumWeight << ") after " << iteration
+                           << " iterations: the masked image does not show three tissues");
       return 0;
     }
-    this->IterationsRun = it + 1;
-    this->LastChange = largest;
-    this->UpdateProgress(0.05 + 0.9 * (it + 1.0) / this->MaximumIterations);
-    if (largest <= this->ConvergenceTolerance)
+    w.G[k].Mean = s1[k] / s0[k];
+  }
+  for (vtkIdType i = 0; i < n; ++i)
+  {
+    for (int k = 0; k < K; ++k)
+    {
+      const double d = w.Y[i] - w.G[k].Mean;
+      s2[k] += w.Q[K * i + k] * d * d;
+    }
+  }
+  for (int k = 0; k < K; ++k)
+  {
+    w.G[k].Weight = s0[k] / n;
+    w.G[k].Sigma = std::max(std::sqrt(s2[k] / s0[k]), w.SigmaFloor);
+  }
+  if (!(w.G[0].Mean < w.G[1].Mean && w.G[1].Mean < w.G[2].Mean))
+  {
+    vtkErrorMacro("the class means lost their T1 order (CSF " << w.G[0].Mean << ", grey "
+                                                              << w.G[1].Mean << ", white "
+                                                              << w.G[2].Mean << ")");
+    return 0;
+  }
+  return 1;
+}
+
+int vtkDBSTissueClassifier::RunMeanFieldEM(Work& w)
+{
+  // Phase 1: EM of the mixture alone (M-step after each E-step) to its
+  // parameters. Phase 2: mean-field sweeps with the Potts prior at those
+  // parameters (re-estimating them with the prior's posteriors shifts the
+  // means of classes one or two voxels thick, measured on the phantom:
+  // Documentation/Tissues.md).
+  const int total = 2 * this->MaximumIterations;
+  int done = 0;
+  for (int phase = 0; phase < 2; ++phase)
+  {
+    const double beta = phase == 0 ? 0.0 : this->Beta;
+    if (phase == 1 && beta == 0.0)
     {
       break;
+    }
+    for (int it = 0; it < this->MaximumIterations; ++it)
+    {
+      if (this->GetAbortExecute())
+      {
+        vtkErrorMacro("aborted after " << done << " iterations");
+        return 0;
+      }
+      const double change = this->EStep(w, beta);
+      ++done;
+      if (phase == 0 && !this->MStep(w, done))
+      {
+        return 0;
+      }
+      this->IterationsRun = done;
+      this->LastChange = change;
+      this->UpdateProgress(0.05 + 0.9 * done / total);
+      // The first E-step of phase 1 repeats the start's posteriors: no test there.
+      if ((phase == 1 || it > 0) && change <= this->ConvergenceTolerance)
+      {
+        break;
+      }
     }
   }
   for (int k = 0; k < K; ++k)

@@ -19,17 +19,19 @@
  *    EstimatedVentricleMean / EstimatedGreyMatterMean /
  *    EstimatedWhiteMatterMean) with equal weights and sigmas of a sixth of
  *    the white-to-CSF distance.
- * 2. Hidden-Markov-random-field EM with the mean-field approximation
- *    (Zhang, Brady, Smith, IEEE TMI 20(1):45-57, 2001, eqs. 10-12 and 19-20;
- *    mean field: J. Zhang, IEEE TSP 40(10):2570-2583, 1992, eq. 14): each
- *    iteration updates every masked voxel's class probabilities at once
- *    (Jacobi sweep, vtkSMPTools)
+ * 2. EM of the mixture (Dempster, Laird, Rubin 1977) to its parameters
+ *    w_k, mu_k, sigma_k, then the hidden-Markov-random-field posteriors by
+ *    the mean-field approximation at those parameters (Zhang, Brady, Smith,
+ *    IEEE TMI 20(1):45-57, 2001, eqs. 10-12; mean field: J. Zhang, IEEE TSP
+ *    40(10):2570-2583, 1992, eq. 14): each sweep updates every masked voxel's
+ *    class probabilities at once (Jacobi sweep, vtkSMPTools)
  *      q_i(k) ∝ w_k N(y_i; mu_k, sigma_k) exp(Beta sum_j a_ij q_j(k)),
  *    the sum over the 6 face neighbours inside the mask with a_ij = (smallest
- *    spacing / spacing along the axis) (anisotropic voxels), then the M-step
- *    w_k, mu_k, sigma_k from the q-weighted moments. Iterations stop after
- *    MaximumIterations or when no probability moved by more than
- *    ConvergenceTolerance.
+ *    spacing / spacing along the axis) (anisotropic voxels). The parameters
+ *    are not re-estimated with the prior (HMRF-EM's M-step): on thin classes
+ *    (a CSF layer one voxel thick) that shifted the means (measured). Each
+ *    phase stops after MaximumIterations or when no probability moved by
+ *    more than ConvergenceTolerance.
  * 3. Labels: the most probable class. Partial volume (a linear two-tissue
  *    mixing model, e.g. Shattuck et al., NeuroImage 13:856-876, 2001, eq. 4):
  *    a voxel whose 6-neighbourhood holds a label b next in intensity order to
@@ -91,13 +93,13 @@ public:
 
   ///@{
   /// Strength of the Potts prior per face neighbour (dimensionless, in
-  /// [0, 10]; 0: independent voxels). Default 0.6.
+  /// [0, 10]; 0: independent voxels). Default 0.3.
   void SetBeta(double beta);
   vtkGetMacro(Beta, double);
   ///@}
 
   ///@{
-  /// EM iterations at most, in [1, 500]. Default 20.
+  /// Iterations at most per phase (EM, then mean field), in [1, 500]. Default 20.
   void SetMaximumIterations(int iterations);
   vtkGetMacro(MaximumIterations, int);
   ///@}
@@ -164,13 +166,17 @@ private:
   int GatherVoxels(vtkImageData* image, vtkImageData* mask, Work& w);
   /// Step 1: the starting mixture.
   int InitialiseClasses(Work& w);
-  /// Step 2: mean-field E-steps and M-steps.
+  /// Step 2: EM of the mixture, then mean-field sweeps with the prior.
   int RunMeanFieldEM(Work& w);
+  /// One E-step with prior strength beta; returns the largest change of q.
+  double EStep(Work& w, double beta);
+  /// One M-step; 0 (after an error) when a class collapses or the order breaks.
+  int MStep(Work& w, int iteration);
   /// Step 3: labels and partial-volume fractions into the outputs.
   void WriteOutputs(const Work& w, vtkImageData* labels, vtkImageData* fractions);
   ///@}
 
-  double Beta = 0.6;
+  double Beta = 0.3;
   int MaximumIterations = 20;
   double ConvergenceTolerance = 1e-3;
   double InitialMeans[3] = { 0.0, 0.0, 0.0 };

@@ -5,11 +5,12 @@ insighttoolkit5-examples against ITK's k-means segmentation of the same file
 (KmeansTest_T1RawSkullStrip.nii.gz: classes 4 / 5 / 6 inside the brain), in
 the same run; the mixture without the Potts prior (Beta 0) as the ablation.
 
-The phantom cases run end to end as a case does: vtkDBSSkullStrip's mask,
-then the classifier; Dice per class over the whole image against the truth
-inside the phantom's brain (labels 4-8: ventricles 6 CSF; 4, 7, 8 grey; 5
-white), so skull-strip errors count too. The same with the truth brain mask
-measures the classifier alone. Writes Documentation/Benchmarks/tissue.md and
+The phantom cases run as a case does: vtkDBSSkullStrip's mask, then the
+classifier; Dice per class inside that mask against the phantom's truth
+(labels 3 and 6 CSF; 4, 7, 8 grey; 5 white; skull or eye voxels that the
+mask takes in count as wrong in whatever class they get); the mask's cover
+of the truth brain (labels 4-8) is listed beside. The same with the truth
+intracranial mask (labels 3-8) measures the classifier alone. Writes Documentation/Benchmarks/tissue.md and
 tissue.png (the real T1, its classes and ITK's), and ends with the headline
 lines `bench tissue dice_phantom` and `bench field tissue_dice_phantom` (the
 same value: the mean Dice of the three classes on the default phantom).
@@ -35,7 +36,7 @@ from dbsplan.vtkDBSFilters import vtkDBSHeadPhantomSource
 ROOT = Path(os.environ.get("DBSPLAN_SOURCE_DIR", Path(__file__).resolve().parents[2]))
 DOCS = ROOT / "Documentation" / "Benchmarks"
 DATA = Path("/usr/share/doc/insighttoolkit5-examples/examples/Data")
-TRUTH = {6: 1, 4: 2, 7: 2, 8: 2, 5: 3}  # phantom label -> class, inside the brain (4-8)
+TRUTH = {3: 1, 6: 1, 4: 2, 7: 2, 8: 2, 5: 3}  # phantom label -> class (others: none)
 REPEATS = 3
 PHANTOMS = [  # (name, dimensions, spacing mm, noise)
     ("phantom 96³ 2.25 mm, noise 3 % (default)", 96, 2.25, 0.03),
@@ -77,9 +78,9 @@ def timed_classify(mri, mask, beta):
     return result, statistics.median(seconds)
 
 
-def class_dice(result, truth):
+def class_dice(result, truth, inside):
     got = vtk_to_numpy(result.labels.GetPointData().GetScalars())
-    return [tissuemap.dice(got == c, truth == c) for c in (1, 2, 3)]
+    return [tissuemap.dice((got == c) & inside, (truth == c) & inside) for c in (1, 2, 3)]
 
 
 def phantom_rows():
@@ -92,12 +93,15 @@ def phantom_rows():
         for label, cls in TRUTH.items():
             truth[values == label] = cls
         stripped = strip(mri).mask
-        truth_mask = mask_image(labels, (values >= 4) & (values <= 8))
-        for mask_name, mask in (("skull strip", stripped), ("truth brain", truth_mask)):
-            for beta in (0.6, 0.0):
+        truth_mask = mask_image(labels, (values >= 3) & (values <= 8))
+        brain = (values >= 4) & (values <= 8)
+        for mask_name, mask in (("skull strip", stripped), ("truth intracranial", truth_mask)):
+            inside = vtk_to_numpy(mask.GetPointData().GetScalars()) > 0
+            cover = f"{100 * np.logical_and(inside, brain).sum() / brain.sum():.1f} %"
+            for beta in (0.3, 0.0):
                 result, seconds = timed_classify(mri, mask, beta)
-                rows.append({"case": name, "mask": mask_name, "beta": beta,
-                             "dice": class_dice(result, truth), "seconds": seconds,
+                rows.append({"case": name, "mask": mask_name, "beta": beta, "cover": cover,
+                             "dice": class_dice(result, truth, inside), "seconds": seconds,
                              "iterations": result.iterations, "stats": result.statistics})
     return rows
 
@@ -111,16 +115,17 @@ def real_rows():
     rows, results = [], {}
     stripped = strip(mri).mask
     for mask_name, mask in (("skull strip", stripped), ("ITK brain", mask_image(itk, ref > 0))):
-        for beta in (0.6, 0.0):
+        for beta in (0.3, 0.0):
             result, seconds = timed_classify(mri, mask, beta)
             got = vtk_to_numpy(result.labels.GetPointData().GetScalars())
             inside = ref > 0
             dice = [tissuemap.dice((got == c) & inside, ref_classes == c) for c in (1, 2, 3)]
+            cover = f"{100 * np.logical_and(got > 0, inside).sum() / inside.sum():.1f} %"
             rows.append({"case": "real T1 128×128×62 (ITK examples)", "mask": mask_name,
-                         "beta": beta, "dice": dice, "seconds": seconds,
+                         "beta": beta, "cover": cover, "dice": dice, "seconds": seconds,
                          "iterations": result.iterations, "stats": result.statistics})
             results[(mask_name, beta)] = result
-    return rows, mri, itk, results[("skull strip", 0.6)]
+    return rows, mri, itk, results[("skull strip", 0.3)]
 
 
 def figure(mri, itk, ours, path):
@@ -147,23 +152,25 @@ def table(result):
     lines = ["# Tissue classification benchmark", "",
              "Written by `./dbsplan bench tissue` (`Testing/Benchmarks/bench_tissue.py`). "
              "vtkDBSTissueClassifier (3-class Gaussian mixture, mean-field Potts prior Beta, "
-             "partial volume; Documentation/Tissues.md). Phantom: Dice per class against "
-             "the phantom's truth inside its brain (labels 4–8), over the whole image (with the "
-             "skull-strip mask, its errors count). Real T1: Dice against ITK's k-means "
+             "partial volume; Documentation/Tissues.md). Phantom: Dice per class inside the "
+             "classification mask against the phantom's truth (labels 3, 6 CSF; 4, 7, 8 grey; 5 "
+             "white; skull or eye voxels in the mask count as wrong); 'brain covered' is the part "
+             "of the truth brain (labels 4–8; real T1: ITK's brain) inside the mask. Real T1: Dice against ITK's k-means "
              "segmentation of the same file (classes 4/5/6 of KmeansTest_T1RawSkullStrip.nii.gz, "
              "a reference without spatial prior or partial volume, not a ground truth), inside "
              "ITK's brain. Beta 0 is the mixture without the prior. Seconds: median of "
              f"{REPEATS} runs of the classifier alone. Machine load (1, 5, 15 min) at the start: "
              + ", ".join(f"{v:.1f}" for v in result["load"]) + " on 2 cores shared with other "
              "builds (timings are high and noisy).", "",
-             "| case | mask | Beta | Dice CSF | Dice grey | Dice white | mean | iterations | "
-             "means CSF / grey / white | s |",
-             "|---|---|---|---|---|---|---|---|---|---|"]
+             "| case | mask | brain covered | Beta | Dice CSF | Dice grey | Dice white | mean | "
+             "iterations | means CSF / grey / white | s |",
+             "|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in result["rows"]:
         st = r["stats"]
         means = " / ".join(f"{st[n + '_mean']:.0f}" for n in tissuemap.CLASSES)
         d = r["dice"]
-        lines.append(f"| {r['case']} | {r['mask']} | {r['beta']} | {d[0]:.3f} | {d[1]:.3f} | "
+        lines.append(f"| {r['case']} | {r['mask']} | {r['cover']} | {r['beta']} | {d[0]:.3f} | "
+                     f"{d[1]:.3f} | "
                      f"{d[2]:.3f} | {np.mean(d):.3f} | {r['iterations']} | {means} | "
                      f"{r['seconds']:.2f} |")
     lines += ["", "![real T1: MRI, our classes, ITK k-means](tissue.png)", "",
@@ -171,7 +178,7 @@ def table(result):
               "blue, grey orange, white pale yellow, partial volume blended) and ITK's k-means "
               "classes (bottom).", "",
               f"Headline: `bench field tissue_dice_phantom {result['headline']:.4f}` (mean "
-              "Dice of the three classes, default phantom, skull-strip mask, Beta 0.6).", ""]
+              "Dice of the three classes, default phantom, skull-strip mask, Beta 0.3).", ""]
     return "\n".join(lines)
 
 

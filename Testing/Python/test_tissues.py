@@ -13,7 +13,7 @@ from vtkmodules.vtkCommonCore import vtkPoints
 from vtkmodules.vtkCommonDataModel import VTK_TETRA, vtkImageData, vtkUnstructuredGrid
 
 from dbsplan import tissuemap
-from dbsplan.errors import ErrorCatcher
+from dbsplan.errors import ErrorCatcher, FieldError
 from dbsplan.vtkDBSField import vtkDBSFieldSolver
 from dbsplan.vtkDBSFilters import vtkDBSHeadPhantomSource, vtkDBSTissueClassifier
 
@@ -44,16 +44,17 @@ def truth_of(labels):
 
 
 def brain_mask(labels):
-    """The phantom's brain (labels 4-8), as the skull strip is scored."""
+    """The phantom's intracranial tissue (labels 3-8: CSF, grey and white matter,
+    ventricles, STN): what a skull strip that keeps the CSF leaves."""
     values = vtk_to_numpy(labels.GetPointData().GetScalars())
     mask = vtkImageData()
     mask.CopyStructure(labels)
-    mask.GetPointData().SetScalars(numpy_to_vtk(((values >= 4) & (values <= 8)).astype(np.uint8),
+    mask.GetPointData().SetScalars(numpy_to_vtk(((values >= 3) & (values <= 8)).astype(np.uint8),
                                                 deep=True))
     return mask
 
 
-def classify(mri, mask, beta=0.6):
+def classify(mri, mask, beta=0.3):
     f = vtkDBSTissueClassifier()
     catcher = ErrorCatcher(f)
     f.SetInputData(mri)
@@ -91,7 +92,7 @@ def test_the_potts_prior_helps_on_a_noisy_image():
     mri, labels = phantom(noise=0.12)
     mask = brain_mask(labels)
     plain = np.mean(dices(classify(mri, mask, beta=0.0)[0], labels, mask))
-    prior = np.mean(dices(classify(mri, mask, beta=0.6)[0], labels, mask))
+    prior = np.mean(dices(classify(mri, mask, beta=0.3)[0], labels, mask))
     assert prior > plain + 0.03, (plain, prior)
 
 
@@ -158,7 +159,7 @@ def test_classifier_errors():
     f.SetBeta(-1)
     f.SetMaximumIterations(0)
     f.SetInitialMeans(5, 4, 3)
-    assert len(catcher.messages) == 3 and f.GetBeta() == 0.6
+    assert len(catcher.messages) == 3 and f.GetBeta() == 0.3
 
 
 def test_initial_means_from_the_skull_strip_estimates():
@@ -285,11 +286,15 @@ def test_thin_encapsulation_against_the_concentric_sphere_resistance(thickness):
     exact = (shell(a, a + thickness, layer) + shell(a + thickness, R, csf)) / omega
     distance = np.linalg.norm(tissuemap.cell_points(grid), axis=2) - a
     sigma = tissuemap.thin_layer_conductivity(distance, thickness, layer,
-                                              np.full(grid.GetNumberOfCells(), csf))
+                                              np.full(grid.GetNumberOfCells(), csf), a, 2)
     got = resistance(grid, sigma_cells=sigma)
     assert abs(got / exact - 1) < 0.03, (got, exact)
-    # Without the thin-layer rule (a cell is encapsulation when its centre lies in the
-    # layer) the layer vanishes from these cells: far off.
+    # The planar series rule (no curvature) leaves out that the layer sits where the
+    # current is densest: 10 % low here. Without any thin-layer rule (a cell is
+    # encapsulation when its centre lies in the layer) the layer vanishes: far off.
+    planar = tissuemap.thin_layer_conductivity(distance, thickness, layer,
+                                               np.full(grid.GetNumberOfCells(), csf))
+    assert resistance(grid, sigma_cells=planar) / exact < 0.93
     naive = np.where(centroid_radius(grid) - a < thickness, layer, csf)
     assert abs(resistance(grid, sigma_cells=naive) / exact - 1) > 0.5
 
@@ -304,7 +309,8 @@ def test_cell_array_errors():
     s.Update()
     assert "no one-component cell array 'nothing'" in catcher.messages[-1]
     sigma = np.full(grid.GetNumberOfCells(), 0.2)
-    sigma[7] = -1.0
+    labels = vtk_to_numpy(grid.GetCellData().GetArray("label"))
+    sigma[np.flatnonzero(labels == TISSUE)[3]] = -1.0
     s.SetInputData(tissuemap.with_cell_conductivity(grid, sigma))
     s.SetCellConductivityArrayName(tissuemap.CELL_ARRAY)
     s.Update()
@@ -322,3 +328,9 @@ def test_thin_layer_rule():
     s = tissuemap.thin_layer_conductivity(d, 0.1, 0.05, np.full(3, 2.0))
     assert abs(1 / s[0] - (0.5 / 0.05 + 0.5 / 2.0)) < 1e-12
     assert s[1] == 2.0 and s[2] == 0.05
+    # On a cylinder of radius 1 the layer's share is ln(1.1) / ln(1.2).
+    s = tissuemap.thin_layer_conductivity(d[:1], 0.1, 0.05, np.full(1, 2.0), 1.0, 1)
+    phi = math.log(1.1) / math.log(1.2)
+    assert abs(1 / s[0] - (phi / 0.05 + (1 - phi) / 2.0)) < 1e-12
+    with pytest.raises(FieldError, match="curvature"):
+        tissuemap.thin_layer_conductivity(d, 0.1, 0.05, np.full(3, 2.0), 0.0, 1)

@@ -42,7 +42,7 @@ class TissueMap:
     source: str = "classified"
 
 
-def classify(mri: vtkImageData, mask: vtkImageData, beta: float = 0.6,
+def classify(mri: vtkImageData, mask: vtkImageData, beta: float = 0.3,
              iterations: int = 20, progress=None) -> TissueMap:
     """vtkDBSTissueClassifier on `mri` inside `mask` (non-zero: brain)."""
     f = vtkDBSTissueClassifier()
@@ -150,18 +150,31 @@ def cell_conductivity(mesh, tissue: TissueMap, table: Dict[str, float],
 
 
 def thin_layer_conductivity(distance: np.ndarray, thickness: float, layer: float,
-                            sigma: np.ndarray) -> np.ndarray:
+                            sigma: np.ndarray, radius: float = 0.0,
+                            curvature: int = 0) -> np.ndarray:
     """σ per cell with a layer of `thickness` (mm) and conductivity `layer`
-    next to a surface: `distance` (cells x 4) is each vertex's distance from
-    the surface. The part φ of the cell's extent [d_min, d_max] inside the
-    layer and the tissue σ are combined in series, 1/σ' = φ/σ_layer +
-    (1-φ)/σ: exact for current normal to a layer that is flat over the cell
-    (the layer's resistance t/σ_layer per area is kept whatever the cell
-    size). Cells wholly in the layer get σ_layer, cells beyond it keep σ."""
-    lo, hi = distance.min(axis=1), distance.max(axis=1)
-    span = np.maximum(hi - lo, 1e-12)
-    phi = np.clip((thickness - np.maximum(lo, 0.0)) / span, 0.0, 1.0)
-    phi = np.where(hi <= thickness, 1.0, np.where(lo >= thickness, 0.0, phi))
+    on a surface: `distance` (cells x 4) is each vertex's distance from the
+    surface. Layer and tissue σ are combined in series over the cell's extent
+    [d_min, d_max] normal to the surface, 1/σ' = φ/σ_layer + (1-φ)/σ, with φ
+    the layer's share of the cell's radial resistance: ∫ dr / r^m over the
+    part inside the layer over ∫ dr / r^m over the cell, r = radius + d, m =
+    `curvature` (0 plane, 1 cylinder of `radius`: a lead's shaft, 2 sphere).
+    Exact for radial current through cells that span the layer radially (the
+    layer's resistance is kept whatever the cell size). Cells wholly in the
+    layer get σ_layer, cells beyond it keep σ."""
+    if curvature not in (0, 1, 2) or (curvature and radius <= 0):
+        raise FieldError(f"thin layer: curvature {curvature} needs 0, or 1 / 2 with a radius > 0")
+    lo, hi = np.maximum(distance.min(axis=1), 0.0), np.maximum(distance.max(axis=1), 0.0)
+
+    def resistance(d):  # an antiderivative of 1 / r^m in d
+        r = radius + d
+        return d if curvature == 0 else np.log(r) if curvature == 1 else -1.0 / r
+    top = np.clip(thickness, lo, hi)
+    span = resistance(hi) - resistance(lo)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        phi = np.where(span > 1e-15, (resistance(top) - resistance(lo)) / span,
+                       (lo < thickness).astype(float))
+    phi = np.clip(phi, 0.0, 1.0)
     if layer <= 0:
         return np.where(phi > 0, 0.0, sigma)
     with np.errstate(divide="ignore"):
@@ -235,7 +248,8 @@ def lead_conductivity(mesh, lead, options, table: Dict[str, float],
         distance = lead_surface_distance(cell_points(mesh), lead.GetTarget(), axis,
                                          lead.GetModel().GetRadius())
         sigma = thin_layer_conductivity(distance, options.encapsulation_thickness,
-                                        table["encapsulation"], sigma)
+                                        table["encapsulation"], sigma,
+                                        lead.GetModel().GetRadius(), curvature=1)
     return sigma
 
 
