@@ -38,7 +38,7 @@ def mesh():
     return grid
 
 
-def label_map(values_of, spacing=0.5, half=10.0):
+def label_map(values_of, spacing=0.5, half=14.0):
     """A label image around the lead (z axis): values_of(x, y, z) -> label."""
     n = int(2 * half / spacing) + 1
     t = np.arange(n) * spacing - half
@@ -123,27 +123,28 @@ def test_encapsulation_raises_the_impedance_by_its_shell(mesh):
     assert 0.6 * shell < enc - base < 1.3 * shell, (base, enc, shell)
 
 
-def test_current_bipolar_multi_contact_and_segments():
+def test_current_bipolar_and_multi_contact(mesh):
+    # The same mesh for every setting (the lead geometry is the same; only the conditions differ).
     options = FieldOptions(**SMALL, inactive="floating")
     # Current control: 1 mA gives V = Z I.
-    r = fieldmodel.solve_lead(lead([Contact(1, "cathode", -1.0, "mA")]), options)
+    r = fieldmodel.solve_lead(lead([Contact(1, "cathode", -1.0, "mA")]), options, mesh=mesh)
     c = r.contacts[0]
     assert abs(c.current_a + 1e-3) < 1e-9 and c.potential_v < 0
     assert abs(c.potential_v / c.current_a - c.impedance_ohm) < 1e-6 * c.impedance_ohm
     # Bipolar in volts: cathode -1 V, anode +1 V; currents opposite, nearly balanced (the
     # far ground takes the rest).
     r = fieldmodel.solve_lead(lead([Contact(1, "cathode", -1.0, "V"),
-                                    Contact(2, "anode", 1.0, "V")]), options)
+                                    Contact(2, "anode", 1.0, "V")]), options, mesh=mesh)
     i1, i2 = (c.current_a for c in r.contacts)
     assert i1 < 0 < i2 and abs(i1 + i2) < 0.2 * abs(i1)
     # Bipolar in current: +-1 mA exactly, no net current into the ground.
     r = fieldmodel.solve_lead(lead([Contact(1, "cathode", -1.0, "mA"),
-                                    Contact(2, "anode", 1.0, "mA")]), options)
+                                    Contact(2, "anode", 1.0, "mA")]), options, mesh=mesh)
     assert [round(c.current_a * 1e3, 9) for c in r.contacts] == [-1.0, 1.0]
     assert abs(r.solver.GetOuterBoundaryCurrent()) < 1e-9
     # Two cathodes at the same voltage share the current.
     r = fieldmodel.solve_lead(lead([Contact(0, "cathode", -1.0, "V"),
-                                    Contact(1, "cathode", -1.0, "V")]), options)
+                                    Contact(1, "cathode", -1.0, "V")]), options, mesh=mesh)
     assert all(c.current_a < 0 for c in r.contacts)
 
 
@@ -195,6 +196,7 @@ def test_tissue_label_map_inputs(tmp_path, small_case):
     labels = tmp_path / "t.nii.gz"
     image = label_map(lambda x, y, z: np.ones_like(x), spacing=5.5, half=5.5 * 19.5)
     imageio.write_image(image, labels)
+    small_case["outputs"] = ["mri"]
     small_case["inputs"] = {"mri": "m.nii.gz", "tissues": "t.nii.gz",
                             "tissue_labels": {"1": "grey_matter"}}
     imageio.write_image(image, tmp_path / "m.nii.gz")

@@ -124,6 +124,36 @@ def mesh_lead(lead, options: FieldOptions, progress=None, criteria: Optional[dic
     return grid, centre
 
 
+def segment_cores_to_insulation(mesh, lead, geometry):
+    """A copy of `mesh` in which the cells of directional segments that reach
+    within half the lead's radius of its axis are insulation: the segments of
+    a ring are wedges that meet on the axis, so they would share nodes there
+    (an error of the solver); the metal's inside carries no field, only its
+    surface matters."""
+    model = lead.GetModel()
+    segments = [geometry.GetLabel(k) for k in range(lead.GetNumberOfContacts())
+                if model.IsContactSegment(k)]
+    if not segments:
+        return mesh
+    labels = vtk_to_numpy(mesh.GetCellData().GetArray("label")).copy()
+    points = vtk_to_numpy(mesh.GetPoints().GetData()).astype(float)
+    axis = [0.0, 0.0, 0.0]
+    lead.GetAxis(axis)
+    rel = points - np.asarray(lead.GetTarget(), float)
+    radial = np.linalg.norm(rel - np.outer(rel @ np.asarray(axis), axis), axis=1)
+    conn = vtk_to_numpy(mesh.GetCells().GetConnectivityArray()).reshape(-1, 4)
+    core = (radial[conn].min(axis=1) < 0.5 * model.GetRadius()) & np.isin(labels, segments)
+    if not core.any():
+        return mesh
+    labels[core] = geometry.GetLabel(-1)
+    copy = mesh.NewInstance()
+    copy.ShallowCopy(mesh)
+    array = numpy_to_vtk(labels, deep=True)
+    array.SetName("label")
+    copy.GetCellData().AddArray(array)
+    return copy
+
+
 def solve_lead(lead, options: FieldOptions = None, progress=None, mesh=None,
                tissue=None) -> LeadField:
     """Meshes (unless `mesh`, a vtkDBSTetraMesher output of this lead, is
@@ -144,6 +174,10 @@ def solve_lead(lead, options: FieldOptions = None, progress=None, mesh=None,
     else:
         centre = active_centre(lead)
     mesh_seconds = time.monotonic() - started
+    geometry = vtkDBSLeadGeometry()
+    if not geometry.Build(lead, INSULATION):
+        raise FieldError(lead.GetValidationMessage())
+    mesh = segment_cores_to_insulation(mesh, lead, geometry)
     solver = vtkDBSFieldSolver()
     catcher = ErrorCatcher(solver)
     if progress:
@@ -163,9 +197,6 @@ def solve_lead(lead, options: FieldOptions = None, progress=None, mesh=None,
     else:
         solver.SetLabelConductivity(BRAIN, table[options.tissue])
         solver.SetLabelConductivity(NEAR, table[options.tissue])
-    geometry = vtkDBSLeadGeometry()
-    if not geometry.Build(lead, INSULATION):
-        raise FieldError(lead.GetValidationMessage())
     solver.SetLabelConductivity(geometry.GetLabel(-1), table["insulation"])
     for k in range(lead.GetNumberOfContacts()):
         label = geometry.GetLabel(k)
