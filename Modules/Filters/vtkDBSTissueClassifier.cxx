@@ -31,6 +31,9 @@ namespace
 {
 constexpr int K = 3; // classes: CSF, grey, white (by increasing T1 mean)
 constexpr double MinimumWeight = 0.005;
+// Neighbouring classes must lie this many mean sigmas apart (else one tissue
+// is missing from the mask and the mixture split another one).
+constexpr double MinimumSeparation = 1.5;
 const char* const ClassNames[K] = { "CSF", "grey matter", "white matter" };
 
 /// The masked voxels' intensities of a typed scalar pointer.
@@ -508,6 +511,25 @@ int vtkDBSTissueClassifier::MStep(Work& w, int iteration)
   return 1;
 }
 
+int vtkDBSTissueClassifier::CheckSeparation(const Work& w)
+{
+  for (int k = 0; k + 1 < K; ++k)
+  {
+    const auto& a = w.G[k];
+    const auto& b = w.G[k + 1];
+    if (b.Mean - a.Mean < MinimumSeparation * 0.5 * (a.Sigma + b.Sigma))
+    {
+      vtkErrorMacro("the " << ClassNames[k] << " and " << ClassNames[k + 1]
+                           << " classes overlap (means " << a.Mean << " +- " << a.Sigma << " and "
+                           << b.Mean << " +- " << b.Sigma << ", less than " << MinimumSeparation
+                           << " sigmas apart): the mask holds too little of one tissue (a brain "
+                              "mask without CSF?); give InitialMeans or a mask with all three");
+      return 0;
+    }
+  }
+  return 1;
+}
+
 int vtkDBSTissueClassifier::RunMeanFieldEM(Work& w)
 {
   // Phase 1: EM of the mixture alone (M-step after each E-step) to its
@@ -520,6 +542,10 @@ int vtkDBSTissueClassifier::RunMeanFieldEM(Work& w)
   for (int phase = 0; phase < 2; ++phase)
   {
     const double beta = phase == 0 ? 0.0 : this->Beta;
+    if (phase == 1 && !this->CheckSeparation(w))
+    {
+      return 0;
+    }
     if (phase == 1 && beta == 0.0)
     {
       break;

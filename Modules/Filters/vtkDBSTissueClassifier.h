@@ -50,7 +50,10 @@
  * deep grey nuclei darker than cortex fall into grey matter or CSF by intensity
  * alone. Errors (vtkErrorMacro, no output): no mask, grids that differ, a
  * multi-component image, fewer than 27 masked voxels, constant intensities in
- * the mask, classes that collapse (a weight below 0.5 %).
+ * the mask, classes that collapse (a weight below 0.5 %), neighbouring classes
+ * of the fitted mixture less than 1.5 mean sigmas apart (one tissue missing
+ * from the mask, e.g. a brain mask without CSF: the mixture would split
+ * another tissue in two).
  */
 #ifndef vtkDBSTissueClassifier_h
 #define vtkDBSTissueClassifier_h
@@ -172,6 +175,8 @@ private:
   double EStep(Work& w, double beta);
   /// One M-step; 0 (after an error) when a class collapses or the order breaks.
   int MStep(Work& w, int iteration);
+  /// 0 (after an error) when neighbouring classes overlap (1.5 mean sigmas).
+  int CheckSeparation(const Work& w);
   /// Step 3: labels and partial-volume fractions into the outputs.
   void WriteOutputs(const Work& w, vtkImageData* labels, vtkImageData* fractions);
   ///@}

@@ -28,6 +28,7 @@ from vtkmodules.util.numpy_support import numpy_to_vtk, vtk_to_numpy
 from vtkmodules.vtkCommonDataModel import vtkImageData
 
 from dbsplan import files, imageio, tissuemap
+from dbsplan.errors import FieldError
 from dbsplan.skullstrip import strip
 from dbsplan.views.offscreen import rgb_image, write_png
 from dbsplan.views.tissuepicture import tissue_pixels
@@ -70,12 +71,20 @@ def mask_image(like, values):
 
 
 def timed_classify(mri, mask, beta):
+    """(result, median seconds), or (the error's text, None) when the classifier refuses."""
     seconds, result = [], None
     for _ in range(REPEATS):
         start = time.perf_counter()
-        result = tissuemap.classify(mri, mask, beta=beta)
+        try:
+            result = tissuemap.classify(mri, mask, beta=beta)
+        except FieldError as error:
+            return str(error), None
         seconds.append(time.perf_counter() - start)
     return result, statistics.median(seconds)
+
+
+def failed_row(case, mask, beta, cover, message):
+    return {"case": case, "mask": mask, "beta": beta, "cover": cover, "error": message}
 
 
 def class_dice(result, truth, inside):
@@ -100,6 +109,9 @@ def phantom_rows():
             cover = f"{100 * np.logical_and(inside, brain).sum() / brain.sum():.1f} %"
             for beta in (0.3, 0.0):
                 result, seconds = timed_classify(mri, mask, beta)
+                if seconds is None:
+                    rows.append(failed_row(name, mask_name, beta, cover, result))
+                    continue
                 rows.append({"case": name, "mask": mask_name, "beta": beta, "cover": cover,
                              "dice": class_dice(result, truth, inside), "seconds": seconds,
                              "iterations": result.iterations, "stats": result.statistics})
@@ -107,16 +119,25 @@ def phantom_rows():
 
 
 def real_rows():
-    """The real T1: our classes against ITK's k-means (inside its brain)."""
+    """The real T1: our classes against ITK's k-means (KmeansPrelimSegmentation,
+    classes 4 / 5 / 6 = CSF / grey / white by their mean T1) inside ITK's brain
+    (the non-zero voxels of KmeansTest_T1RawSkullStrip)."""
     mri = imageio.read_image(DATA / "KmeansTest_T1UCharRaw.nii.gz")
-    itk = imageio.read_image(DATA / "KmeansTest_T1RawSkullStrip.nii.gz")
+    itk = imageio.read_image(DATA / "KmeansTest_T1KmeansPrelimSegmentation.nii.gz")
+    brain = vtk_to_numpy(imageio.read_image(DATA / "KmeansTest_T1RawSkullStrip.nii.gz")
+                         .GetPointData().GetScalars()) > 0
     ref = vtk_to_numpy(itk.GetPointData().GetScalars()).astype(int)
+    ref = np.where(brain, ref, 0)
+    vtk_to_numpy(itk.GetPointData().GetScalars())[:] = ref
     ref_classes = np.select([ref == 4, ref == 5, ref == 6], [1, 2, 3], 0)
     rows, results = [], {}
     stripped = strip(mri).mask
     for mask_name, mask in (("skull strip", stripped), ("ITK brain", mask_image(itk, ref > 0))):
         for beta in (0.3, 0.0):
             result, seconds = timed_classify(mri, mask, beta)
+            if seconds is None:
+                rows.append(failed_row("real T1", mask_name, beta, "", result))
+                continue
             got = vtk_to_numpy(result.labels.GetPointData().GetScalars())
             inside = ref > 0
             dice = [tissuemap.dice((got == c) & inside, ref_classes == c) for c in (1, 2, 3)]
@@ -156,7 +177,8 @@ def table(result):
              "classification mask against the phantom's truth (labels 3, 6 CSF; 4, 7, 8 grey; 5 "
              "white; skull or eye voxels in the mask count as wrong); 'brain covered' is the part "
              "of the truth brain (labels 4–8; real T1: ITK's brain) inside the mask. Real T1: Dice against ITK's k-means "
-             "segmentation of the same file (classes 4/5/6 of KmeansTest_T1RawSkullStrip.nii.gz, "
+             "segmentation of the same file (classes 4/5/6 of KmeansTest_T1KmeansPrelimSegmentation "
+             "inside the non-zero voxels of KmeansTest_T1RawSkullStrip.nii.gz, "
              "a reference without spatial prior or partial volume, not a ground truth), inside "
              "ITK's brain. Beta 0 is the mixture without the prior. Seconds: median of "
              f"{REPEATS} runs of the classifier alone. Machine load (1, 5, 15 min) at the start: "
@@ -166,6 +188,10 @@ def table(result):
              "iterations | means CSF / grey / white | s |",
              "|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in result["rows"]:
+        if "error" in r:
+            lines.append(f"| {r['case']} | {r['mask']} | {r['cover']} | {r['beta']} | "
+                         f"refused: {r['error']} | | | | | | |")
+            continue
         st = r["stats"]
         means = " / ".join(f"{st[n + '_mean']:.0f}" for n in tissuemap.CLASSES)
         d = r["dice"]

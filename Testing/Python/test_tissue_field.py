@@ -179,6 +179,9 @@ def test_tissues_case_options(tmp_path, small_case):
     options = case.field_settings()
     assert (options.tissues, options.encapsulation_thickness, options.outside_tissue) == \
         ("patient", 0.2, "csf")
+    text = tissuemap.medium_text(options, TABLE)
+    assert "patient's tissue per cell" in text and "encapsulation layer of 0.2 mm" in text
+    assert tissuemap.medium_text(FieldOptions(), TABLE) == "brain 0.2 S/m"
     plan = Plan(case, tmp_path / "out", show_progress=False)
     needed = plan.needed()
     assert needed.index("skull_strip") < needed.index("tissues") < needed.index("solve_field")

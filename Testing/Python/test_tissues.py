@@ -154,6 +154,16 @@ def test_classifier_errors():
     f, catcher = classify(two, mask)
     assert catcher.messages and ("collapsed" in catcher.messages[-1]
                                  or "order" in catcher.messages[-1]), catcher.messages
+    # Two tissues only (a brain mask without CSF): the mixture would split one of them.
+    rng = np.random.default_rng(1)
+    two_tissues = np.where(np.arange(image.GetNumberOfPoints()) % 36 < 12, 500.0, 800.0)
+    noisy = vtkImageData()
+    noisy.CopyStructure(image)
+    noisy.GetPointData().SetScalars(numpy_to_vtk(two_tissues + rng.normal(0, 30, two_tissues.size),
+                                                 deep=True))
+    f, catcher = classify(noisy, mask)
+    assert "classes overlap" in catcher.messages[-1] and "too little of one tissue" in \
+        catcher.messages[-1]
     f = vtkDBSTissueClassifier()
     catcher = ErrorCatcher(f)
     f.SetBeta(-1)

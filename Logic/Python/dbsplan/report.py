@@ -11,6 +11,7 @@ from vtkmodules.vtkCommonCore import vtkVersion
 from . import __version__, catalogue
 from .files import write_text
 from .pipeline import RunSummary
+from .tissuemap import medium_text
 from .tissues import conductivities
 
 IMAGE_SUFFIXES = (".png",)
@@ -80,12 +81,12 @@ def render_report(summary: RunSummary) -> str:
 
     if summary.fields:
         o = summary.case.field_settings()
-        sigma = conductivities(o.conductivity)[o.tissue]
         out += ["## Field", "",
                 f"Finite-element solution of div(σ∇V) = 0 (vtkDBSFieldSolver, P{o.order}) on a "
                 "conforming CGAL mesh of each lead in a sphere of tissue (vtkDBSTetraMesher: lead "
                 f"cells {o.lead_cell_size:g} mm, tissue cells up to {o.brain_cell_size:g} mm): "
-                f"{o.tissue} {sigma:g} S/m, insulation non-conducting, inactive contacts "
+                f"{medium_text(o, conductivities(o.conductivity))}, insulation non-conducting, "
+                "inactive contacts "
                 f"{o.inactive}, the sphere of radius {o.ground_radius:g} mm around the active "
                 f"contacts at 0 V. VTA: |E| ≥ {o.vta_threshold:g} V/mm (one volume per lead: the "
                 "field of all its active contacts together).", ""]

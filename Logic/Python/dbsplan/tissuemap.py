@@ -261,3 +261,20 @@ def with_cell_conductivity(mesh, sigma: np.ndarray):
     array.SetName(CELL_ARRAY)
     copy.GetCellData().AddArray(array)
     return copy
+
+
+def medium_text(options, table: Dict[str, float]) -> str:
+    """What fills a lead's sphere, for report.md."""
+    if options.tissues == "patient":
+        text = ("the patient's tissue per cell (CSF / grey / white matter fractions at the "
+                "cells' quadrature points: " + ", ".join(
+                    f"{name.replace('_', ' ')} {table[name]:g}" for name in CLASSES if name in table)
+                + f" S/m; {options.outside_tissue} {table[options.outside_tissue]:g} S/m outside "
+                "the map's brain)")
+    else:
+        text = f"{options.tissue} {table[options.tissue]:g} S/m"
+    if options.encapsulation_thickness > 0:
+        text += (f", an encapsulation layer of {options.encapsulation_thickness:g} mm at "
+                 f"{table['encapsulation']:g} S/m around the lead (series mix in the cells at the "
+                 "lead)")
+    return text
