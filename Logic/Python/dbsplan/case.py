@@ -580,6 +580,10 @@ def _check_tissues(case: Case) -> None:
             conducting = sorted(k for k, v in table.items() if v > 0)
             raise CaseError(f"inputs.tissue_labels.{label}", f"{_show(name)} is not a conducting "
                             f"tissue of the table (one of {', '.join(conducting)})")
+    outside = case.field_settings().outside_tissue
+    if case.field_settings().tissues == "patient" and outside not in table:
+        raise CaseError("field.outside_tissue", f"{_show(outside)} is not a tissue of the table "
+                        f"(one of {', '.join(sorted(table))})")
     if case.tissues is None:
         for name in ("csf", "grey_matter", "white_matter"):
             if name not in table:
