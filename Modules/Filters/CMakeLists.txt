@@ -6,7 +6,8 @@ set(classes
   vtkDBSLeadVoxelizer
   vtkDBSPostOpCTSource
   vtkDBSPowerLawContrast
-  vtkDBSSkullStrip)
+  vtkDBSSkullStrip
+  vtkDBSTissueClassifier)
 
 # Skull stripping's binary morphology and tissue statistics (not VTK classes).
 set(private_classes

@@ -37,6 +37,7 @@ LAYERS = {
     "dbsplan.skullstrip": 3,           # skull stripping
     "dbsplan.meshing": 3,              # tetrahedral meshing
     "dbsplan.meshquality": 3,          # mesh quality report
+    "dbsplan.tissuemap": 3,            # tissue classes, conductivity per cell, encapsulation
     "dbsplan.field": 3,                # electric field: mesh, solve, resample
     "dbsplan.reconstruction": 3,       # leads from a post-operative CT, comparison with the plan
     # 4: everything that draws.
@@ -50,6 +51,7 @@ LAYERS = {
     "dbsplan.views.fusion": 4,         # fused MRI + CT + fields + leads
     "dbsplan.views.meshpicture": 4,    # mesh.png
     "dbsplan.views.reconstruction": 4, # reconstruction.png: planned and implanted leads
+    "dbsplan.views.tissuepicture": 4,  # tissues.png
     # 5: the plan, its report, the command line, the render-test harness.
     "dbsplan.pipeline": 5,
     "dbsplan.report": 5,
