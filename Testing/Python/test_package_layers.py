@@ -36,6 +36,7 @@ LAYERS = {
     "dbsplan.meshing": 3,              # tetrahedral meshing
     "dbsplan.meshquality": 3,          # mesh quality report
     "dbsplan.field": 3,                # electric field: mesh, solve, resample
+    "dbsplan.livefield": 3,            # live field: unit fields, superposition, cache
     # 4: everything that draws.
     "dbsplan.views": 4,
     "dbsplan.views.offscreen": 4,      # offscreen window, pixels, PNG

@@ -538,8 +538,13 @@ class LiveField:
         m = self.matrix()
         q = (np.asarray(points, float) - m[:3, 3]) @ m[:3, :3]
         index = (q - self.units.origin) / self.units.spacing
-        return map_coordinates(self.magnitude, [index[:, 2], index[:, 1], index[:, 0]],
-                               order=1, mode="constant", cval=0.0)
+        top = np.asarray(self.units.dims, float) - 1.0
+        outside = np.any((index < -1e-6) | (index > top + 1e-6), axis=1)
+        index = np.clip(index, 0.0, top)  # lattice points on the edge, rounding aside
+        values = map_coordinates(self.magnitude, [index[:, 2], index[:, 1], index[:, 0]],
+                                 order=1, mode="nearest")
+        values[outside] = 0.0
+        return values
 
     def sample_grid(self, grid: vtkImageData) -> np.ndarray:
         """|E| on the points of a world image grid (its direction matrix
