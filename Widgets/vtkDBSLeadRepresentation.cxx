@@ -92,11 +92,31 @@ void vtkDBSLeadRepresentation::ApplyToLead()
     this->ConstraintPlane->GetOrigin(origin);
     this->ConstraintPlane->GetNormal(normal);
     vtkMath::Normalize(normal);
-    for (auto& point : p)
+    if (this->ConstraintMode == MoveParallel)
     {
-      double projected[3];
-      vtkPlane::ProjectPoint(point, origin, normal, projected);
-      std::copy(projected, projected + 3, point);
+      // The displacement from the lead's present points, without its normal part.
+      double from[2][3];
+      this->Lead->GetTarget(from[0]);
+      this->Lead->GetEntry(from[1]);
+      for (int i = 0; i < 2; ++i)
+      {
+        double d[3];
+        vtkMath::Subtract(p[i], from[i], d);
+        const double along = vtkMath::Dot(d, normal);
+        for (int a = 0; a < 3; ++a)
+        {
+          p[i][a] = from[i][a] + d[a] - along * normal[a];
+        }
+      }
+    }
+    else
+    {
+      for (auto& point : p)
+      {
+        double projected[3];
+        vtkPlane::ProjectPoint(point, origin, normal, projected);
+        std::copy(projected, projected + 3, point);
+      }
     }
   }
   const double length = std::sqrt(vtkMath::Distance2BetweenPoints(p[0], p[1]));
@@ -118,6 +138,20 @@ void vtkDBSLeadRepresentation::ApplyToLead()
   this->Applying = false;
 }
 
+void vtkDBSLeadRepresentation::SetConstraintMode(int mode)
+{
+  if (mode != KeepOnPlane && mode != MoveParallel)
+  {
+    vtkErrorMacro("constraint mode " << mode << " is not KeepOnPlane (0) or MoveParallel (1)");
+    return;
+  }
+  if (mode != this->ConstraintMode)
+  {
+    this->ConstraintMode = mode;
+    this->Modified();
+  }
+}
+
 void vtkDBSLeadRepresentation::OnLeadModified(vtkObject*, unsigned long, void* self, void*)
 {
   auto* representation = static_cast<vtkDBSLeadRepresentation*>(self);
@@ -136,4 +170,6 @@ void vtkDBSLeadRepresentation::PrintSelf(ostream& os, vtkIndent indent)
   this->Superclass::PrintSelf(os, indent);
   os << indent << "Lead: " << (this->Lead ? this->Lead->GetName() : "(none)") << "\n";
   os << indent << "ConstraintPlane: " << this->ConstraintPlane << "\n";
+  os << indent << "ConstraintMode: "
+     << (this->ConstraintMode == MoveParallel ? "MoveParallel" : "KeepOnPlane") << "\n";
 }

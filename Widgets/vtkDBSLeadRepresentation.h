@@ -12,7 +12,11 @@
  *
  * In a slice view, SetConstraintPlane() keeps both handles on the slice
  * plane: a moved handle is projected onto it (orthogonally) before it is
- * written into the lead. A move that would bring the entry closer to the
+ * written into the lead (ConstraintMode KeepOnPlane, the default). With
+ * ConstraintMode MoveParallel only the motion is constrained: a dragged
+ * handle moves parallel to the plane (its displacement projected), the other
+ * handle stays where it is, so an oblique lead keeps its depth when it is
+ * dragged in an axial slice (the planner's mode). A move that would bring the entry closer to the
  * target than the model's active length is refused: the handles go back to
  * the lead's current points and a warning names the lead.
  *
@@ -49,6 +53,22 @@ public:
   vtkGetObjectMacro(ConstraintPlane, vtkPlane);
   ///@}
 
+  /// How the constraint plane acts (see the class description).
+  enum ConstraintModes
+  {
+    KeepOnPlane = 0,
+    MoveParallel = 1
+  };
+
+  ///@{
+  /// KeepOnPlane (default) or MoveParallel; other values are an error and
+  /// are not stored.
+  void SetConstraintMode(int mode);
+  vtkGetMacro(ConstraintMode, int);
+  void SetConstraintModeToKeepOnPlane() { this->SetConstraintMode(KeepOnPlane); }
+  void SetConstraintModeToMoveParallel() { this->SetConstraintMode(MoveParallel); }
+  ///@}
+
   /// Puts the handles on the lead's target and entry.
   void PlaceOnLead();
 
@@ -67,6 +87,7 @@ private:
 
   vtkDBSLead* Lead = nullptr;
   vtkPlane* ConstraintPlane = nullptr;
+  int ConstraintMode = KeepOnPlane;
   vtkCallbackCommand* LeadObserver = nullptr;
   unsigned long LeadObserverTag = 0;
   bool Applying = false;

@@ -58,9 +58,10 @@ from vtkmodules.vtkCommonMath import vtkMatrix4x4
 from vtkmodules.vtkCommonDataModel import vtkImageData
 
 from . import field
-from .case import FieldOptions
+from .case import Contact, FieldOptions, Lead
 from .errors import ErrorCatcher, FieldError, last_line
 from .files import atomic
+from .leads import vtk_lead
 from .tissues import conductivities
 from .vtkDBSCore import vtkDBSLead
 from .vtkDBSField import vtkDBSFieldResampler
@@ -108,14 +109,17 @@ class UnitSettings:
         return hashlib.sha256(text.encode("utf-8")).hexdigest()[:32]
 
     @classmethod
-    def for_case(cls, case, model: str, **lattice) -> "UnitSettings":
-        """The settings that match a case's field options for `model`."""
+    def for_case(cls, case, model: str, **overrides) -> "UnitSettings":
+        """The settings that match a case's field options for `model`;
+        `overrides` (field names) replace any of them (e.g. the lattice)."""
         options = case.field_settings()
         table = conductivities(options.conductivity)
-        return cls(model=model, conductivity=float(table[options.tissue]),
-                   lead_cell_size=options.lead_cell_size,
-                   brain_cell_size=options.brain_cell_size,
-                   ground_radius=options.ground_radius, order=options.order, **lattice)
+        values = {"model": model, "conductivity": float(table[options.tissue]),
+                  "lead_cell_size": options.lead_cell_size,
+                  "brain_cell_size": options.brain_cell_size,
+                  "ground_radius": options.ground_radius, "order": options.order}
+        values.update(overrides)
+        return cls(**values)
 
 
 def is_exact_for(case) -> tuple:
@@ -288,13 +292,15 @@ class UnitFields:
         return {"origin": lows, "dims": dims, "spacing": h, "matrix": lead_matrix(lead)}
 
     @staticmethod
-    def _resample(mesh, lattice) -> np.ndarray:
-        """The potential of a solved canonical mesh at the lattice points."""
+    def _resample(mesh, lattice, offset=(0.0, 0.0, 0.0)) -> np.ndarray:
+        """The potential of a solved mesh at the lattice points placed by
+        lattice["matrix"]'s rotation and `offset` (the lead's target; 0 for
+        the canonical lead)."""
         grid = vtkImageData()
         grid.SetDimensions(*lattice["dims"])
         # Canonical lead: q -> world is the rotation part of lead_matrix (target at 0).
         rotation = lattice["matrix"][:3, :3]
-        grid.SetOrigin(*(rotation @ lattice["origin"]))
+        grid.SetOrigin(*(rotation @ lattice["origin"] + np.asarray(offset, float)))
         grid.SetDirectionMatrix(*rotation.ravel())
         grid.SetSpacing(*([lattice["spacing"]] * 3))
         resampler = vtkDBSFieldResampler()
@@ -556,3 +562,67 @@ class LiveField:
                               for i in range(3) for j in range(3)]).reshape(3, 3)
         world = np.asarray(grid.GetOrigin()) + (ijk * np.asarray(grid.GetSpacing())) @ direction.T
         return self.sample_world(world)
+
+
+# ---------------------------------------------------------------------------
+# Work for another process (the planner window keeps its event loop free)
+
+
+def precompute_worker(settings: dict, folder: str, queue, abort_event) -> None:
+    """Computes (or finds) the unit fields of `settings` into the cache
+    `folder`, reporting ("progress", fraction), then ("done", status) or
+    ("error", message) on `queue`; `abort_event` set stops the mesher or
+    solver through AbortExecute."""
+    try:
+        _, status = unit_fields(UnitSettings(**settings), Path(folder),
+                                progress=lambda f: queue.put(("progress", float(f))),
+                                abort=abort_event.is_set)
+        queue.put(("done", status))
+    except Exception as error:  # noqa: BLE001 (reported to the window, one line)
+        queue.put(("error", str(error).splitlines()[0] if str(error) else type(error).__name__))
+
+
+def exact_magnitude(lead: vtkDBSLead, options: FieldOptions, origin, dims, spacing: float,
+                    progress=None, abort=None) -> np.ndarray:
+    """|E| of a direct solve (dbsplan.field.solve_lead: the lead meshed in
+    its own grounded sphere, the case's options) at the points of a
+    LiveField's lattice placed on `lead` (nz, ny, nx)."""
+    watcher = _Watcher(progress, abort, 1)
+    try:
+        solved = field.solve_lead(lead, options, watcher)
+    except FieldError as error:
+        if watcher.aborted:
+            raise LiveFieldError("exact field: aborted") from None
+        raise
+    watcher.check()
+    matrix = lead_matrix(lead)
+    lattice = {"origin": np.asarray(origin, float), "dims": tuple(dims), "spacing": spacing,
+               "matrix": matrix}
+    phi = UnitFields._resample(solved.mesh, lattice, offset=matrix[:3, 3])
+    e = _gradient(phi, phi < 0.5 * _OUTSIDE, spacing)
+    return np.sqrt((e ** 2).sum(axis=0)).astype(np.float32)
+
+
+def exact_worker(lead_state: dict, options: dict, lattice: dict, output: str, queue,
+                 abort_event) -> None:
+    """exact_magnitude for a case-file lead object in another process; the
+    array goes to the .npy file `output` (atomic), then ("done", output)."""
+    try:
+        lead = _lead_from_state(lead_state)
+        magnitude = exact_magnitude(lead, FieldOptions(**options), lattice["origin"],
+                                    lattice["dims"], lattice["spacing"],
+                                    lambda f: queue.put(("progress", float(f))),
+                                    abort_event.is_set)
+        with atomic(Path(output)) as temporary:
+            with open(temporary, "wb") as stream:
+                np.save(stream, magnitude)
+        queue.put(("done", output))
+    except Exception as error:  # noqa: BLE001
+        queue.put(("error", str(error).splitlines()[0] if str(error) else type(error).__name__))
+
+
+def _lead_from_state(state: dict) -> vtkDBSLead:
+    """A vtkDBSLead from a case-file lead object (dbsplan.planner's lead state)."""
+    return vtk_lead(Lead(name=state["name"], model=state["model"], target=list(state["target"]),
+                         entry=list(state["entry"]), rotation_deg=state.get("rotation_deg", 0.0),
+                         contacts=[Contact(**c) for c in state["contacts"]]))
