@@ -10,7 +10,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from . import imageio
+from . import imageio, planner
 from .case import load_case
 from .errors import DBSPlanError, ImageIOError
 from .pipeline import Plan
@@ -146,6 +146,12 @@ def _strip(args) -> int:
     return 0
 
 
+def _plan(args) -> int:
+    """`dbsplan plan CASE`: the planner window (dbsplan.planner; needs a display)."""
+    load_case(args.case)  # a bad case: one line, exit 2, before any window
+    return planner.launch(args.case, args.output)
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(prog="dbsplan", description="Deep brain stimulation planning on VTK.")
     sub = parser.add_subparsers(dest="command", required=True)
@@ -214,6 +220,15 @@ def main(argv=None) -> int:
                                                       "1-7 into DIR (stepN_NAME.nii.gz)")
     strip.add_argument("-q", "--quiet", action="store_true", help="print nothing on success")
     strip.set_defaults(func=_strip)
+
+    plan = sub.add_parser("plan", help="open the planning window on a case (needs a display)",
+                          description="A window with the quad view and the trajectory views: place "
+                                      "leads with the mouse or by numbers, set contacts, see the "
+                                      "VTA follow live (Documentation/Planner.md); Save writes "
+                                      "the case back, Run runs its outputs into OUTDIR.")
+    plan.add_argument("case", metavar="CASE.json")
+    plan.add_argument("-o", "--output", metavar="OUTDIR", help="output folder of Run (default out/<case name>)")
+    plan.set_defaults(func=_plan)
 
     args = parser.parse_args(argv)
     try:

@@ -35,7 +35,7 @@ from .overlay import FieldOverlay
 QUAD_RECT = (0.0, 0.3, 1.0, 1.0)
 TRAJECTORY_RECT = (0.0, 0.0, 1.0, 0.3)
 #: Slice zoom of the quad view (1 is the whole head): the VTA is millimetres wide.
-SLICE_ZOOM = 2.5
+SLICE_ZOOM = 4.0
 #: Seconds without an edit before an approximate live field is replaced by
 #: the exact solve.
 PAUSE_SECONDS = 1.5
@@ -117,6 +117,8 @@ def _spin(low, high, decimals=2, step=0.5, suffix=""):
     box.setSingleStep(step)
     box.setSuffix(suffix)
     box.setKeyboardTracking(False)
+    box.setMinimumWidth(40)
+    box.setSizePolicy(QtWidgets.QSizePolicy.Ignored, QtWidgets.QSizePolicy.Fixed)
     return box
 
 
@@ -207,7 +209,7 @@ class PlannerWindow(QtWidgets.QMainWindow):
         leads_box = QtWidgets.QGroupBox("Leads")
         leads_layout = QtWidgets.QVBoxLayout(leads_box)
         self.lead_list = QtWidgets.QListWidget()
-        self.lead_list.setMaximumHeight(90)
+        self.lead_list.setMaximumHeight(64)
         self.lead_list.currentRowChanged.connect(self.select_lead)
         self.lead_list.itemChanged.connect(self._visibility_changed)
         leads_layout.addWidget(self.lead_list)
@@ -224,16 +226,18 @@ class PlannerWindow(QtWidgets.QMainWindow):
         form = QtWidgets.QFormLayout(lead_box)
         self.model_box = QtWidgets.QComboBox()
         self.model_box.addItems(catalogue.model_names())
+        self.model_box.setSizeAdjustPolicy(QtWidgets.QComboBox.AdjustToMinimumContentsLengthWithIcon)
+        self.model_box.setMinimumContentsLength(14)
         self.model_box.currentTextChanged.connect(self._model_changed)
         form.addRow("Model", self.model_box)
-        self.target_boxes = [_spin(-1000, 1000, 2, 0.5, " mm") for _ in range(3)]
-        self.entry_boxes = [_spin(-1000, 1000, 2, 0.5, " mm") for _ in range(3)]
+        self.target_boxes = [_spin(-1000, 1000, 2, 0.5) for _ in range(3)]
+        self.entry_boxes = [_spin(-1000, 1000, 2, 0.5) for _ in range(3)]
         for name, boxes in (("Target", self.target_boxes), ("Entry", self.entry_boxes)):
             row = QtWidgets.QHBoxLayout()
             for box in boxes:
                 box.valueChanged.connect(self._trajectory_changed)
                 row.addWidget(box)
-            form.addRow(f"{name} (R, A, S)", row)
+            form.addRow(f"{name} R A S (mm)", row)
         self.rotation_box = _spin(-360, 360, 1, 5.0, " °")
         self.rotation_box.valueChanged.connect(self._trajectory_changed)
         form.addRow("Rotation", self.rotation_box)
@@ -243,8 +247,10 @@ class PlannerWindow(QtWidgets.QMainWindow):
         contacts_layout = QtWidgets.QVBoxLayout(contacts_box)
         self.contacts = QtWidgets.QTableWidget(0, 3)
         self.contacts.setHorizontalHeaderLabels(["state", "amplitude", "unit"])
-        self.contacts.horizontalHeader().setStretchLastSection(True)
-        self.contacts.setMinimumHeight(150)
+        self.contacts.horizontalHeader().setSectionResizeMode(QtWidgets.QHeaderView.Stretch)
+        self.contacts.verticalHeader().setDefaultSectionSize(24)
+        self.contacts.setMinimumHeight(4 * 24 + 28)
+        self.contacts.setSizeAdjustPolicy(QtWidgets.QAbstractScrollArea.AdjustToContents)
         contacts_layout.addWidget(self.contacts)
         layout.addWidget(contacts_box)
 
@@ -277,30 +283,14 @@ class PlannerWindow(QtWidgets.QMainWindow):
         display_form.addRow("Convention", self.convention_box)
         layout.addWidget(display_box)
 
-        run_box = QtWidgets.QGroupBox("Case")
-        run_layout = QtWidgets.QVBoxLayout(run_box)
-        row = QtWidgets.QHBoxLayout()
-        for text, slot in (("Save", self.save), ("Run", self.run_case), ("Cancel", self.cancel_run)):
-            button = QtWidgets.QPushButton(text)
-            button.clicked.connect(slot)
-            row.addWidget(button)
-            setattr(self, f"{text.lower()}_button", button)
-        self.cancel_button.setEnabled(False)
-        run_layout.addLayout(row)
-        self.run_progress = QtWidgets.QProgressBar()
-        self.run_progress.setRange(0, 100)
-        self.run_progress.setValue(0)
-        run_layout.addWidget(self.run_progress)
-        self.run_label = QtWidgets.QLabel(f"outputs into {self.outdir}")
-        self.run_label.setWordWrap(True)
-        run_layout.addWidget(self.run_label)
-        layout.addWidget(run_box)
         layout.addStretch(1)
 
         scroll = QtWidgets.QScrollArea()
         scroll.setWidget(panel)
         scroll.setWidgetResizable(True)
-        scroll.setMinimumWidth(340)
+        scroll.setHorizontalScrollBarPolicy(QtCore.Qt.ScrollBarAlwaysOff)
+        scroll.setMinimumWidth(380)
+        scroll.setMaximumWidth(380)
         dock.setWidget(scroll)
         self.addDockWidget(QtCore.Qt.RightDockWidgetArea, dock)
 
@@ -317,6 +307,23 @@ class PlannerWindow(QtWidgets.QMainWindow):
         for action in (undo, redo, save):
             toolbar.addAction(action)
         self.undo_action, self.redo_action = undo, redo
+        toolbar.addSeparator()
+        for text, slot in (("Save", self.save), ("Run", self.run_case), ("Cancel", self.cancel_run)):
+            button = QtWidgets.QPushButton(text)
+            button.clicked.connect(slot)
+            setattr(self, f"{text.lower()}_button", button)
+        # Save is the toolbar action; the button is kept for scripts and tests.
+        toolbar.addWidget(self.run_button)
+        toolbar.addWidget(self.cancel_button)
+        self.cancel_button.setEnabled(False)
+        self.run_progress = QtWidgets.QProgressBar()
+        self.run_progress.setRange(0, 100)
+        self.run_progress.setValue(0)
+        self.run_progress.setMaximumWidth(220)
+        toolbar.addWidget(self.run_progress)
+        self.run_label = QtWidgets.QLabel(f"  Run writes into {self.outdir.name}/")
+        self.run_label.setToolTip(str(self.outdir))
+        toolbar.addWidget(self.run_label)
 
     # -- the views ----------------------------------------------------------
 
@@ -795,13 +802,17 @@ class PlannerWindow(QtWidgets.QMainWindow):
         try:
             lead = self.selected_lead()
             if not trajectory_only:
-                self.lead_list.clear()
-                for other, shown in zip(self.doc.leads, self.doc.visible):
-                    item = QtWidgets.QListWidgetItem(
-                        f"{other.GetName()} — {other.GetModel().GetName()}")
-                    item.setFlags(item.flags() | QtCore.Qt.ItemIsUserCheckable)
-                    item.setCheckState(QtCore.Qt.Checked if shown else QtCore.Qt.Unchecked)
-                    self.lead_list.addItem(item)
+                texts = [f"{other.GetName()} — {other.GetModel().GetName()}"
+                         for other in self.doc.leads]
+                if [self.lead_list.item(i).text() for i in range(self.lead_list.count())] != texts:
+                    self.lead_list.clear()
+                    for text in texts:
+                        item = QtWidgets.QListWidgetItem(text)
+                        item.setFlags(item.flags() | QtCore.Qt.ItemIsUserCheckable)
+                        self.lead_list.addItem(item)
+                for i, shown in enumerate(self.doc.visible):
+                    self.lead_list.item(i).setCheckState(
+                        QtCore.Qt.Checked if shown else QtCore.Qt.Unchecked)
                 self.lead_list.setCurrentRow(self.selected)
             if lead is None:
                 self.contacts.setRowCount(0)
@@ -822,24 +833,32 @@ class PlannerWindow(QtWidgets.QMainWindow):
         self.update_field_label()
 
     def _fill_contacts(self, lead):
+        """The contacts table of `lead`: widgets made once per lead and model,
+        then only their values set (a widget being edited stays alive)."""
         n = lead.GetNumberOfContacts()
-        self.contacts.setRowCount(n)
-        self.contacts.setVerticalHeaderLabels([str(k) for k in range(n)])
+        layout = (id(lead), lead.GetModel().GetName())
+        if getattr(self, "_contacts_layout", None) != layout or self.contacts.rowCount() != n:
+            self._contacts_layout = layout
+            self.contacts.setRowCount(n)
+            self.contacts.setVerticalHeaderLabels([str(k) for k in range(n)])
+            for k in range(n):
+                state = QtWidgets.QComboBox()
+                state.addItems(STATES)
+                amplitude = _spin(-25.5, 25.5, 2, 0.1)
+                unit = QtWidgets.QComboBox()
+                unit.addItems(UNITS)
+                state.currentIndexChanged.connect(lambda _v, row=k: self._contact_changed(row))
+                amplitude.valueChanged.connect(lambda _v, row=k: self._contact_changed(row))
+                unit.currentIndexChanged.connect(lambda _v, row=k: self._contact_changed(row))
+                self.contacts.setCellWidget(k, 0, state)
+                self.contacts.setCellWidget(k, 1, amplitude)
+                self.contacts.setCellWidget(k, 2, unit)
+                self.contacts.setRowHeight(k, 24)
         for k in range(n):
-            state = QtWidgets.QComboBox()
-            state.addItems(STATES)
-            state.setCurrentIndex(lead.GetContactState(k))
-            amplitude = _spin(-25.5, 25.5, 2, 0.1)
-            amplitude.setValue(lead.GetContactAmplitude(k))
-            unit = QtWidgets.QComboBox()
-            unit.addItems(UNITS)
-            unit.setCurrentIndex(0 if lead.GetContactUnit(k) == vtkDBSLead.Volt else 1)
-            state.currentIndexChanged.connect(lambda _v, row=k: self._contact_changed(row))
-            amplitude.valueChanged.connect(lambda _v, row=k: self._contact_changed(row))
-            unit.currentIndexChanged.connect(lambda _v, row=k: self._contact_changed(row))
-            self.contacts.setCellWidget(k, 0, state)
-            self.contacts.setCellWidget(k, 1, amplitude)
-            self.contacts.setCellWidget(k, 2, unit)
+            self.contacts.cellWidget(k, 0).setCurrentIndex(lead.GetContactState(k))
+            self.contacts.cellWidget(k, 1).setValue(lead.GetContactAmplitude(k))
+            self.contacts.cellWidget(k, 2).setCurrentIndex(
+                0 if lead.GetContactUnit(k) == vtkDBSLead.Volt else 1)
 
     # -- save and run -----------------------------------------------------------
 
@@ -868,7 +887,7 @@ class PlannerWindow(QtWidgets.QMainWindow):
         process.finished.connect(self._run_finished)
         self.run_process = process
         self.run_progress.setValue(0)
-        self.run_label.setText(f"running {path.name} into {self.outdir}")
+        self.run_label.setText(f"  running {path.name}")
         self.cancel_button.setEnabled(True)
         self.run_button.setEnabled(False)
         process.start(sys.executable, ["-m", "dbsplan", "run", str(path), "-o", str(self.outdir)])
@@ -891,7 +910,7 @@ class PlannerWindow(QtWidgets.QMainWindow):
         self.run_button.setEnabled(True)
         if code == 0:
             self.run_progress.setValue(100)
-            self.run_label.setText(f"done: outputs and report.md in {self.outdir}")
+            self.run_label.setText(f"  done: outputs and report.md in {self.outdir}")
         else:
             self.run_label.setText(f"run stopped (exit code {code}): {self.run_label.text()}")
 
