@@ -52,6 +52,11 @@ LAYERS = {
     "dbsplan.report": 5,
     "dbsplan.cli": 5,
     "dbsplan.testing": 5,
+    "dbsplan.planner": 5,              # the planner window: launch (display check)
+    "dbsplan.planner.document": 5,     # the plan being edited, saving it
+    "dbsplan.planner.overlay": 5,      # the live VTA in the views
+    "dbsplan.planner.jobs": 5,         # precompute and exact solves in other processes
+    "dbsplan.planner.window": 5,       # the Qt main window (the only Qt module)
     "dbsplan.__main__": 5,
 }
 

@@ -88,7 +88,7 @@ class UnitSettings:
     ground_radius: float = 20.0      #: mm, grounded sphere around the contact array's middle
     order: int = 2                   #: Lagrange order of the solves
     spacing: float = 0.2             #: mm, lattice spacing (Documentation/LiveField.md)
-    margin: float = 8.0              #: mm of lattice around the contact array
+    margin: float = 6.0              #: mm of lattice around the contact array
 
     def check(self) -> None:
         """Raises LiveFieldError naming the first setting out of range."""
