@@ -110,12 +110,12 @@ def dice(a, b):
     return 2.0 * np.count_nonzero(a & b) / max(1, np.count_nonzero(a) + np.count_nonzero(b))
 
 
-def live_against_fem(case, units):
+def live_against_fem(case, units, reference, options, stimulations):
     from vtkmodules.util.numpy_support import vtk_to_numpy
     from dbsplan import field, livefield
-    options = case.field_settings()
     rows = []
-    for name, contacts in STIMULATIONS.items():
+    for name in stimulations:
+        contacts = STIMULATIONS[name]
         lead = moved_lead(contacts)
         started = time.perf_counter()
         solved = field.solve_lead(lead, options)
@@ -134,7 +134,7 @@ def live_against_fem(case, units):
         live_mask = live.sample_grid(grid) >= options.vta_threshold
         sample_seconds = time.perf_counter() - started
         voxel = 0.2 ** 3
-        rows.append({"stimulation": name,
+        rows.append({"stimulation": name, "reference": reference,
                      "dice_cell": dice(live_mask, fem_cell), "dice_smooth": dice(live_mask, fem_smooth),
                      "vta_live": live.vta_mm3, "vta_live_grid": live_mask.sum() * voxel,
                      "vta_fem_cell": fem_cell.sum() * voxel, "vta_fem_smooth": fem_smooth.sum() * voxel,
@@ -232,7 +232,15 @@ def main():
     print("bench interactive: lattice resolution", flush=True)
     resolution_rows, _ = resolution(case, cache)
     print("bench interactive: live against FEM", flush=True)
-    fem_rows = live_against_fem(case, units)
+    import dataclasses
+    batch = case.field_settings()
+    matched = dataclasses.replace(batch, near_radius=settings.near_radius,
+                                  near_cell_size=settings.near_cell_size)
+    fem_rows = live_against_fem(case, units, f"batch, the case's own settings (no near zone)",
+                                batch, ["C1 -2.5 V"])
+    fem_rows += live_against_fem(case, units, f"batch with the unit mesh's near zone "
+                                 f"({settings.near_radius:g} mm, {settings.near_cell_size:g} mm cells)",
+                                 matched, list(STIMULATIONS))
     print("bench interactive: window", flush=True)
     window = window_latency(cache)
     load_after = os.getloadavg()
@@ -241,7 +249,7 @@ def main():
     move_ms = [1000 * v for v in window["moves"]]
     release_ms = [1000 * v for v in window["releases"]]
     total_ms = [1000 * v for v in window["totals"]]
-    dice_value = min(r["dice_smooth"] for r in fem_rows)
+    dice_value = min(r["dice_smooth"] for r in fem_rows if r["reference"].startswith("batch with"))
     lines = [
         "# Benchmark: the planner's live field and window",
         "",
@@ -256,7 +264,8 @@ def main():
         "| model | contacts | settings | tetrahedra | mesh s | solves s | first session s | cached start s |",
         "|---|---|---|---|---|---|---|---|",
         f"| {MODEL} | {units.number_of_contacts} | lead cells {settings.lead_cell_size} mm, "
-        f"ground {settings.ground_radius:g} mm, P{settings.order}, lattice {settings.spacing} mm "
+        f"ground {settings.ground_radius:g} mm, near zone {settings.near_radius:g} mm of "
+        f"{settings.near_cell_size:g} mm cells, P{settings.order}, lattice {settings.spacing} mm "
         f"± {settings.margin:g} mm | {units.cells} | {units.mesh_seconds:.1f} | "
         f"{units.solve_seconds:.1f} | {first:.1f} | {cached:.3f} |",
         "",
@@ -272,12 +281,12 @@ def main():
         "",
         "## Live field against the batch FEM of the same moved lead (homogeneous tissue)",
         "",
-        "| stimulation | Dice vs FEM P2 |E| | Dice vs FEM cell |E| (batch mask) | VTA live mm³ | "
+        "| FEM | stimulation | Dice vs FEM P2 |E| | Dice vs FEM cell |E| (batch mask) | VTA live mm³ | "
         "VTA FEM P2 |E| mm³ | VTA FEM cell mm³ (solver) | FEM s (mesh + solve) | live resample s |",
-        "|---|---|---|---|---|---|---|---|",
+        "|---|---|---|---|---|---|---|---|---|",
     ]
     for r in fem_rows:
-        lines.append(f"| {r['stimulation']} | {r['dice_smooth']:.4f} | {r['dice_cell']:.4f} | "
+        lines.append(f"| {r['reference']} | {r['stimulation']} | {r['dice_smooth']:.4f} | {r['dice_cell']:.4f} | "
                      f"{r['vta_live']:.1f} | {r['vta_fem_smooth']:.1f} | "
                      f"{r['vta_fem_cell']:.1f} ({r['vta_fem_solver']:.1f}) | {r['fem_s']:.1f} | "
                      f"{r['sample_s']:.3f} |")

@@ -13,7 +13,7 @@ from dbsplan.vtkDBSCore import vtkDBSLead, vtkDBSLeadGeometry
 #: Coarse settings: a quick mesh (the method is exact for any mesh).
 SETTINGS = livefield.UnitSettings(model="Medtronic 3389", lead_cell_size=0.6,
                                   brain_cell_size=2.0, ground_radius=7.0,
-                                  spacing=0.4, margin=3.0)
+                                  spacing=0.4, margin=3.0, near_radius=0.0)
 
 
 @pytest.fixture(scope="module")

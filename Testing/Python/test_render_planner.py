@@ -24,7 +24,7 @@ from dbsplan.vtkDBSWidgets import vtkDBSQuadView
 
 #: A quick unit-field mesh (the method is exact for any mesh; the benchmark
 #: uses the case's own settings).
-COARSE = {"lead_cell_size": 0.6, "spacing": 0.25, "margin": 6.0}
+COARSE = {"lead_cell_size": 0.6, "spacing": 0.25, "margin": 6.0, "near_radius": 0.0}
 THRESHOLD = 15.0
 
 

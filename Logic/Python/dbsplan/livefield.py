@@ -68,7 +68,9 @@ from .vtkDBSField import vtkDBSFieldResampler
 
 #: Version of the unit-field computation; part of every cache key (bump it
 #: when the method changes so old cache files are recomputed).
-VERSION = 1
+VERSION = 2
+#: Near zone (radius mm, cell size mm) of the unit meshes when the case has none.
+LIVE_NEAR = (6.0, 0.5)
 #: Potential written outside the conducting mesh on the lattice (the lead
 #: body): a sentinel far above any unit potential.
 _OUTSIDE = 1.0e6
@@ -86,6 +88,8 @@ class UnitSettings:
     lead_cell_size: float = 0.3      #: mm (FieldOptions.lead_cell_size)
     brain_cell_size: float = 2.0     #: mm (FieldOptions.brain_cell_size)
     ground_radius: float = 20.0      #: mm, grounded sphere around the contact array's middle
+    near_radius: float = 6.0         #: mm, zone of finer tissue cells around the array's middle
+    near_cell_size: float = 0.5      #: mm, tissue cells in that zone
     order: int = 2                   #: Lagrange order of the solves
     spacing: float = 0.2             #: mm, lattice spacing (Documentation/LiveField.md)
     margin: float = 6.0              #: mm of lattice around the contact array
@@ -94,11 +98,15 @@ class UnitSettings:
         """Raises LiveFieldError naming the first setting out of range."""
         limits = {"conductivity": (1e-6, 1e3), "lead_cell_size": (0.05, 2.0),
                   "brain_cell_size": (0.1, 20.0), "ground_radius": (3.0, 100.0),
-                  "order": (1, 2), "spacing": (0.02, 2.0), "margin": (1.0, 50.0)}
+                  "order": (1, 2), "spacing": (0.02, 2.0), "margin": (1.0, 50.0),
+                  "near_radius": (0.0, 50.0), "near_cell_size": (0.05, 5.0)}
         for name, (low, high) in limits.items():
             value = getattr(self, name)
             if not (np.isfinite(value) and low <= value <= high):
                 raise LiveFieldError(f"live field: {name} {value!r} is outside [{low:g}, {high:g}]")
+        if self.near_radius >= self.ground_radius:
+            raise LiveFieldError(f"live field: near radius {self.near_radius:g} mm must be smaller "
+                                 f"than the ground radius {self.ground_radius:g} mm")
         if self.margin >= self.ground_radius:
             raise LiveFieldError(f"live field: margin {self.margin:g} mm must be smaller than "
                                  f"the ground radius {self.ground_radius:g} mm")
@@ -111,13 +119,22 @@ class UnitSettings:
     @classmethod
     def for_case(cls, case, model: str, **overrides) -> "UnitSettings":
         """The settings that match a case's field options for `model`;
-        `overrides` (field names) replace any of them (e.g. the lattice)."""
+        `overrides` (field names) replace any of them (e.g. the lattice).
+        Without a near zone in the case the unit fields get one (LIVE_NEAR:
+        they are solved once per model, so they can afford the finer cells
+        around the contacts that the batch solve leaves out by default),
+        kept inside the grounded sphere."""
         options = case.field_settings()
         table = conductivities(options.conductivity)
         values = {"model": model, "conductivity": float(table[options.tissue]),
                   "lead_cell_size": options.lead_cell_size,
                   "brain_cell_size": options.brain_cell_size,
                   "ground_radius": options.ground_radius, "order": options.order}
+        if options.near_radius > 0:
+            values.update(near_radius=options.near_radius, near_cell_size=options.near_cell_size)
+        else:
+            values.update(near_radius=min(LIVE_NEAR[0], 0.6 * options.ground_radius),
+                          near_cell_size=LIVE_NEAR[1])
         values.update(overrides)
         return cls(**values)
 
@@ -229,7 +246,9 @@ class UnitFields:
             lead.SetContact(k, vtkDBSLead.Cathode, 0.0, vtkDBSLead.Volt)
         options = FieldOptions(order=settings.order, lead_cell_size=settings.lead_cell_size,
                                brain_cell_size=settings.brain_cell_size,
-                               ground_radius=settings.ground_radius, inactive="floating")
+                               ground_radius=settings.ground_radius, inactive="floating",
+                               near_radius=settings.near_radius,
+                               near_cell_size=settings.near_cell_size)
         watcher = _Watcher(progress, abort, n + 1)
         started = time.monotonic()
         try:

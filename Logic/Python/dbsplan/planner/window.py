@@ -22,7 +22,7 @@ from PyQt5 import QtCore, QtWidgets
 from vtkmodules.qt.QVTKRenderWindowInteractor import QVTKRenderWindowInteractor
 from vtkmodules.vtkInteractionStyle import vtkInteractorStyleTrackballCamera
 
-from .. import catalogue, livefield
+from .. import catalogue, imageio, livefield
 from ..errors import DBSPlanError
 from ..views import leadviews
 from ..vtkDBSCore import vtkDBSLead
@@ -39,6 +39,8 @@ SLICE_ZOOM = 4.0
 #: Seconds without an edit before an approximate live field is replaced by
 #: the exact solve.
 PAUSE_SECONDS = 1.5
+#: The model of a lead added to a case without leads.
+DEFAULT_MODEL = "Medtronic 3389"
 #: Frames per second asked of the 3D scene while the user edits.
 INTERACTIVE_RATE = 20.0
 STATES = ("off", "cathode", "anode")
@@ -146,6 +148,7 @@ class PlannerWindow(QtWidgets.QMainWindow):
         self.exact_shown = set()  # id(lead) of leads showing the exact solve
         self.drag_before = None
         self._geometry = {}    # id(lead) -> (target, entry, rotation) last drawn
+        self._stimulation = {}  # id(lead) -> (modes, values) last combined
         self._still_sample = None
         self.quad = None
         self.trajectory = None
@@ -228,6 +231,7 @@ class PlannerWindow(QtWidgets.QMainWindow):
         self.model_box.addItems(catalogue.model_names())
         self.model_box.setSizeAdjustPolicy(QtWidgets.QComboBox.AdjustToMinimumContentsLengthWithIcon)
         self.model_box.setMinimumContentsLength(14)
+        self.model_box.setCurrentText(DEFAULT_MODEL)
         self.model_box.currentTextChanged.connect(self._model_changed)
         form.addRow("Model", self.model_box)
         self.target_boxes = [_spin(-1000, 1000, 2, 0.5) for _ in range(3)]
@@ -340,8 +344,7 @@ class PlannerWindow(QtWidgets.QMainWindow):
         if lead is not None:
             return self.doc.focus_of(lead)
         dims = np.array(self.mri.GetDimensions())
-        bounds = np.array(self.mri.GetBounds()).reshape(3, 2)
-        return bounds.mean(axis=1) if dims.all() else np.zeros(3)
+        return (imageio.voxel_to_world(self.mri) @ np.append((dims - 1) / 2.0, 1.0))[:3]
 
     def rebuild_views(self):
         """(Re)builds the quad and trajectory views for the visible leads."""
@@ -424,7 +427,17 @@ class PlannerWindow(QtWidgets.QMainWindow):
         started = time.perf_counter()
         self._scene_quality(still)
         if moved and self.trajectory is not None:
+            # The trajectory view places its planes in its Render(): run that
+            # with nothing drawn and no buffer swap, so one frame shows both.
+            renderers = [self.trajectory.GetRenderer(v) for v in range(3)] + \
+                [self.quad.GetRenderer(v) for v in range(4)]
+            self.render_window.SwapBuffersOff()
+            for renderer in renderers:
+                renderer.DrawOff()
             self.trajectory.Render()
+            for renderer in renderers:
+                renderer.DrawOn()
+            self.render_window.SwapBuffersOn()
         self.quad.Render()
         self.last_render_seconds = time.perf_counter() - started
         if not still:
@@ -590,17 +603,22 @@ class PlannerWindow(QtWidgets.QMainWindow):
         """After any change of a lead: its live field, the slices (when it
         moved), the panel, a frame."""
         self._cancel_exact()
-        self.exact_shown.discard(id(lead))
         geometry = (tuple(lead.GetTarget()), tuple(lead.GetEntry()), lead.GetRotation())
         moved = self._geometry.get(id(lead)) != geometry
         self._geometry[id(lead)] = geometry
+        stimulation = livefield.lead_stimulation(lead)
+        stimulated = self._stimulation.get(id(lead)) != stimulation
+        self._stimulation[id(lead)] = stimulation
         live = self._ensure_live(lead)
         if live is not None:
-            live.update()
             overlay = self.overlays.get(id(lead))
+            if stimulated or id(lead) in self.exact_shown:
+                live.update()
+                if overlay is not None:
+                    overlay.changed()
             if overlay is not None:
-                overlay.changed()
                 overlay.moved()
+        self.exact_shown.discard(id(lead))
         if moved and lead is self.selected_lead():
             self.quad.SetFocus(*self.doc.focus_of(lead))
         self.refresh_panel()
