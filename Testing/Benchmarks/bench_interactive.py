@@ -53,26 +53,40 @@ def percentile(values, q):
 
 
 def precompute(case, cache):
+    """The unit fields at a 0.1 mm lattice into an empty cache (timed: the
+    first session's cost, mesh and solves dominate), the 0.2 mm lattice of
+    the planner's default taken from it (every second point: the same
+    resampled values a 0.2 mm computation gives) and cached, then the cached
+    start of the 0.2 mm one."""
     from dbsplan import livefield
-    settings = livefield.UnitSettings.for_case(case, MODEL)
+    fine_settings = livefield.UnitSettings.for_case(case, MODEL, spacing=0.1)
     started = time.perf_counter()
-    units, status = livefield.unit_fields(settings, cache)
+    fine, status = livefield.unit_fields(fine_settings, cache)
     first = time.perf_counter() - started
     assert status == "miss", status
+    settings = livefield.UnitSettings.for_case(case, MODEL)
+    assert abs(settings.spacing - 0.2) < 1e-12
+    sub = fine.potentials[:, ::2, ::2, ::2]
+    fields = np.stack([livefield._gradient(np.where(np.isfinite(p), p, 0.0).astype(float),
+                                           np.isfinite(p), 0.2).astype(np.float32) for p in sub])
+    key = settings.key(livefield.model_geometry(livefield.canonical_lead(MODEL)))
+    dims = (sub.shape[3], sub.shape[2], sub.shape[1])
+    units = livefield.UnitFields(settings, key, fine.conductance, fine.origin, dims, sub, fields,
+                                 fine.mesh_seconds, fine.solve_seconds, fine.cells)
+    units.save(cache / f"unitfields-{key}.npz")
     loads = []
     for _ in range(3):
         started = time.perf_counter()
         _, status = livefield.unit_fields(settings, cache)
         loads.append(time.perf_counter() - started)
         assert status == "hit"
-    return settings, units, first, statistics.median(loads)
+    return settings, units, fine, first, statistics.median(loads)
 
 
-def resolution(case, cache):
-    """VTA against lattice spacing from one 0.1 mm lattice."""
+def resolution(fine):
+    """VTA against lattice spacing from the one 0.1 mm lattice."""
     from dbsplan import livefield
-    settings = livefield.UnitSettings.for_case(case, MODEL, spacing=0.1)
-    units, _ = livefield.unit_fields(settings, cache)
+    units = fine
     lead = livefield.canonical_lead(MODEL)
     rows = []
     for name, contacts in STIMULATIONS.items():
@@ -90,7 +104,7 @@ def resolution(case, cache):
         rows.append((name, volumes))
         for k in range(lead.GetNumberOfContacts()):
             lead.SetContact(k, 0, 0.0, 0)
-    return rows, units
+    return rows
 
 
 def moved_lead(contacts):
@@ -114,11 +128,15 @@ def live_against_fem(case, units, reference, options, stimulations):
     from vtkmodules.util.numpy_support import vtk_to_numpy
     from dbsplan import field, livefield
     rows = []
+    mesh = None
     for name in stimulations:
         contacts = STIMULATIONS[name]
         lead = moved_lead(contacts)
         started = time.perf_counter()
-        solved = field.solve_lead(lead, options)
+        # One batch mesh per reference (around the first stimulation's contacts).
+        if mesh is None:
+            mesh, _ = field.mesh_lead(lead, options)
+        solved = field.solve_lead(lead, options, mesh=mesh)
         fem_seconds = time.perf_counter() - started
         grid = field.local_grid([solved], 0.2, half_size=8.0)
         potential, magnitude, vta = field.resample([solved], grid, options.vta_threshold)
@@ -228,9 +246,10 @@ def main():
     case = load_case(CASE)
     cache = Path(tempfile.mkdtemp(prefix="bench-interactive-cache-"))
     print("bench interactive: precompute", flush=True)
-    settings, units, first, cached = precompute(case, cache)
+    settings, units, fine, first, cached = precompute(case, cache)
     print("bench interactive: lattice resolution", flush=True)
-    resolution_rows, _ = resolution(case, cache)
+    resolution_rows = resolution(fine)
+    del fine
     print("bench interactive: live against FEM", flush=True)
     import dataclasses
     batch = case.field_settings()
@@ -261,6 +280,9 @@ def main():
         "",
         "## Unit fields (first session and cached start)",
         "",
+        "First session timed with a 0.1 mm lattice (the resolution study's); the planner's "
+        "0.2 mm lattice is every second point of it and was cached from it.",
+        "",
         "| model | contacts | settings | tetrahedra | mesh s | solves s | first session s | cached start s |",
         "|---|---|---|---|---|---|---|---|",
         f"| {MODEL} | {units.number_of_contacts} | lead cells {settings.lead_cell_size} mm, "
@@ -282,7 +304,8 @@ def main():
         "## Live field against the batch FEM of the same moved lead (homogeneous tissue)",
         "",
         "| FEM | stimulation | Dice vs FEM P2 |E| | Dice vs FEM cell |E| (batch mask) | VTA live mm³ | "
-        "VTA FEM P2 |E| mm³ | VTA FEM cell mm³ (solver) | FEM s (mesh + solve) | live resample s |",
+        "VTA FEM P2 |E| mm³ | VTA FEM cell mm³ (solver) | FEM s (mesh, first row only, + solve) | "
+        "live resample s |",
         "|---|---|---|---|---|---|---|---|---|",
     ]
     for r in fem_rows:

@@ -164,3 +164,37 @@ def test_scripted_session(window, qtbot, tmp_path):
     qtbot.mouseClick(w.cancel_button, QtCore.Qt.LeftButton)
     qtbot.waitUntil(lambda: w.run_process is None, timeout=30000)
     assert "stopped" in w.run_label.text() and w.run_button.isEnabled()
+
+
+def test_approximate_field_is_replaced_by_the_exact_solve_after_a_pause(qtbot, tmp_path):
+    """Insulating inactive contacts: the unit fields (which float them) are
+    only an approximation; the window says so, and after a pause the exact
+    solve of the lead (another process) replaces it and the label says that."""
+    data = json.loads((resource_dir() / "Cases" / "demo.json").read_text())
+    data["field"] = {"ground_radius": 8.0, "lead_cell_size": 0.6, "inactive_contacts": "insulating"}
+    data["leads"] = data["leads"][:1]
+    case = tmp_path / "insulating.json"
+    case.write_text(json.dumps(data))
+    w = PlannerWindow(case, tmp_path / "out", unit_overrides=COARSE, cache_folder=tmp_path / "cache")
+    qtbot.addWidget(w)
+    w.show()
+    qtbot.waitUntil(lambda: len(w.lives) == 1, timeout=240000)
+    w.update_field_label()
+    assert "APPROXIMATE (inactive contacts insulate" in w.field_label.text()
+    lead = w.selected_lead()
+    live = w.lives[id(lead)]
+    approximate = live.magnitude.copy()
+    w.set_contact(1, "cathode", -3.0)
+    assert w.pause_timer.isActive()
+    qtbot.waitUntil(lambda: w.exact_job is not None, timeout=5000)
+    qtbot.waitUntil(lambda: id(lead) in w.exact_shown, timeout=240000)
+    assert "exact FEM solve of this lead" in w.field_label.text()
+    exact = live.magnitude
+    # Insulating neighbours change the field near the lead: not the live one
+    # (scaled to -3 V), yet the same order of magnitude.
+    assert not np.allclose(exact, 1.2 * approximate, rtol=1e-3, atol=1e-4)
+    assert 0.5 < exact.max() / (1.2 * approximate.max()) < 2.0
+    # An edit cancels nothing visible: back to the live field, labelled approximate.
+    w.set_contact(1, "cathode", -2.0)
+    assert id(lead) not in w.exact_shown and "APPROXIMATE" in w.field_label.text()
+    w.close()
