@@ -40,6 +40,7 @@ LAYERS = {
     "dbsplan.tissuemap": 3,            # tissue classes, conductivity per cell, encapsulation
     "dbsplan.field": 3,                # electric field: mesh, solve, resample
     "dbsplan.reconstruction": 3,       # leads from a post-operative CT, comparison with the plan
+    "dbsplan.livefield": 3,            # live field: unit fields, superposition, cache
     # 4: everything that draws.
     "dbsplan.views": 4,
     "dbsplan.views.offscreen": 4,      # offscreen window, pixels, PNG
@@ -58,6 +59,11 @@ LAYERS = {
     "dbsplan.cli": 5,
     "dbsplan.postop": 5,               # dbsplan reconstruct: leads.json, reconstruction.md/.png
     "dbsplan.testing": 5,
+    "dbsplan.planner": 5,              # the planner window: launch (display check)
+    "dbsplan.planner.document": 5,     # the plan being edited, saving it
+    "dbsplan.planner.overlay": 5,      # the live VTA in the views
+    "dbsplan.planner.jobs": 5,         # precompute and exact solves in other processes
+    "dbsplan.planner.window": 5,       # the Qt main window (the only Qt module)
     "dbsplan.__main__": 5,
 }
 

@@ -10,7 +10,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from . import dicom, imageio, postop
+from . import dicom, imageio, planner, postop
 from .case import load_case, snapshot_size
 from .errors import DBSPlanError, ImageIOError
 from .pipeline import Plan
@@ -184,6 +184,12 @@ def _reconstruct(args) -> int:
     return 0
 
 
+def _plan(args) -> int:
+    """`dbsplan plan CASE`: the planner window (dbsplan.planner; needs a display)."""
+    load_case(args.case)  # a bad case: one line, exit 2, before any window
+    return planner.launch(args.case, args.output)
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(prog="dbsplan", description="Deep brain stimulation planning on VTK.")
     sub = parser.add_subparsers(dest="command", required=True)
@@ -279,6 +285,15 @@ def main(argv=None) -> int:
                                                                   "or a file with ct_to_mri, as a case)")
     recon.add_argument("-q", "--quiet", action="store_true", help="print nothing on success")
     recon.set_defaults(func=_reconstruct)
+
+    plan = sub.add_parser("plan", help="open the planning window on a case (needs a display)",
+                          description="A window with the quad view and the trajectory views: place "
+                                      "leads with the mouse or by numbers, set contacts, see the "
+                                      "VTA follow live (Documentation/Planner.md); Save writes "
+                                      "the case back, Run runs its outputs into OUTDIR.")
+    plan.add_argument("case", metavar="CASE.json")
+    plan.add_argument("-o", "--output", metavar="OUTDIR", help="output folder of Run (default out/<case name>)")
+    plan.set_defaults(func=_plan)
 
     args = parser.parse_args(argv)
     try:
