@@ -293,6 +293,9 @@ class PlannerWindow(QtWidgets.QMainWindow):
         scroll.setWidget(panel)
         scroll.setWidgetResizable(True)
         scroll.setHorizontalScrollBarPolicy(QtCore.Qt.ScrollBarAlwaysOff)
+        # Always there: the panel's width (and the window's layout) does not
+        # change when a group grows or shrinks (a progress bar, a long note).
+        scroll.setVerticalScrollBarPolicy(QtCore.Qt.ScrollBarAlwaysOn)
         scroll.setMinimumWidth(380)
         scroll.setMaximumWidth(380)
         dock.setWidget(scroll)
