@@ -24,6 +24,7 @@ LAYERS = {
     "dbsplan.case": 1,                 # case schema, validation, FieldOptions
     "dbsplan.catalogue": 1,            # electrode catalogue
     "dbsplan.tissues": 1,              # conductivity tables
+    "dbsplan.frame": 1,                # stereotactic frame coordinates (Leksell), frame geometries
     # 2: input/output and the case's leads as VTK objects.
     "dbsplan.imageio": 2,              # image reading/writing, voxel-to-world geometry
     "dbsplan.leads": 2,                # case leads as vtkDBSLead
@@ -36,6 +37,7 @@ LAYERS = {
     "dbsplan.meshing": 3,              # tetrahedral meshing
     "dbsplan.meshquality": 3,          # mesh quality report
     "dbsplan.field": 3,                # electric field: mesh, solve, resample
+    "dbsplan.registration": 3,         # CT->MRI (mutual information), fiducial fits, frame rods
     # 4: everything that draws.
     "dbsplan.views": 4,
     "dbsplan.views.offscreen": 4,      # offscreen window, pixels, PNG
@@ -51,6 +53,7 @@ LAYERS = {
     "dbsplan.report": 5,
     "dbsplan.cli": 5,
     "dbsplan.testing": 5,
+    "dbsplan.registrationrun": 5,      # `dbsplan register`
     "dbsplan.__main__": 5,
 }
 

@@ -1,4 +1,4 @@
-"""The command line of DBSPlan (`./dbsplan run|solve|render|mesh|validate|info|strip`).
+"""The command line of DBSPlan (`./dbsplan run|solve|render|mesh|validate|info|strip|register`).
 
 The launcher script handles set-up, building and tests; everything that
 works on plans and images lives here so it can be used from Python too.
@@ -14,6 +14,7 @@ from . import imageio
 from .case import load_case
 from .errors import DBSPlanError, ImageIOError
 from .pipeline import Plan
+from .registrationrun import run_register
 from .report import write_report
 from .skullstrip import strip
 from .vtkDBSFilters import vtkDBSSkullStrip
@@ -146,6 +147,14 @@ def _strip(args) -> int:
     return 0
 
 
+def _register(args) -> int:
+    options = {k: v for k, v in (("levels", args.levels), ("iterations", args.iterations),
+                                 ("sampling", args.sampling), ("bins", args.bins)) if v is not None}
+    run_register(args.mri, args.ct, args.output, picture=args.picture, frame=args.frame,
+                 options=options, quiet=args.quiet)
+    return 0
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(prog="dbsplan", description="Deep brain stimulation planning on VTK.")
     sub = parser.add_subparsers(dest="command", required=True)
@@ -214,6 +223,25 @@ def main(argv=None) -> int:
                                                       "1-7 into DIR (stepN_NAME.nii.gz)")
     strip.add_argument("-q", "--quiet", action="store_true", help="print nothing on success")
     strip.set_defaults(func=_strip)
+
+    register = sub.add_parser("register", help="register a CT to a T1 MRI (rigid, mutual information)",
+                              description="Rigid CT -> MRI registration by Mattes mutual information "
+                              "(Documentation/Registration.md); writes {\"ct_to_mri\": 4x4, ...} "
+                              "and a registration_check picture; --frame also fits the CT's "
+                              "localiser rods to a frame geometry (ct_to_frame, FRE).")
+    register.add_argument("mri", metavar="MRI", help="T1 MRI (fixed image)")
+    register.add_argument("ct", metavar="CT", help="CT in HU (moving image)")
+    register.add_argument("-o", "--output", metavar="JSON", required=True, help="result file (.json)")
+    register.add_argument("--picture", metavar="PNG", help="registration check picture "
+                          "(default: registration_check.png beside the result)")
+    register.add_argument("--frame", metavar="GEOMETRY", help="frame geometry (a Resources/Frames "
+                          "name such as phantom_posts, or a .json file)")
+    register.add_argument("--levels", type=int, help="resolution levels (3)")
+    register.add_argument("--iterations", type=int, help="iterations per level (200)")
+    register.add_argument("--sampling", type=float, help="fraction of voxels sampled (0.1)")
+    register.add_argument("--bins", type=int, help="histogram bins (32)")
+    register.add_argument("-q", "--quiet", action="store_true", help="print nothing on success")
+    register.set_defaults(func=_register)
 
     args = parser.parse_args(argv)
     try:

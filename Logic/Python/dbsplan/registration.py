@@ -1,0 +1,321 @@
+# DBSPlan — BSD 3-Clause licence, see LICENSE.
+"""CT-to-MRI registration and stereotactic frame registration.
+
+* :func:`register_images`: vtkDBSRigidRegistration (Mattes mutual
+  information through ITK, multi-resolution, head masks, centre-of-mass
+  start) with errors as :class:`RegistrationError`; gives the case's
+  ``ct_to_mri`` (CT world mm -> MRI world mm).
+* :func:`fit_rigid`, :func:`fit_affine`, :func:`fiducial_errors`: paired
+  points (fiducials, landmarks) -> least-squares rigid (Arun, Huang and
+  Blostein, IEEE PAMI 9(5), 1987, with Umeyama's reflection correction, IEEE
+  PAMI 13(4), 1991, eq. 39-41) and affine fits, and the fiducial registration
+  error of every point.
+* :func:`detect_rods` and :func:`register_frame`: the frame's localiser rods
+  found in a CT (threshold, connected components, principal-axis line fit)
+  and fitted to a frame geometry (dbsplan.frame), giving ``ct_to_frame``.
+
+Method and limits: Documentation/Registration.md.
+"""
+import itertools
+import json
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Dict, List, Optional, Sequence
+
+import numpy as np
+from vtkmodules.vtkCommonDataModel import vtkImageData
+from vtkmodules.vtkCommonMath import vtkMatrix4x4
+from vtkmodules.vtkImagingMorphological import vtkImageConnectivityFilter
+
+from . import files, imageio
+from .errors import DBSPlanError, ErrorCatcher, last_line
+from .frame import FrameGeometry
+from .vtkDBSRegistration import vtkDBSRigidRegistration
+
+
+class RegistrationError(DBSPlanError, RuntimeError):
+    """A registration that could not be computed (bad images, no overlap, too few rods)."""
+
+
+# ---------------------------------------------------------------------------
+# Intensity-based CT -> MRI
+
+#: vtkDBSRigidRegistration properties by keyword.
+OPTIONS = {
+    "levels": "NumberOfLevels",
+    "bins": "NumberOfHistogramBins",
+    "sampling": "SamplingFraction",
+    "iterations": "MaximumIterations",
+    "initial_step": "InitialStepLength",
+    "minimum_step": "MinimumStepLength",
+    "ct_mask_threshold": "MovingMaskThreshold",
+    "minimum_overlap": "MinimumOverlap",
+    "seed": "Seed",
+}
+_INTEGER_OPTIONS = {"levels", "bins", "iterations", "seed"}
+
+
+@dataclass
+class ImageRegistration:
+    ct_to_mri: np.ndarray          #: 4x4, CT world mm -> MRI world mm
+    initial_ct_to_mri: np.ndarray  #: the centre-of-mass start
+    metric: float                  #: final Mattes metric (negative MI; lower is better)
+    iterations: int                #: optimiser iterations over all levels
+    seconds: float
+    stop_condition: str
+    ct_in_mri: vtkImageData        #: the CT resampled on the MRI grid (float HU)
+
+
+def _numpy(m: vtkMatrix4x4) -> np.ndarray:
+    return np.array([[m.GetElement(r, c) for c in range(4)] for r in range(4)])
+
+
+def register_images(mri: vtkImageData, ct: vtkImageData, mri_mask: vtkImageData = None,
+                    ct_mask: vtkImageData = None, progress=None, ct_is_hu: bool = True,
+                    **options) -> ImageRegistration:
+    """Rigid CT -> MRI by Mattes mutual information (vtkDBSRigidRegistration)."""
+    f = vtkDBSRigidRegistration()
+    catcher = ErrorCatcher(f)
+    for key, value in options.items():
+        if key not in OPTIONS:
+            raise TypeError(f"unknown registration option {key!r} (allowed: {', '.join(OPTIONS)})")
+        getattr(f, "Set" + OPTIONS[key])(int(value) if key in _INTEGER_OPTIONS else float(value))
+    if catcher.messages:
+        raise RegistrationError(last_line(catcher.messages))
+    f.SetFixedData(mri)
+    f.SetMovingData(ct)
+    if mri_mask is not None:
+        f.SetFixedMaskData(mri_mask)
+    if ct_mask is not None:
+        f.SetMovingMaskData(ct_mask)
+    f.SetMovingIsCT(ct_is_hu)
+    if progress is not None:
+        progress.watch(f)
+    f.Update()
+    if catcher.messages:
+        raise RegistrationError(last_line(catcher.messages))
+    result, initial = vtkMatrix4x4(), vtkMatrix4x4()
+    f.GetMovingToFixedMatrix(result)
+    f.GetInitialMovingToFixedMatrix(initial)
+    out = vtkImageData()
+    out.ShallowCopy(f.GetOutput())
+    return ImageRegistration(ct_to_mri=_numpy(result), initial_ct_to_mri=_numpy(initial),
+                             metric=f.GetFinalMetricValue(), iterations=f.GetNumberOfIterations(),
+                             seconds=f.GetElapsedSeconds(), stop_condition=f.GetStopCondition(),
+                             ct_in_mri=out)
+
+
+# ---------------------------------------------------------------------------
+# Paired points
+
+
+def _points(p, name: str) -> np.ndarray:
+    a = np.asarray(p, dtype=float)
+    if a.ndim != 2 or a.shape[1] != 3 or not np.all(np.isfinite(a)):
+        raise RegistrationError(f"{name}: expected N x 3 finite coordinates, got shape {a.shape}")
+    return a
+
+
+def fit_rigid(moving, fixed) -> np.ndarray:
+    """Least-squares rigid 4x4 with fixed ≈ R moving + t (>= 3 non-collinear pairs)."""
+    p, q = _points(moving, "moving points"), _points(fixed, "fixed points")
+    if len(p) != len(q) or len(p) < 3:
+        raise RegistrationError(f"a rigid fit needs at least 3 point pairs, got {len(p)} and {len(q)}")
+    pc, qc = p.mean(axis=0), q.mean(axis=0)
+    h = (p - pc).T @ (q - qc)                       # cross-covariance (Arun eq. 11)
+    u, s, vt = np.linalg.svd(h)
+    if s[1] < 1e-9 * max(s[0], 1e-300):
+        raise RegistrationError("the moving points are collinear: a rigid fit is not determined")
+    d = np.diag([1.0, 1.0, np.sign(np.linalg.det(vt.T @ u.T)) or 1.0])  # no reflection (Umeyama)
+    r = vt.T @ d @ u.T
+    m = np.eye(4)
+    m[:3, :3] = r
+    m[:3, 3] = qc - r @ pc
+    return m
+
+
+def fit_affine(moving, fixed) -> np.ndarray:
+    """Least-squares affine 4x4 (>= 4 non-coplanar pairs)."""
+    p, q = _points(moving, "moving points"), _points(fixed, "fixed points")
+    if len(p) != len(q) or len(p) < 4:
+        raise RegistrationError(f"an affine fit needs at least 4 point pairs, got {len(p)} and {len(q)}")
+    a = np.hstack([p, np.ones((len(p), 1))])
+    if np.linalg.matrix_rank(a, tol=1e-9 * np.abs(a).max()) < 4:
+        raise RegistrationError("the moving points are coplanar: an affine fit is not determined")
+    x, *_ = np.linalg.lstsq(a, q, rcond=None)
+    m = np.eye(4)
+    m[:3, :] = x.T
+    return m
+
+
+def apply(m: np.ndarray, points) -> np.ndarray:
+    p = np.asarray(points, float)
+    return p @ np.asarray(m)[:3, :3].T + np.asarray(m)[:3, 3]
+
+
+def fiducial_errors(m: np.ndarray, moving, fixed) -> np.ndarray:
+    """Per-point fiducial registration error |M moving - fixed| in mm."""
+    return np.linalg.norm(apply(m, moving) - np.asarray(fixed, float), axis=1)
+
+
+# ---------------------------------------------------------------------------
+# Localiser rods
+
+
+@dataclass
+class DetectedRod:
+    centre: np.ndarray     #: world mm, on the axis
+    direction: np.ndarray  #: unit vector along the axis
+    start: np.ndarray      #: axis end with the smaller projection on `direction`
+    end: np.ndarray
+    length: float          #: mm
+    radius: float          #: mm, RMS distance of its voxels from the axis times sqrt(2)
+    voxels: int
+
+
+def detect_rods(ct: vtkImageData, threshold_hu: float = 300.0, minimum_length_mm: float = 40.0,
+                maximum_radius_mm: float = 10.0) -> List[DetectedRod]:
+    """Straight bright rods in a CT: connected components of HU >= threshold
+    that are long (principal axis >= minimum_length_mm), thin (RMS radius <=
+    maximum_radius_mm) and do not touch the image border (a clipped rod has
+    wrong ends). The skull, a large round shell, is no rod."""
+    connectivity = vtkImageConnectivityFilter()
+    plain, _ = imageio.axis_aligned_copy(ct)
+    connectivity.SetInputData(plain)
+    connectivity.SetScalarRange(threshold_hu, 1e30)
+    connectivity.SetExtractionModeToAllRegions()
+    connectivity.SetLabelModeToSizeRank()
+    connectivity.SetLabelScalarTypeToInt()
+    connectivity.Update()
+    labels = imageio.scalars(connectivity.GetOutput()).ravel()
+    dims = ct.GetDimensions()
+    voxel_to_world = imageio.voxel_to_world(ct)
+    spacing = np.array(ct.GetSpacing())
+    in_label = np.nonzero(labels)[0]
+    if len(in_label) == 0:
+        return []
+    order = in_label[np.argsort(labels[in_label], kind="stable")]
+    sorted_labels = labels[order]
+    bounds = np.flatnonzero(np.diff(sorted_labels)) + 1
+    rods = []
+    for group in np.split(order, bounds):
+        if len(group) < 8:
+            continue
+        k, rem = np.divmod(group, dims[0] * dims[1])
+        j, i = np.divmod(rem, dims[0])
+        ijk = np.stack([i, j, k], axis=1)
+        if (ijk.min(axis=0) == 0).any() or (ijk.max(axis=0) == np.array(dims) - 1).any():
+            continue
+        xyz = ijk @ voxel_to_world[:3, :3].T + voxel_to_world[:3, 3]
+        centre = xyz.mean(axis=0)
+        centred = xyz - centre
+        _, s, vt = np.linalg.svd(centred, full_matrices=False)
+        direction = vt[0] / np.linalg.norm(vt[0])
+        if direction[np.argmax(np.abs(direction))] < 0:
+            direction = -direction
+        along = centred @ direction
+        across = centred - np.outer(along, direction)
+        radius = float(np.sqrt(2.0 * np.mean(np.sum(across ** 2, axis=1))))
+        # A voxel centre stands for a slab one voxel deep along the axis.
+        half_voxel = 0.5 * float(np.abs(direction) @ spacing)
+        low, high = along.min() - half_voxel, along.max() + half_voxel
+        length = high - low
+        if length < minimum_length_mm or radius > maximum_radius_mm:
+            continue
+        mid = 0.5 * (low + high)
+        axis_centre = centre + mid * direction
+        rods.append(DetectedRod(axis_centre, direction, centre + low * direction,
+                                centre + high * direction, float(length), radius, len(group)))
+    return rods
+
+
+@dataclass
+class FrameRegistration:
+    ct_to_frame: np.ndarray                  #: 4x4, CT world mm -> frame mm (rigid)
+    affine_ct_to_frame: Optional[np.ndarray] #: least-squares affine, when the points allow one
+    fre_mm: np.ndarray                       #: per fiducial (rod ends), rigid fit
+    fre_rms_mm: float
+    fiducials: List[Dict]                    #: name, CT point, frame point, FRE
+    rods: List[DetectedRod] = field(default_factory=list)
+    rotation_deg: float = 0.0                #: angle of the fitted rotation
+
+
+def _rotation_angle_deg(m: np.ndarray) -> float:
+    c = (np.trace(m[:3, :3]) - 1.0) / 2.0
+    return math.degrees(math.acos(max(-1.0, min(1.0, c))))
+
+
+def register_frame(ct: vtkImageData, geometry: FrameGeometry, maximum_rotation_deg: float = 45.0,
+                   **detect_options) -> FrameRegistration:
+    """Detects the localiser rods in `ct` and fits them to `geometry`.
+
+    Fiducials are the two axis ends of every detected rod, paired with the
+    ends of a rod of the geometry. The pairing is the one, among all
+    assignments of detected to known rods (and both end orders), with the
+    smallest rigid-fit residual whose rotation is below maximum_rotation_deg:
+    a frame's localiser is symmetric (a rectangle of posts maps onto itself
+    by 180 deg), and a CT is taken with the frame fixed to the table in
+    roughly the scanner's axes, so the small rotation is the right one."""
+    rods = detect_rods(ct, **detect_options)
+    if len(rods) < 2:
+        raise RegistrationError(f"found {len(rods)} localiser rod(s) in the CT (at least 2 needed): "
+                                "is the frame in the field of view, above the rod threshold?")
+    known = geometry.rods
+    if len(rods) > len(known):
+        rods = sorted(rods, key=lambda r: -r.voxels)[:len(known)]
+    best = None
+    for assignment in itertools.permutations(range(len(known)), len(rods)):
+        ct_points, frame_points = [], []
+        for rod, index in zip(rods, assignment):
+            target = known[index]
+            ends = (rod.start, rod.end)
+            # The detected direction's sign is arbitrary: pair the ends by the
+            # known rod's direction, as seen through the frame's small rotation.
+            if np.dot(rod.direction, target.direction) < 0:
+                ends = ends[::-1]
+            ct_points += list(ends)
+            frame_points += [target.start, target.end]
+        try:
+            m = fit_rigid(ct_points, frame_points)
+        except RegistrationError:
+            continue
+        if _rotation_angle_deg(m) > maximum_rotation_deg:
+            continue
+        rms = float(np.sqrt(np.mean(fiducial_errors(m, ct_points, frame_points) ** 2)))
+        if best is None or rms < best[0]:
+            best = (rms, m, assignment, ct_points, frame_points)
+    if best is None:
+        raise RegistrationError("no pairing of the detected rods with the frame geometry "
+                                f"{geometry.name!r} gives a rotation below {maximum_rotation_deg} deg")
+    rms, m, assignment, ct_points, frame_points = best
+    errors = fiducial_errors(m, ct_points, frame_points)
+    affine = None
+    try:
+        affine = fit_affine(ct_points, frame_points)
+    except RegistrationError:
+        pass  # the rod ends of parallel rods in one plane are coplanar
+    fiducials = []
+    for n, index in enumerate(assignment):
+        for e, end in enumerate(("from", "to")):
+            p = 2 * n + e
+            fiducials.append({"name": f"{known[index].name} {end}",
+                              "ct_mm": [float(v) for v in ct_points[p]],
+                              "frame_mm": [float(v) for v in frame_points[p]],
+                              "fre_mm": float(errors[p])})
+    return FrameRegistration(ct_to_frame=m, affine_ct_to_frame=affine, fre_mm=errors,
+                             fre_rms_mm=float(np.sqrt(np.mean(errors ** 2))), fiducials=fiducials,
+                             rods=rods, rotation_deg=_rotation_angle_deg(m))
+
+
+# ---------------------------------------------------------------------------
+# Result file
+
+
+def matrix_list(m: np.ndarray) -> List[List[float]]:
+    return [[float(round(v, 9)) for v in row] for row in np.asarray(m)]
+
+
+def write_result(result: Dict, path) -> Path:
+    """The registration result as JSON (atomic)."""
+    return files.write_text(json.dumps(result, indent=2) + "\n", Path(path))
