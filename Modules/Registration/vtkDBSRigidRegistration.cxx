@@ -112,7 +112,9 @@ MaskImage::Pointer Threshold(FloatImage* image, double lower)
 class IterationObserver : public itk::Command
 {
 public:
-  itkNewMacro(IterationObserver);
+  using Self = IterationObserver;
+  using Pointer = itk::SmartPointer<Self>;
+  itkNewMacro(Self);
   vtkDBSRigidRegistration* Filter = nullptr;
   OptimizerType* Optimizer = nullptr;
   RegistrationType* Registration = nullptr;
@@ -148,7 +150,9 @@ public:
 class LevelObserver : public itk::Command
 {
 public:
-  itkNewMacro(LevelObserver);
+  using Self = LevelObserver;
+  using Pointer = itk::SmartPointer<Self>;
+  itkNewMacro(Self);
   IterationObserver* Iterations = nullptr;
   OptimizerType* Optimizer = nullptr;
   void Execute(itk::Object* caller, const itk::EventObject& event) override

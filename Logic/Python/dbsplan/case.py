@@ -12,9 +12,14 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Dict, List, Optional, Sequence
 
+import numpy as np
+from vtkmodules.vtkCommonMath import vtkMatrix4x4
+
 from . import catalogue
+from . import frame as framecoords
 from .errors import CaseError, FieldError
 from .tissues import conductivities
+from .vtkDBSFilters import vtkDBSHeadPhantomSource
 
 SCHEMA_VERSION = 1
 
@@ -105,6 +110,8 @@ class Lead:
     entry: List[float]
     rotation_deg: float = 0.0
     contacts: List[Contact] = field(default_factory=list)
+    #: what the case gave in frame coordinates (target_frame, entry_frame, ring_arc_deg), if anything
+    frame_given: Dict[str, Any] = field(default_factory=dict)
 
 
 @dataclass
@@ -138,6 +145,8 @@ class Case:
     mri: Optional[Path] = None
     ct: Optional[Path] = None
     ct_to_mri: Optional[List[List[float]]] = None
+    #: CT world mm -> stereotactic frame mm (Documentation/Registration.md)
+    ct_to_frame: Optional[List[List[float]]] = None
     reference_labels: Optional[Path] = None
     leads: List[Lead] = field(default_factory=list)
     outputs: List[str] = field(default_factory=list)
@@ -281,14 +290,42 @@ def _phantom(value: Any, key: str) -> Phantom:
     return p
 
 
+def _matrix_or_result(value: Any, key: str, base: Path, result_key: str) -> List[List[float]]:
+    """A 4x4 given inline, or the `result_key` matrix of a `dbsplan register` result file."""
+    if not isinstance(value, str):
+        return _matrix(value, key)
+    path = Path(value) if Path(value).is_absolute() else base / value
+    try:
+        result = json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, ValueError) as error:
+        raise CaseError(key, f"{_show(value)} is neither a 4x4 array nor a readable JSON result file "
+                             f"({type(error).__name__})") from None
+    if not isinstance(result, dict) or result_key not in result:
+        raise CaseError(key, f"the file {_show(value)} has no {result_key!r} matrix")
+    return _matrix(result[result_key], f"{key} ({value}: {result_key})")
+
+
+def _phantom_ct_to_mri(p: Phantom) -> List[List[float]]:
+    source = vtkDBSHeadPhantomSource()
+    source.SetCTRotation(*p.ct_rotation_deg)
+    source.SetCTTranslation(*p.ct_translation_mm)
+    m = vtkMatrix4x4()
+    source.GetCTToMRIMatrix(m)
+    return [[m.GetElement(r, c) for c in range(4)] for r in range(4)]
+
+
 def _inputs(value: Any, case: Case, base: Path) -> None:
-    data = _object(value, "inputs", ["phantom", "mri", "ct", "ct_to_mri", "reference_labels"])
+    data = _object(value, "inputs", ["phantom", "mri", "ct", "ct_to_mri", "ct_to_frame",
+                                     "reference_labels"])
     if "phantom" in data:
         for other in ("mri", "ct", "ct_to_mri", "reference_labels"):
             if other in data:
                 raise CaseError(f"inputs.{other}", "cannot be combined with inputs.phantom "
                                                    "(the phantom provides it)")
         case.phantom = _phantom(data["phantom"], "inputs.phantom")
+        if "ct_to_frame" in data:
+            case.ct_to_frame = _matrix_or_result(data["ct_to_frame"], "inputs.ct_to_frame", base,
+                                                 "ct_to_frame")
         return
     if "mri" not in data:
         raise CaseError("inputs", "needs either 'phantom' or 'mri'")
@@ -298,9 +335,13 @@ def _inputs(value: Any, case: Case, base: Path) -> None:
         if "ct_to_mri" not in data:
             raise CaseError("inputs.ct_to_mri", "missing: a CT needs its CT->MRI matrix "
                                                 "(write the identity if they are already aligned)")
-        case.ct_to_mri = _matrix(data["ct_to_mri"], "inputs.ct_to_mri")
-    elif "ct_to_mri" in data:
-        raise CaseError("inputs.ct_to_mri", "given without inputs.ct")
+        case.ct_to_mri = _matrix_or_result(data["ct_to_mri"], "inputs.ct_to_mri", base, "ct_to_mri")
+        if "ct_to_frame" in data:
+            case.ct_to_frame = _matrix_or_result(data["ct_to_frame"], "inputs.ct_to_frame", base,
+                                                 "ct_to_frame")
+    elif "ct_to_mri" in data or "ct_to_frame" in data:
+        key = "ct_to_mri" if "ct_to_mri" in data else "ct_to_frame"
+        raise CaseError(f"inputs.{key}", "given without inputs.ct")
     if "reference_labels" in data:
         case.reference_labels = _input_file(data["reference_labels"], "inputs.reference_labels", base)
 
@@ -385,9 +426,62 @@ def _contact(value: Any, key: str, model: catalogue.ElectrodeModel) -> Contact:
     return Contact(index=index, state=state, amplitude=float(amplitude), unit=unit)
 
 
-def _lead(value: Any, key: str, number: int) -> Lead:
-    data = _object(value, key, ["name", "model", "target", "entry", "rotation_deg", "contacts"],
-                   ["model", "target", "entry"])
+def frame_to_mri(case: Case):
+    """Frame mm -> MRI world mm, or None when the case has no ct_to_frame."""
+    if case.ct_to_frame is None:
+        return None
+    ct_to_mri = case.ct_to_mri if case.phantom is None else _phantom_ct_to_mri(case.phantom)
+    return np.asarray(ct_to_mri, float) @ np.linalg.inv(np.asarray(case.ct_to_frame, float))
+
+
+def _lead_points(data: dict, key: str, frame_to_mri):
+    """Target and entry in MRI world mm, from world or Leksell frame coordinates."""
+    given = {}
+    for a, b in (("target", "target_frame"), ("entry", "entry_frame"), ("entry", "ring_arc_deg"),
+                 ("entry_frame", "ring_arc_deg")):
+        if a in data and b in data:
+            raise CaseError(f"{key}.{b}", f"cannot be combined with {key}.{a}")
+    if "target" not in data and "target_frame" not in data:
+        raise CaseError(f"{key}.target", "missing (give target, or target_frame in Leksell coordinates)")
+    if not any(k in data for k in ("entry", "entry_frame", "ring_arc_deg")):
+        raise CaseError(f"{key}.entry", "missing (give entry, entry_frame or ring_arc_deg)")
+    framed = [k for k in ("target_frame", "entry_frame", "ring_arc_deg", "entry_distance_mm") if k in data]
+    if framed and frame_to_mri is None:
+        raise CaseError(f"{key}.{framed[0]}", "frame coordinates need inputs.ct_to_frame "
+                                              "(from ./dbsplan register --frame)")
+    if "entry_distance_mm" in data and "ring_arc_deg" not in data:
+        raise CaseError(f"{key}.entry_distance_mm", "is only used with ring_arc_deg")
+    mri_to_frame = np.linalg.inv(frame_to_mri) if frame_to_mri is not None else None
+
+    def to_world(leksell):
+        return list(framecoords.world_from_leksell(leksell, mri_to_frame))
+
+    if "target_frame" in data:
+        t_frame = _vector(data["target_frame"], f"{key}.target_frame", 3, -1000, 1000)
+        given["target_frame"] = [float(v) for v in t_frame]
+        target = to_world(t_frame)
+    else:
+        target = _vector(data["target"], f"{key}.target", 3, -1000, 1000)
+    if "entry" in data:
+        entry = _vector(data["entry"], f"{key}.entry", 3, -1000, 1000)
+    elif "entry_frame" in data:
+        e_frame = _vector(data["entry_frame"], f"{key}.entry_frame", 3, -1000, 1000)
+        given["entry_frame"] = [float(v) for v in e_frame]
+        entry = to_world(e_frame)
+    else:
+        ring, arc = _vector(data["ring_arc_deg"], f"{key}.ring_arc_deg", 2, 0, 180)
+        distance = _number(data.get("entry_distance_mm", 80.0), f"{key}.entry_distance_mm", 1, 300)
+        given["ring_arc_deg"] = [float(ring), float(arc)]
+        given["entry_distance_mm"] = float(distance)
+        t_leksell = framecoords.leksell_from_world(target, mri_to_frame)
+        entry = to_world(framecoords.entry_from_ring_arc(t_leksell, ring, arc, distance))
+    return [float(v) for v in target], [float(v) for v in entry], given
+
+
+def _lead(value: Any, key: str, number: int, frame_to_mri=None) -> Lead:
+    data = _object(value, key, ["name", "model", "target", "entry", "target_frame", "entry_frame",
+                                "ring_arc_deg", "entry_distance_mm", "rotation_deg", "contacts"],
+                   ["model"])
     name = _string(data.get("name", f"lead{number}"), f"{key}.name")
     if not re.fullmatch(r"[A-Za-z0-9_.-]{1,40}", name):
         raise CaseError(f"{key}.name", f"{_show(name)} must be 1-40 letters, digits, '_', '.' or '-'")
@@ -396,8 +490,7 @@ def _lead(value: Any, key: str, number: int) -> Lead:
         model = catalogue.find_model(model_name)
     except KeyError as error:
         raise CaseError(f"{key}.model", error.args[0]) from None
-    target = _vector(data["target"], f"{key}.target", 3, -1000, 1000)
-    entry = _vector(data["entry"], f"{key}.entry", 3, -1000, 1000)
+    target, entry, given = _lead_points(data, key, frame_to_mri)
     length = math.dist(target, entry)
     if length < model.active_length_mm:
         raise CaseError(f"{key}.entry", f"is {length:.2f} mm from the target; it must be at least "
@@ -414,7 +507,8 @@ def _lead(value: Any, key: str, number: int) -> Lead:
             raise CaseError(f"{key}.contacts[{i}].index", f"contact {c.index} is listed twice")
         seen.add(c.index)
     return Lead(name=name, model=model.name, target=[float(v) for v in target],
-                entry=[float(v) for v in entry], rotation_deg=float(rotation), contacts=contacts)
+                entry=[float(v) for v in entry], rotation_deg=float(rotation), contacts=contacts,
+                frame_given=given)
 
 
 def _meshing(value: Any, case: Case) -> None:
@@ -505,7 +599,8 @@ def validate(data: Any, path: Path) -> Case:
     leads_value = top.get("leads", [])
     if not isinstance(leads_value, list):
         raise CaseError("leads", f"expected an array of leads, got {_show(leads_value)}")
-    case.leads = [_lead(v, f"leads[{i}]", i) for i, v in enumerate(leads_value)]
+    to_mri = frame_to_mri(case)
+    case.leads = [_lead(v, f"leads[{i}]", i, to_mri) for i, v in enumerate(leads_value)]
     names = [lead.name for lead in case.leads]
     for i, n in enumerate(names):
         if names.index(n) != i:

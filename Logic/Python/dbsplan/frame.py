@@ -122,6 +122,15 @@ def entry_from_ring_arc(target_leksell, ring_deg: float, arc_deg: float,
     return np.asarray(target_leksell, float) + distance_mm * d
 
 
+def lead_in_frame(target_world, entry_world, mri_to_frame: np.ndarray) -> dict:
+    """A lead's target and entry (MRI world mm) in Leksell coordinates, with
+    the ring and arc angles of its trajectory: what is set on the frame."""
+    target = leksell_from_world(target_world, mri_to_frame)
+    entry = leksell_from_world(entry_world, mri_to_frame)
+    ring, arc = ring_arc_deg(target, entry)
+    return {"target": target, "entry": entry, "ring_deg": ring, "arc_deg": arc}
+
+
 def _vector3(value, where: str) -> np.ndarray:
     if (not isinstance(value, list) or len(value) != 3
             or not all(isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)

@@ -9,6 +9,8 @@ import numpy as np
 from vtkmodules.vtkCommonCore import vtkVersion
 
 from . import __version__, catalogue
+from .case import frame_to_mri
+from .frame import lead_in_frame
 from .files import write_text
 from .pipeline import RunSummary
 from .tissues import conductivities
@@ -24,6 +26,21 @@ def _table(header, rows) -> str:
 
 def _vector(values, digits=2) -> str:
     return "(" + ", ".join(f"{v:.{digits}f}" for v in values) + ")"
+
+
+def _frame_section(case, mri_to_frame) -> list:
+    """The leads in Leksell frame coordinates (Documentation/Registration.md)."""
+    rows = []
+    for lead in case.leads:
+        f = lead_in_frame(lead.target, lead.entry, mri_to_frame)
+        given = ", ".join(sorted(lead.frame_given)) or "world mm"
+        rows.append([lead.name, _vector(f["target"]), _vector(f["entry"]), f"{f['ring_deg']:.1f}",
+                     f"{f['arc_deg']:.1f}", given])
+    return ["Stereotactic frame (Leksell: centre 100, 100, 100; X to the patient's left, Y anterior, "
+            "Z inferior; ring and arc angles of the trajectory from the target towards the entry, "
+            "90/90 = vertical), through `inputs.ct_to_frame`:", "",
+            _table(["lead", "target X, Y, Z (mm)", "entry X, Y, Z (mm)", "ring (°)", "arc (°)",
+                    "given in"], rows), ""]
 
 
 def render_report(summary: RunSummary) -> str:
@@ -75,6 +92,9 @@ def render_report(summary: RunSummary) -> str:
                          f"{length:.1f}", active])
         out += [_table(["lead", "model", "target (mm)", "entry (mm)", "trajectory (mm)",
                         "active contacts"], rows), ""]
+        to_mri = frame_to_mri(case)
+        if to_mri is not None:
+            out += _frame_section(case, np.linalg.inv(to_mri))
     else:
         out += ["No leads in this case.", ""]
 
