@@ -9,7 +9,7 @@ find_package(DBSPlan 0.1 REQUIRED)
 find_package(VTK 9.1 REQUIRED COMPONENTS CommonCore IOImage RenderingCore RenderingOpenGL2 RenderingVolumeOpenGL2)
 
 add_executable(consumer consumer.cxx)
-target_link_libraries(consumer PRIVATE DBS::Core DBS::Filters DBS::Rendering
+target_link_libraries(consumer PRIVATE DBS::Core DBS::Filters DBS::Rendering DBS::Registration
   VTK::CommonCore VTK::IOImage VTK::RenderingCore VTK::RenderingOpenGL2 VTK::RenderingVolumeOpenGL2)
 # Registers the OpenGL implementations of the render window and mappers.
 vtk_module_autoinit(TARGETS consumer MODULES DBS::Rendering VTK::RenderingOpenGL2 VTK::RenderingVolumeOpenGL2)

@@ -8,10 +8,12 @@
 #include "vtkDBSLeadActor.h"
 #include "vtkDBSMultiVolumeMapper.h"
 #include "vtkDBSResources.h"
+#include "vtkDBSRigidRegistration.h"
 #include "vtkDBSSkullStrip.h"
 
 #include "vtkColorTransferFunction.h"
 #include "vtkImageData.h"
+#include "vtkMatrix4x4.h"
 #include "vtkPNGWriter.h"
 #include "vtkWindowToImageFilter.h"
 #include "vtkNew.h"
@@ -22,6 +24,7 @@
 #include "vtkVolume.h"
 #include "vtkVolumeProperty.h"
 
+#include <cmath>
 #include <cstdio>
 #include <string>
 
@@ -59,6 +62,27 @@ int main(int argc, char* argv[])
   {
     return Fail("skull stripping failed");
   }
+
+  // CT -> MRI registration (ITK inside the library; this host needs no ITK):
+  // the phantom's known CT matrix moves the origin to its translation.
+  vtkNew<vtkDBSRigidRegistration> registration;
+  registration->SetFixedConnection(phantom->GetOutputPort(vtkDBSHeadPhantomSource::MRIPort));
+  registration->SetMovingConnection(phantom->GetOutputPort(vtkDBSHeadPhantomSource::CTPort));
+  registration->Update();
+  vtkNew<vtkMatrix4x4> found, truth;
+  registration->GetMovingToFixedMatrix(found);
+  phantom->GetCTToMRIMatrix(truth);
+  double shift = 0.0;
+  for (int r = 0; r < 3; ++r)
+  {
+    shift += (found->GetElement(r, 3) - truth->GetElement(r, 3)) * (found->GetElement(r, 3) - truth->GetElement(r, 3));
+  }
+  if (registration->GetErrorCode() != 0 || shift > 4.0)
+  {
+    return Fail("CT -> MRI registration failed or missed the phantom's matrix");
+  }
+  std::printf("registration: %d iterations, %.3f mm from the known matrix at the origin\n",
+    registration->GetNumberOfIterations(), std::sqrt(shift));
 
   vtkNew<vtkDBSLead> lead;
   lead->SetName("left");
