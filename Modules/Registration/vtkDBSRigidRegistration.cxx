@@ -313,9 +313,9 @@ vtkDBSRigidRegistration::vtkDBSRigidRegistration()
   : NumberOfLevels(3)
   , NumberOfHistogramBins(32)
   , SamplingFraction(0.1)
-  , MaximumIterations(200)
+  , MaximumIterations(500)
   , InitialStepLength(2.0)
-  , MinimumStepLength(0.01)
+  , MinimumStepLength(0.001)
   , MovingMaskThreshold(-300.0)
   , MinimumOverlap(0.1)
   , MovingBackground(-1000.0)
@@ -571,6 +571,8 @@ int vtkDBSRigidRegistration::RequestData(
     // Step 4: register.
     auto metric = MetricType::New();
     metric->SetNumberOfHistogramBins(this->NumberOfHistogramBins);
+    // Central differences at the sample points instead of whole gradient images:
+    // as accurate here and much faster (measured: Documentation/Registration.md).
     metric->SetUseMovingImageGradientFilter(false);
     metric->SetUseFixedImageGradientFilter(false);
     MaskObjectType::Pointer movingMaskObject = MaskObjectType::New();
@@ -612,7 +614,8 @@ int vtkDBSRigidRegistration::RequestData(
     for (int l = 0; l < this->NumberOfLevels; ++l)
     {
       shrink[l] = 1u << (this->NumberOfLevels - 1 - l);
-      sigmas[l] = shrink[l] > 1 ? 0.5 * shrink[l] : 0.0;
+      sigmas[l] = 0.5 * shrink[l]; // half a coarse voxel; 0.5 at full resolution damps
+                                   // the interpolation artefacts of MI on similar grids
     }
     registration->SetNumberOfLevels(this->NumberOfLevels);
     registration->SetShrinkFactorsPerLevel(shrink);

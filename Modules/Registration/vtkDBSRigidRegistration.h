@@ -28,7 +28,9 @@
  *     RegularStepGradientDescentOptimizerv4 with physical-shift parameter
  *     scales (one unit of each parameter moves the image by about 1 mm),
  *     NumberOfLevels levels with shrink factors 2^(levels-1-l) and Gaussian
- *     smoothing of sigma shrink/2 voxels (none at full resolution), random
+ *     smoothing of sigma shrink/2 voxels (0.5 voxel at full resolution: it
+ *     damps the interpolation artefacts of mutual information between
+ *     similar grids and the CT's noise), random
  *     sampling of SamplingFraction of the fixed mask's voxels (reproducible
  *     with Seed).
  *  5. Resample: the moving image onto the fixed grid through the result
@@ -122,7 +124,7 @@ public:
   ///@}
 
   ///@{
-  /// Optimiser iterations per level, [1, 100000]. Default 200.
+  /// Optimiser iterations per level, [1, 100000]. Default 500 (rotations of 20 deg need hundreds at the coarse levels, which are cheap).
   void SetMaximumIterations(int iterations);
   vtkGetMacro(MaximumIterations, int);
   ///@}
@@ -134,7 +136,7 @@ public:
   ///@}
 
   ///@{
-  /// Step length at which a level stops (same unit), (0, InitialStepLength). Default 0.01.
+  /// Step length at which a level stops (same unit), (0, InitialStepLength). Default 0.001.
   void SetMinimumStepLength(double length);
   vtkGetMacro(MinimumStepLength, double);
   ///@}

@@ -70,7 +70,9 @@ def say(text):
     print(f"bench registration: {text}", file=sys.stderr, flush=True)
 
 
-def random_motion(rng, max_deg=15.0, max_mm=20.0):
+def random_motion(rng, max_deg=15.0, max_mm=20.0, centre=(0.0, 0.0, 0.0)):
+    """A rigid map: rotation by up to max_deg about `centre`, then a shift of
+    up to max_mm (uniform in the ball)."""
     axis = rng.normal(size=3)
     axis /= np.linalg.norm(axis)
     angle = math.radians(rng.uniform(0, max_deg))
@@ -78,7 +80,8 @@ def random_motion(rng, max_deg=15.0, max_mm=20.0):
     m = np.eye(4)
     m[:3, :3] = np.eye(3) + math.sin(angle) * k + (1 - math.cos(angle)) * k @ k
     direction = rng.normal(size=3)
-    m[:3, 3] = direction / np.linalg.norm(direction) * max_mm * rng.uniform(0, 1) ** (1 / 3)
+    c = np.asarray(centre, float)
+    m[:3, 3] = c - m[:3, :3] @ c + direction / np.linalg.norm(direction) * max_mm * rng.uniform(0, 1) ** (1 / 3)
     return m
 
 
@@ -134,7 +137,7 @@ def hu_of_t1(t1, labels):
     brain = lab > 0
     # Head: the T1 above a low threshold, with slice-wise filling of its inside
     # (the dark skull between scalp and brain is inside the head).
-    low = np.percentile(v, 60) * 0.5
+    low = 0.15 * np.percentile(v, 99)
     head = v > low
     filled = np.zeros_like(head)
     for z in range(head.shape[0]):
@@ -183,7 +186,7 @@ def real_inputs(rng, count):
     grid.AllocateScalars(10, 1)  # VTK_FLOAT
     cases = []
     for n in range(count):
-        motion = random_motion(rng)        # CT world -> MRI world
+        motion = random_motion(rng, centre=centre)  # CT world -> MRI world, about the brain's centre
         ct = resample_onto(hu, np.linalg.inv(motion), grid, background=-1000.0)
         values = imageio.scalars(ct)
         # Frame posts in CT coordinates, beside the head (as on the phantom).
@@ -194,7 +197,8 @@ def real_inputs(rng, count):
         values[posts] = 1500.0
         values += rng.normal(0, 10.0, values.shape)
         cases.append(dict(mri=t1, ct=ct, truth=motion, brain=brain, motion=motion,
-                          name=f"real {n}: {rotation_deg(motion):.1f} deg, {np.linalg.norm(motion[:3, 3]):.1f} mm"))
+                          name=f"real {n}: {rotation_deg(motion):.1f} deg, "
+                               f"{np.linalg.norm(apply(motion, [centre])[0] - centre):.1f} mm"))
     return cases
 
 
@@ -222,11 +226,11 @@ def simpleitk(case, folder):
     r.SetMetricSamplingStrategy(r.RANDOM)
     r.SetMetricSamplingPercentage(0.1, 1)
     r.SetInterpolator(sitk.sitkLinear)
-    r.SetOptimizerAsRegularStepGradientDescent(learningRate=2.0, minStep=0.01, numberOfIterations=200,
+    r.SetOptimizerAsRegularStepGradientDescent(learningRate=2.0, minStep=0.001, numberOfIterations=500,
                                                relaxationFactor=0.5, gradientMagnitudeTolerance=1e-8)
     r.SetOptimizerScalesFromPhysicalShift()
     r.SetShrinkFactorsPerLevel([4, 2, 1])
-    r.SetSmoothingSigmasPerLevel([2, 1, 0])
+    r.SetSmoothingSigmasPerLevel([2, 1, 0.5])
     r.SmoothingSigmasAreSpecifiedInPhysicalUnitsOff()
     r.SetInitialTransform(init, inPlace=False)
     transform = r.Execute(fixed, moving)
@@ -298,7 +302,8 @@ def run_case(case):
         imageio.write_image(case["mri"], folder / "mri.nii.gz")
         imageio.write_image(case["ct"], folder / "ct.nii.gz")
         row = {"name": case["name"], "rotation_deg": rotation_deg(case["motion"]),
-               "shift_mm": float(np.linalg.norm(case["motion"][:3, 3]))}
+               "shift_mm": float(np.linalg.norm(apply(case["motion"], [case["brain"].mean(axis=0)])[0]
+                                                - case["brain"].mean(axis=0)))}
         moved, row["ours_s"] = ours(case, folder)
         row["ours_tre"], row["ours_max"] = tre(moved, case["truth"], case["brain"])
         moved, row["sitk_s"], sub = simpleitk(case, folder)
@@ -378,8 +383,8 @@ def main():
         "in the same run, one after the other. Times are wall-clock seconds of one registration each, "
         "reading the files included for the peers (a small part), excluded for ours.",
         "",
-        "Settings. Ours: defaults (3 levels, shrink 4/2/1, smoothing 2/1/0 voxels, Mattes 32 bins, "
-        "10 % random samples of the cropped MRI head box, RegularStepGradientDescent from 2 to 0.01, 200 iterations "
+        "Settings. Ours: defaults (3 levels, shrink 4/2/1, smoothing 2/1/0.5 voxels, Mattes 32 bins, "
+        "10 % random samples of the cropped MRI head box, RegularStepGradientDescent from 2 to 0.001, at most 500 iterations "
         "per level, physical-shift scales, CT head mask without the frame, centre-of-mass start of the head masks). "
         "SimpleITK: the same method, metric, optimiser, levels and sampling on the whole images, with its usual "
         "GEOMETRY (image centre) start. elastix: EulerTransform, AdvancedMattesMutualInformation 32 bins, 3 "

@@ -237,7 +237,7 @@ def main(argv=None) -> int:
     register.add_argument("--frame", metavar="GEOMETRY", help="frame geometry (a Resources/Frames "
                           "name such as phantom_posts, or a .json file)")
     register.add_argument("--levels", type=int, help="resolution levels (3)")
-    register.add_argument("--iterations", type=int, help="iterations per level (200)")
+    register.add_argument("--iterations", type=int, help="iterations per level (at most; 500)")
     register.add_argument("--sampling", type=float, help="fraction of voxels sampled (0.1)")
     register.add_argument("--bins", type=int, help="histogram bins (32)")
     register.add_argument("-q", "--quiet", action="store_true", help="print nothing on success")

@@ -21,8 +21,8 @@ in Leksell axes (X, Y, Z):
 * ring angle = atan2(-d_Z, d_Y): 90 deg is a vertical trajectory, less than
   90 deg leans the entry anteriorly (typical STN ring angles 60-75 deg);
 * arc angle = acos(d_X): 90 deg lies in the ring's sagittal plane, less than
-  90 deg leans the entry towards the patient's right (X smaller), more than
-  90 deg towards the left.
+  90 deg leans the entry towards the patient's left (X larger), more than
+  90 deg towards the right.
 
 so d = (cos arc, sin arc cos ring, -sin arc sin ring). The sense of the arc
 angle differs between frame generations and software (some count it from
