@@ -201,8 +201,10 @@ public:
     }
   }
 
-  // Step 2 for the MRI: the largest component above the Otsu threshold; the
-  // fixed image is cropped to its bounding box grown by `margin` mm.
+  // Step 2 for the MRI: the components above the Otsu threshold with at least
+  // 5 % of the largest one's voxels (a T1's dark skull parts the bright scalp
+  // from the brain: both are the head); the fixed image is cropped to their
+  // bounding box grown by `margin` mm. Small specks of noise drop out.
   void FixedHeadBox(double margin)
   {
     auto otsu = itk::OtsuThresholdImageFilter<FloatImage, MaskImage>::New();
@@ -210,15 +212,25 @@ public:
     otsu->SetNumberOfHistogramBins(128);
     otsu->Update();
     this->FixedHead = Threshold(this->Fixed, otsu->GetThreshold());
-    LabelImage::Pointer labels = SortedComponents(this->FixedHead);
+    auto components = itk::ConnectedComponentImageFilter<MaskImage, LabelImage>::New();
+    components->SetInput(this->FixedHead);
+    auto relabel = itk::RelabelComponentImageFilter<LabelImage, LabelImage>::New();
+    relabel->SetInput(components->GetOutput());
+    relabel->Update();
+    const auto& sizes = relabel->GetSizeOfObjectsInPixels();
+    unsigned int keep = 0;
+    while (keep < sizes.size() && sizes[keep] * 20 >= sizes.front())
+    {
+      ++keep;
+    }
+    LabelImage::Pointer labels = relabel->GetOutput();
     unsigned char* h = this->FixedHead->GetBufferPointer();
-    const unsigned int* l = labels->GetBufferPointer();
     const auto region = this->Fixed->GetLargestPossibleRegion();
     itk::Index<3> lo = region.GetUpperIndex(), hi = region.GetIndex();
     itk::ImageRegionConstIteratorWithIndex<LabelImage> it(labels, region);
     for (size_t i = 0; !it.IsAtEnd(); ++it, ++i)
     {
-      h[i] = it.Get() == 1 ? 1 : 0;
+      h[i] = (it.Get() >= 1 && it.Get() <= keep) ? 1 : 0;
       if (h[i])
       {
         const auto idx = it.GetIndex();
@@ -229,7 +241,6 @@ public:
         }
       }
     }
-    (void)l;
     if (hi[0] < lo[0])
     {
       return;
@@ -320,6 +331,7 @@ vtkDBSRigidRegistration::vtkDBSRigidRegistration()
   , MinimumOverlap(0.1)
   , MovingBackground(-1000.0)
   , MovingIsCT(true)
+  , GradientImages(false)
   , Seed(1)
   , FinalMetricValue(0.0)
   , NumberOfIterations(0)
@@ -571,10 +583,9 @@ int vtkDBSRigidRegistration::RequestData(
     // Step 4: register.
     auto metric = MetricType::New();
     metric->SetNumberOfHistogramBins(this->NumberOfHistogramBins);
-    // Central differences at the sample points instead of whole gradient images:
-    // as accurate here and much faster (measured: Documentation/Registration.md).
-    metric->SetUseMovingImageGradientFilter(false);
-    metric->SetUseFixedImageGradientFilter(false);
+    // Gradient images (recursive Gaussian) or central differences at the samples.
+    metric->SetUseMovingImageGradientFilter(this->GradientImages);
+    metric->SetUseFixedImageGradientFilter(this->GradientImages);
     MaskObjectType::Pointer movingMaskObject = MaskObjectType::New();
     movingMaskObject->SetImage(steps.MovingMask);
     movingMaskObject->Update();
@@ -701,6 +712,7 @@ void vtkDBSRigidRegistration::PrintSelf(ostream& os, vtkIndent indent)
   os << indent << "MovingBackground: " << this->MovingBackground << "\n";
   os << indent << "MovingIsCT: " << (this->MovingIsCT ? "On" : "Off") << "\n";
   os << indent << "Seed: " << this->Seed << "\n";
+  os << indent << "GradientImages: " << (this->GradientImages ? "On" : "Off") << "\n";
   os << indent << "FinalMetricValue: " << this->FinalMetricValue << "\n";
   os << indent << "NumberOfIterations: " << this->NumberOfIterations << "\n";
   os << indent << "ElapsedSeconds: " << this->ElapsedSeconds << "\n";

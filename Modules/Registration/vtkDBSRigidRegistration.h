@@ -16,10 +16,12 @@
  * Steps (RequestData, each a named private step):
  *  1. ToITK: both images into ITK in LPS (world RAS = diag(-1,-1,1) LPS).
  *  2. Masks: unless given on ports 2 and 3, the head of each image: the CT
- *     voxels at or above MovingMaskThreshold HU and the MRI voxels above its
- *     Otsu threshold, each reduced to its largest connected component. The
+ *     voxels at or above MovingMaskThreshold HU, its largest connected
+ *     component being the head. The other bright components (the
  *     frame's posts and localiser rods, separate from the head in the CT,
- *     drop out; the fixed image is cropped to its mask's bounding box.
+ *     drop out of the metric. For the MRI, every component above Otsu with
+ *     at least 5 % of the largest one's voxels (the dark skull parts scalp
+ *     from brain); the fixed image is cropped to their bounding box + 10 mm.
  *  3. Initialise: the centres of mass of the two masks (itk::
  *     CenteredTransformInitializer with moments), no rotation. Refused when,
  *     after it, less than MinimumOverlap of the MRI mask's voxels fall inside
@@ -167,6 +169,15 @@ public:
   ///@}
 
   ///@{
+  /// Metric gradients from Gaussian-smoothed gradient images (on) or central
+  /// differences at the samples (off, the default: as accurate on the
+  /// benchmark's phantom, 30-40 % faster).
+  vtkSetMacro(GradientImages, bool);
+  vtkGetMacro(GradientImages, bool);
+  vtkBooleanMacro(GradientImages, bool);
+  ///@}
+
+  ///@{
   /// Seed of the random metric sampling, [0, 2^31 - 1]. Default 1.
   void SetSeed(int seed);
   vtkGetMacro(Seed, int);
@@ -204,6 +215,7 @@ protected:
   double MinimumOverlap;
   double MovingBackground;
   bool MovingIsCT;
+  bool GradientImages;
   int Seed;
 
   double Result[16];

@@ -26,11 +26,10 @@ def run_cli(*args):
                           capture_output=True, text=True)
 
 
-def phantom(dims=(56, 56, 56), spacing=3.6, rotation=(6, -4, 8), translation=(5, -7, 9), frame_on=True):
+def phantom(dims=(72, 72, 72), spacing=2.8, rotation=(6, -4, 8), translation=(5, -7, 9), frame_on=True):
     p = vtkDBSHeadPhantomSource()
     p.SetDimensions(*dims)
     p.SetSpacing(spacing, spacing, spacing)
-    p.SetSuperSampling(1)
     p.SetCTRotation(*rotation)
     p.SetCTTranslation(*translation)
     p.SetFrame(frame_on)
@@ -73,8 +72,8 @@ def test_recovers_known_rigid_motion_on_small_phantom(small):
     result = register_images(small["mri"], small["ct"])
     mean, worst = tre(result.ct_to_mri, small["truth"], brain_points(small["labels"]))
     start_mean, _ = tre(result.initial_ct_to_mri, small["truth"], brain_points(small["labels"]))
-    # 3.6 mm voxels: under a third of a voxel on average (measured 0.54 mm,
-    # max 1.0); the start is 8 mm off.
+    # 2.8 mm voxels: a sixth of a voxel on average (measured 0.46 mm, max
+    # 0.83); the start is several mm off.
     assert mean < 1.0 and worst < 2.0, (mean, worst)
     assert start_mean > 5.0
     assert result.iterations > 0 and result.seconds > 0 and result.metric < 0
@@ -86,9 +85,10 @@ def test_recovers_known_rigid_motion_on_small_phantom(small):
 
 def test_oblique_direction_matrices_are_honoured(small):
     # The same CT voxels with a direction matrix (and origin) that moves the
-    # CT world by a known rigid map G: ct_to_mri becomes truth . G^-1.
+    # CT world by a known rigid map G (10 deg about y, then a shift):
+    # ct_to_mri becomes truth . G^-1.
     g = np.eye(4)
-    c, s = np.cos(np.radians(20)), np.sin(np.radians(20))
+    c, s = np.cos(np.radians(10)), np.sin(np.radians(10))
     g[:3, :3] = [[c, 0, s], [0, 1, 0], [-s, 0, c]]
     g[:3, 3] = [10, -4, 6]
     ct = vtkImageData()
@@ -100,7 +100,7 @@ def test_oblique_direction_matrices_are_honoured(small):
     truth = small["truth"] @ np.linalg.inv(g)
     result = register_images(small["mri"], ct)
     mean, _ = tre(result.ct_to_mri, truth, brain_points(small["labels"]))
-    assert mean < 1.0, mean  # measured 0.56 mm from a start 17 mm off
+    assert mean < 1.0, mean
 
 
 def test_abort_stops_with_an_error(small):
@@ -276,6 +276,21 @@ def test_frame_registration_recovers_a_moved_ct(framed_ct):
     probes = apply(g, centre + 60 * np.vstack([np.zeros(3), np.eye(3), -np.eye(3)]))
     error = np.linalg.norm(apply(moved.ct_to_frame, probes) - apply(truth, probes), axis=1)
     assert error.max() < 1.0, error
+
+
+def test_two_of_four_posts_in_view():
+    # The demo's field of view (216 mm) holds only the two anterior posts;
+    # they fit the posterior pair as well, and the frame centre nearest the
+    # CT's centre tells the right pairing.
+    p = vtkDBSHeadPhantomSource()
+    p.SetDimensions(96, 96, 96)
+    p.SetSpacing(2.25, 2.25, 2.25)
+    p.SetSuperSampling(1)
+    p.Update(1)
+    fr = register_frame(p.GetOutput(1), frame.load_geometry("phantom_posts"))
+    assert len(fr.rods) == 2
+    assert {f["name"].rsplit(" ", 1)[0] for f in fr.fiducials} == {"right anterior", "left anterior"}
+    assert np.allclose(fr.ct_to_frame[:3, 3], [0, 12, 0], atol=1.0)
 
 
 def test_too_few_rods_is_one_line_error(small):

@@ -73,7 +73,7 @@ def _numpy(m: vtkMatrix4x4) -> np.ndarray:
 
 def register_images(mri: vtkImageData, ct: vtkImageData, mri_mask: vtkImageData = None,
                     ct_mask: vtkImageData = None, progress=None, ct_is_hu: bool = True,
-                    **options) -> ImageRegistration:
+                    gradient_images: bool = False, **options) -> ImageRegistration:
     """Rigid CT -> MRI by Mattes mutual information (vtkDBSRigidRegistration)."""
     f = vtkDBSRigidRegistration()
     catcher = ErrorCatcher(f)
@@ -90,6 +90,7 @@ def register_images(mri: vtkImageData, ct: vtkImageData, mri_mask: vtkImageData 
     if ct_mask is not None:
         f.SetMovingMaskData(ct_mask)
     f.SetMovingIsCT(ct_is_hu)
+    f.SetGradientImages(gradient_images)
     if progress is not None:
         progress.watch(f)
     f.Update()
@@ -264,7 +265,9 @@ def register_frame(ct: vtkImageData, geometry: FrameGeometry, maximum_rotation_d
     known = geometry.rods
     if len(rods) > len(known):
         rods = sorted(rods, key=lambda r: -r.voxels)[:len(known)]
-    best = None
+    dims = np.array(ct.GetDimensions())
+    ct_centre = (imageio.voxel_to_world(ct) @ np.append(0.5 * (dims - 1), 1.0))[:3]
+    candidates = []
     for assignment in itertools.permutations(range(len(known)), len(rods)):
         ct_points, frame_points = [], []
         for rod, index in zip(rods, assignment):
@@ -283,11 +286,20 @@ def register_frame(ct: vtkImageData, geometry: FrameGeometry, maximum_rotation_d
         if _rotation_angle_deg(m) > maximum_rotation_deg:
             continue
         rms = float(np.sqrt(np.mean(fiducial_errors(m, ct_points, frame_points) ** 2)))
-        if best is None or rms < best[0]:
-            best = (rms, m, assignment, ct_points, frame_points)
-    if best is None:
+        # Where the frame's centre lands in the CT: a CT is centred on the
+        # head, which is inside the frame.
+        offset = float(np.linalg.norm(apply(np.linalg.inv(m), [np.zeros(3)])[0] - ct_centre))
+        candidates.append((rms, offset, m, assignment, ct_points, frame_points))
+    if not candidates:
         raise RegistrationError("no pairing of the detected rods with the frame geometry "
                                 f"{geometry.name!r} gives a rotation below {maximum_rotation_deg} deg")
+    # Some rods seen, or a symmetric frame: several pairings fit equally well
+    # (two parallel posts fit the front pair as well as the back pair). Among
+    # the fits within 0.5 mm RMS of the best, the one that puts the frame's
+    # centre nearest the CT's centre wins.
+    least = min(c[0] for c in candidates)
+    best = min((c for c in candidates if c[0] <= least + 0.5), key=lambda c: c[1])
+    best = (best[0],) + best[2:]
     rms, m, assignment, ct_points, frame_points = best
     errors = fiducial_errors(m, ct_points, frame_points)
     affine = None
