@@ -24,6 +24,7 @@ LAYERS = {
     "dbsplan.case": 1,                 # case schema, validation, FieldOptions
     "dbsplan.catalogue": 1,            # electrode catalogue
     "dbsplan.tissues": 1,              # conductivity tables
+    "dbsplan.frame": 1,                # stereotactic frame coordinates (Leksell), frame geometries
     # 2: input/output and the case's leads as VTK objects.
     "dbsplan.imageio": 2,              # image reading/writing, voxel-to-world geometry
     "dbsplan.dicom": 2,                # DICOM series: scan, choose, read (vtkDBSDICOMSeriesReader)
@@ -41,6 +42,7 @@ LAYERS = {
     "dbsplan.field": 3,                # electric field: mesh, solve, resample
     "dbsplan.reconstruction": 3,       # leads from a post-operative CT, comparison with the plan
     "dbsplan.livefield": 3,            # live field: unit fields, superposition, cache
+    "dbsplan.registration": 3,         # CT->MRI (mutual information), fiducial fits, frame rods
     # 4: everything that draws.
     "dbsplan.views": 4,
     "dbsplan.views.offscreen": 4,      # offscreen window, pixels, PNG
@@ -64,6 +66,7 @@ LAYERS = {
     "dbsplan.planner.overlay": 5,      # the live VTA in the views
     "dbsplan.planner.jobs": 5,         # precompute and exact solves in other processes
     "dbsplan.planner.window": 5,       # the Qt main window (the only Qt module)
+    "dbsplan.registrationrun": 5,      # `dbsplan register`
     "dbsplan.__main__": 5,
 }
 
