@@ -17,6 +17,7 @@ set(dbs_cxx_tests
   TestImageIO
   TestElectrodeModel
   TestFieldSolver
+  TestFieldLinearSolvers
   TestLeadGeometry
   TestLeadSource
   TestLeadVoxelizer
@@ -31,6 +32,15 @@ foreach (test IN LISTS dbs_cxx_tests)
   add_test(NAME ${test} COMMAND ${test} "${dbs_test_temp}")
   set_tests_properties(${test} PROPERTIES LABELS unit)
 endforeach ()
+
+# The PETSc linear solver on 2 MPI ranks (the test's "petsc" part only).
+find_program(DBS_MPIEXEC NAMES mpiexec mpirun)
+if (DBS_MPIEXEC)
+  add_test(NAME TestFieldLinearSolvers.mpi2
+    COMMAND "${DBS_MPIEXEC}" -n 2 $<TARGET_FILE:TestFieldLinearSolvers> "${dbs_test_temp}" petsc)
+  set_tests_properties(TestFieldLinearSolvers.mpi2 PROPERTIES LABELS unit
+    ENVIRONMENT "OMPI_ALLOW_RUN_AS_ROOT=1;OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1;OMPI_MCA_rmaps_base_oversubscribe=1;OMPI_MCA_hwloc_base_binding_policy=none")
+endif ()
 
 # --- Python tests (pytest through the interpreter VTK was wrapped for) -----
 set(dbs_python_env

@@ -191,6 +191,7 @@ void vtkDBSFieldSolver::PrintSelf(ostream& os, vtkIndent indent)
 {
   this->Superclass::PrintSelf(os, indent);
   os << indent << "Order: " << this->Order << "\n";
+  os << indent << "LinearSolver: " << this->GetLinearSolverAsString() << "\n";
   os << indent << "Tolerance: " << this->Tolerance << "\n";
   os << indent << "MaximumIterations: " << this->MaximumIterations << "\n";
   os << indent << "GroundOuterBoundary: " << this->GroundOuterBoundary << "\n";
@@ -210,6 +211,32 @@ void vtkDBSFieldSolver::PrintSelf(ostream& os, vtkIndent indent)
   os << indent << "Iterations: " << this->Iterations << " in " << this->Solves << " solve(s)\n";
   os << indent << "Residual: " << this->Residual << "\n";
   os << indent << "Unknowns: " << this->Unknowns << "\n";
+}
+
+void vtkDBSFieldSolver::SetLinearSolver(int solver)
+{
+  if (solver < IncompleteCholesky || solver > PETSc)
+  {
+    vtkErrorMacro("linear solver " << solver << " is not one of 0 (incomplete Cholesky), 1 "
+                                      "(algebraic multigrid), 2 (PETSc)");
+    return;
+  }
+  if (solver != this->LinearSolver)
+  {
+    this->LinearSolver = solver;
+    this->Modified();
+  }
+}
+
+const char* vtkDBSFieldSolver::GetLinearSolverAsString()
+{
+  return dbs::field::BackendName(static_cast<dbs::field::Backend>(this->LinearSolver));
+}
+
+bool vtkDBSFieldSolver::IsLinearSolverAvailable(int solver)
+{
+  return solver >= IncompleteCholesky && solver <= PETSc &&
+    dbs::field::IsBackendAvailable(static_cast<dbs::field::Backend>(solver));
 }
 
 void vtkDBSFieldSolver::SetLabelConductivity(int label, double sigma)
@@ -829,7 +856,14 @@ int vtkDBSFieldSolver::AssembleSystem(Problem& p)
 
 int vtkDBSFieldSolver::PrepareLinearSolver(Problem& p)
 {
-  p.Solver = dbs::field::NewEigenPCGSolver();
+  std::string message;
+  p.Solver =
+    dbs::field::NewLinearSolver(static_cast<dbs::field::Backend>(this->LinearSolver), message);
+  if (!p.Solver)
+  {
+    vtkErrorMacro(<< message);
+    return 0;
+  }
   p.Solver->SetTolerance(this->Tolerance);
   p.Solver->SetMaximumIterations(this->MaximumIterations);
   // Between CG iterations: re-announce the progress now and then, so that an
@@ -842,7 +876,6 @@ int vtkDBSFieldSolver::PrepareLinearSolver(Problem& p)
     }
     return this->AbortExecute != 0;
   });
-  std::string message;
   if (!p.Solver->Factorize(p.A, message))
   {
     vtkErrorMacro("the linear solver failed: " << message);

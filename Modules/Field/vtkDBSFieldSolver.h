@@ -16,9 +16,10 @@
  * l the barycentric coordinates); P2 (basis l_i(2 l_i - 1), 4 l_i l_j) uses
  * the 4-point degree-2 rule, exact for its quadratic integrand. Assembly is
  * parallel over cells (vtkSMPTools). The linear system K_FF u_F = -K_FD u_D
- * is solved (diagonally scaled to unit diagonal) by conjugate gradients with an incomplete Cholesky
- * preconditioner (Eigen; the solver sits behind dbs::field::LinearSolver so
- * another back end can replace it). The relative residual of the scaled system is
+ * is solved (diagonally scaled to unit diagonal) by preconditioned conjugate
+ * gradients behind dbs::field::LinearSolver: incomplete Cholesky (Eigen, the
+ * default), algebraic multigrid (hypre BoomerAMG) or PETSc on MPI ranks
+ * (SetLinearSolver; Documentation/Field.md, "Linear solver"). The relative residual of the scaled system is
  * checked after every solve: a solve that does not reach 10 x Tolerance is an
  * error and no field is returned.
  *
@@ -107,6 +108,29 @@ public:
   /// Iteration limit per solve (default 20000).
   vtkSetClampMacro(MaximumIterations, int, 1, 100000000);
   vtkGetMacro(MaximumIterations, int);
+  ///@}
+
+  /// The linear solvers (dbs::field::Backend has the same numbers).
+  enum LinearSolvers
+  {
+    IncompleteCholesky = 0, ///< Eigen CG + incomplete Cholesky (default)
+    AlgebraicMultigrid = 1, ///< Eigen CG + one hypre BoomerAMG V-cycle
+    PETSc = 2               ///< PETSc KSPCG + BoomerAMG on PETSC_COMM_WORLD (mpirun)
+  };
+
+  ///@{
+  /// Linear solver (default IncompleteCholesky). A value outside the enum
+  /// is an error and is not stored; one that this build lacks (hypre and
+  /// PETSc are optional) fails the update with an error naming it.
+  void SetLinearSolver(int solver);
+  vtkGetMacro(LinearSolver, int);
+  void SetLinearSolverToIncompleteCholesky() { this->SetLinearSolver(IncompleteCholesky); }
+  void SetLinearSolverToAlgebraicMultigrid() { this->SetLinearSolver(AlgebraicMultigrid); }
+  void SetLinearSolverToPETSc() { this->SetLinearSolver(PETSc); }
+  /// "incomplete-cholesky", "amg" or "petsc".
+  const char* GetLinearSolverAsString();
+  /// Whether this build has the linear solver.
+  static bool IsLinearSolverAvailable(int solver);
   ///@}
 
   ///@{
@@ -235,6 +259,7 @@ private:
   ///@}
 
   int Order = 1;
+  int LinearSolver = IncompleteCholesky;
   double Tolerance = 1e-10;
   int MaximumIterations = 20000;
   bool GroundOuterBoundary = true;

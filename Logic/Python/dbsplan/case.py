@@ -65,7 +65,8 @@ FIELD_NUMBERS = {
     "near_radius": ("near_radius", 0.0, 50.0),
     "near_cell_size": ("near_cell_size", 0.05, 5.0),
 }
-FIELD_CHOICES = {"inactive_contacts": ("inactive", ("floating", "insulating"))}
+FIELD_CHOICES = {"inactive_contacts": ("inactive", ("floating", "insulating")),
+                 "linear_solver": ("linear_solver", ("ic", "amg", "petsc"))}
 IMAGE_FORMATS = ("nii.gz", "nii", "vti")
 INPUT_SUFFIXES = (".nii", ".nii.gz", ".nrrd", ".nhdr", ".vti")
 CONTACT_STATES = ("off", "cathode", "anode")
@@ -122,6 +123,7 @@ class FieldOptions:
     near_radius: float = 0.0       #: mm, a finer zone around the active contacts (0: none)
     near_cell_size: float = 0.5    #: mm, cells in that zone
     render_spacing: float = 0.25   #: mm, grid of the field volume in the fused picture
+    linear_solver: str = "ic"      #: "ic", "amg" (hypre) or "petsc" (Documentation/Field.md)
 
 
 @dataclass

@@ -40,6 +40,10 @@ INSULATION = vtkDBSLeadGeometry.FirstLeadLabel
 #: own label only so that the mesher can give it finer cells (where the VTA
 #: surface lies); it has the tissue's conductivity. Above every lead label.
 NEAR = 250
+#: The case's field.linear_solver -> vtkDBSFieldSolver.SetLinearSolver.
+LINEAR_SOLVERS = {"ic": vtkDBSFieldSolver.IncompleteCholesky,
+                  "amg": vtkDBSFieldSolver.AlgebraicMultigrid,
+                  "petsc": vtkDBSFieldSolver.PETSc}
 
 
 @dataclass
@@ -147,6 +151,7 @@ def solve_lead(lead, options: FieldOptions = None, progress=None, mesh=None) -> 
         progress.watch(solver)
     solver.SetInputData(mesh)
     solver.SetOrder(options.order)
+    solver.SetLinearSolver(LINEAR_SOLVERS[options.linear_solver])
     solver.SetVTAThreshold(options.vta_threshold)
     solver.SetLabelConductivity(BRAIN, table[options.tissue])
     solver.SetLabelConductivity(NEAR, table[options.tissue])
