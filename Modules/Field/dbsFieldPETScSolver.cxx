@@ -75,6 +75,30 @@ void DefaultOption(const char* name, const char* value)
   }
 }
 
+/// Whether every rank of PETSC_COMM_WORLD holds a bitwise identical matrix
+/// (size, pattern and values hashed; FNV-1a).
+bool SameOnEveryRank(const SparseMatrix& a)
+{
+  unsigned long long hash = 1469598103934665603ull;
+  auto mix = [&hash](const void* data, size_t bytes) {
+    const unsigned char* p = static_cast<const unsigned char*>(data);
+    for (size_t i = 0; i < bytes; ++i)
+    {
+      hash = (hash ^ p[i]) * 1099511628211ull;
+    }
+  };
+  const long long sizes[2] = { static_cast<long long>(a.rows()),
+    static_cast<long long>(a.nonZeros()) };
+  mix(sizes, sizeof(sizes));
+  mix(a.outerIndexPtr(), sizeof(int) * (a.outerSize() + 1));
+  mix(a.innerIndexPtr(), sizeof(int) * a.nonZeros());
+  mix(a.valuePtr(), sizeof(double) * a.nonZeros());
+  unsigned long long low = hash, high = hash;
+  MPI_Allreduce(MPI_IN_PLACE, &low, 1, MPI_UNSIGNED_LONG_LONG, MPI_MIN, PETSC_COMM_WORLD);
+  MPI_Allreduce(MPI_IN_PLACE, &high, 1, MPI_UNSIGNED_LONG_LONG, MPI_MAX, PETSC_COMM_WORLD);
+  return low == high;
+}
+
 #define DBS_PETSC(call)                                                                            \
   do                                                                                               \
   {                                                                                                \
@@ -117,6 +141,13 @@ public:
     PetscMPIInt size = 1, rank = 0;
     MPI_Comm_size(PETSC_COMM_WORLD, &size);
     MPI_Comm_rank(PETSC_COMM_WORLD, &rank);
+    if (size > 1 && !SameOnEveryRank(a))
+    {
+      message = "PETSc: the MPI ranks assembled different matrices (every rank must build the "
+                "same mesh: a non-deterministic mesher, e.g. CGAL's parallel meshing, or "
+                "different inputs?)";
+      return false;
+    }
     // Rows [First, First + Local) on this rank: n / size each, the first
     // n % size ranks one more.
     this->Local = n / size + (rank < n % size ? 1 : 0);

@@ -368,11 +368,16 @@ int vtkDBSFieldSolver::RequestData(
   {
     this->MarkOuterBoundary(problem);
   }
-  if (!this->NumberUnknowns(problem) || !this->AssembleSystem(problem) ||
-    !this->PrepareLinearSolver(problem))
+  if (!this->NumberUnknowns(problem) || !this->AssembleSystem(problem))
   {
     return 0;
   }
+  const auto setupStart = std::chrono::steady_clock::now();
+  if (!this->PrepareLinearSolver(problem))
+  {
+    return 0;
+  }
+  this->SetupSeconds = Seconds(setupStart);
   this->AssemblySeconds = Seconds(assemblyStart);
 
   const auto solveStart = std::chrono::steady_clock::now();
@@ -400,6 +405,7 @@ void vtkDBSFieldSolver::ClearResults()
   this->ActivatedVolume = 0.0;
   this->ConductingVolume = 0.0;
   this->OuterCurrent = 0.0;
+  this->SetupSeconds = 0.0;
 }
 
 int vtkDBSFieldSolver::ValidateInput(vtkUnstructuredGrid* input, Problem& p)

@@ -181,6 +181,8 @@ public:
   vtkIdType GetNumberOfUnknowns() const { return this->Unknowns; }
   double GetAssemblySeconds() const { return this->AssemblySeconds; }
   double GetSolveSeconds() const { return this->SolveSeconds; }
+  /// The linear solver's preconditioner set-up (part of the assembly seconds).
+  double GetSetupSeconds() const { return this->SetupSeconds; }
   double GetMinimumPotential() const { return this->PotentialRange[0]; }
   double GetMaximumPotential() const { return this->PotentialRange[1]; }
   double GetActivatedVolume() const { return this->ActivatedVolume; } ///< mm^3
@@ -275,6 +277,7 @@ private:
   vtkIdType Unknowns = 0;
   double AssemblySeconds = 0.0;
   double SolveSeconds = 0.0;
+  double SetupSeconds = 0.0;
   double PotentialRange[2] = { 0.0, 0.0 };
   double ActivatedVolume = 0.0;
   double ConductingVolume = 0.0;

@@ -278,6 +278,20 @@ void TestPETSc()
               << " iterations, PETSc " << petsc.Iterations << std::endl;
   }
   TestAbort(vtkDBSFieldSolver::PETSc, "PETSc");
+
+  // Ranks that assembled different systems (here: another contrast on each
+  // rank) are an error on every rank, not a wrong answer.
+  const char* size = std::getenv("OMPI_COMM_WORLD_SIZE");
+  const char* rank = std::getenv("OMPI_COMM_WORLD_RANK");
+  if (size && rank && std::atoi(size) > 1)
+  {
+    auto mesh = Box(1);
+    auto field = NewSolver(mesh, vtkDBSFieldSolver::PETSc, std::atoi(rank) == 0 ? 1e6 : 1e3, 1);
+    vtkNew<dbstest::MessageCollector> messages;
+    messages->Watch(field);
+    DBS_CHECK(field->GetExecutive()->Update() == 0, "different matrices on the ranks fail");
+    DBS_CHECK(messages->ErrorContains("different matrices"), "and say so");
+  }
 }
 } // namespace
 
