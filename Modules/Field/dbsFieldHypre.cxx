@@ -152,7 +152,7 @@ bool BoomerAMG::Setup(
   HYPRE_BoomerAMGCreate(&h.Solver);
   HYPRE_BoomerAMGSetPrintLevel(h.Solver, 0);
   HYPRE_BoomerAMGSetCoarsenType(h.Solver, 10); // HMIS
-  HYPRE_BoomerAMGSetStrongThreshold(h.Solver, 0.5);
+  HYPRE_BoomerAMGSetStrongThreshold(h.Solver, 0.25);
   HYPRE_BoomerAMGSetInterpType(h.Solver, 6); // extended+i
   HYPRE_BoomerAMGSetPMaxElmts(h.Solver, 4);
   HYPRE_BoomerAMGSetRelaxType(h.Solver, 6); // symmetric hybrid Gauss-Seidel

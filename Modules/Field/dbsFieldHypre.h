@@ -7,7 +7,7 @@
  * Used by the AlgebraicMultigrid back end of dbsFieldLinearSolver.h. The
  * settings are the usual ones for 3D scalar elliptic problems as the hypre
  * manual (BoomerAMG section) recommends them for use inside CG: HMIS
- * coarsening with strength threshold 0.5, extended+i interpolation truncated
+ * coarsening with strength threshold 0.25, extended+i interpolation truncated
  * to 4 entries per row, symmetric hybrid Gauss–Seidel (relax type 6) with one
  * sweep down and up (a symmetric V-cycle, so CG stays valid), no aggressive
  * coarsening. Built only when hypre was found (DBSPLAN_HAVE_HYPRE).

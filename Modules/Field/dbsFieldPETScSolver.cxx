@@ -195,7 +195,7 @@ public:
     {
       // The settings of the in-process AMG back end (dbsFieldHypre.h).
       DefaultOption("-dbsfield_pc_hypre_boomeramg_coarsen_type", "HMIS");
-      DefaultOption("-dbsfield_pc_hypre_boomeramg_strong_threshold", "0.5");
+      DefaultOption("-dbsfield_pc_hypre_boomeramg_strong_threshold", "0.25");
       DefaultOption("-dbsfield_pc_hypre_boomeramg_interp_type", "ext+i");
       DefaultOption("-dbsfield_pc_hypre_boomeramg_P_max", "4");
       DefaultOption("-dbsfield_pc_hypre_boomeramg_relax_type_all", "symmetric-SOR/Jacobi");
