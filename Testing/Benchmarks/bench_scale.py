@@ -21,7 +21,8 @@ Every configuration runs in its own process (plain, or under
 Writes Documentation/Benchmarks/scale.md and scale.png (seconds and
 iterations vs unknowns) and ends with `bench scale <metric> <value>` lines
 and `bench field amg_iterations_ratio` (AMG iterations at the largest size
-over the smallest). --quick runs r = 1 .. 3 only.
+over the smallest). --quick runs r = 1 .. 3 only; --report rewrites the
+report from the last run's rows (build/bench-scale-results.json).
 """
 import json
 import os
@@ -46,8 +47,13 @@ REPEATS = {1: 3, 2: 3, 3: 1, 4: 1, 5: 1}
 CONFIGS = [("ic", 1), ("amg", 1), ("petsc", 1), ("petsc", 2)]
 LOAD = os.getloadavg()
 MPIEXEC = shutil.which("mpiexec") or shutil.which("mpirun")
+# Root in the container, more ranks than free cores, no core binding (other
+# processes share the cores), and ranks that yield while they wait.
 MPI_ENV = {"OMPI_ALLOW_RUN_AS_ROOT": "1", "OMPI_ALLOW_RUN_AS_ROOT_CONFIRM": "1",
-           "OMPI_MCA_rmaps_base_oversubscribe": "1", "OMPI_MCA_hwloc_base_binding_policy": "none"}
+           "OMPI_MCA_rmaps_base_oversubscribe": "1", "OMPI_MCA_hwloc_base_binding_policy": "none",
+           "OMPI_MCA_mpi_yield_when_idle": "1"}
+RUN_TIMEOUT_S = 1200
+RESULTS = Path(os.environ.get("DBSPLAN_BUILD_DIR", ROOT / "build")) / "bench-scale-results.json"
 
 
 def run(solver, ranks, refinement, potential=None):
@@ -60,7 +66,11 @@ def run(solver, ranks, refinement, potential=None):
         command = [MPIEXEC, "-n", str(ranks)] + command
         env.update(MPI_ENV)
     started = time.monotonic()
-    result = subprocess.run(command, capture_output=True, text=True, env=env)
+    try:
+        result = subprocess.run(command, capture_output=True, text=True, env=env,
+                                timeout=RUN_TIMEOUT_S)
+    except subprocess.TimeoutExpired:
+        return None, f"{solver} x{ranks} r={refinement}: over {RUN_TIMEOUT_S} s, stopped"
     wall = time.monotonic() - started
     rows = [json.loads(line[6:]) for line in result.stdout.splitlines() if line.startswith("SCALE ")]
     if result.returncode or len(rows) != ranks or not all(r["ok"] for r in rows):
@@ -127,6 +137,7 @@ def main():
                 print(f"bench: {error}", flush=True)
                 continue
             results[key] = row
+            save(results, errors)
             print(f"bench: r={r} {solver} x{ranks}: {row['unknowns']} unknowns, "
                   f"{row['iterations']} it, setup {row['setup_s']:.2f} s, solve "
                   f"{row['solve_s']:.2f} s, {row['peak_rss_mb']:.0f} MB", flush=True)
@@ -152,12 +163,27 @@ def main():
             print(f"bench: {error}", flush=True)
             break
         results[("amg", 1, r)] = row
+        save(results, errors)
         largest = row
         print(f"bench: r={r} amg: {row['unknowns']} unknowns, {row['iterations']} it, "
               f"setup {row['setup_s']:.2f} s, solve {row['solve_s']:.2f} s, "
               f"{row['peak_rss_mb']:.0f} MB", flush=True)
     write_report(results, errors, largest)
     shutil.rmtree(tmp, ignore_errors=True)
+
+
+def save(results, errors):
+    """The rows so far (a report can be rewritten from them: --report)."""
+    RESULTS.write_text(json.dumps({"load": LOAD, "errors": errors,
+                                   "rows": [[list(k), v] for k, v in results.items()]}))
+
+
+def report_only():
+    data = json.loads(RESULTS.read_text())
+    results = {tuple(k): v for k, v in data["rows"]}
+    amg = [row for k, row in results.items() if k[0] == "amg"]
+    largest = max(amg, key=lambda row: row["unknowns"]) if amg else None
+    write_report(results, data["errors"], largest)
 
 
 def solver_seconds(row):
@@ -201,8 +227,11 @@ def write_report(results, errors, largest):
                 key=lambda row: row["unknowns"])
     amg_ratio = amg[-1]["iterations"] / amg[0]["iterations"] if len(amg) > 1 else float("nan")
     ic_ratio = ic[-1]["iterations"] / ic[0]["iterations"] if len(ic) > 1 else float("nan")
-    top = max(LEVELS)
-    petsc = results.get(("petsc", 2, top)) or results.get(("petsc", 1, top))
+    # The ratio at the largest size of part 1 (about 1e6 unknowns), with the
+    # faster of PETSc on 1 and 2 ranks (both are in the table).
+    top = max(k[2] for k in results if k[:2] == ("ic", 1)) if ic else 0
+    candidates = [results[k] for k in (("petsc", 1, top), ("petsc", 2, top)) if k in results]
+    petsc = min(candidates, key=solver_seconds) if candidates else None
     eigen = results.get(("ic", 1, top))
     ratio = solver_seconds(petsc) / solver_seconds(eigen) if petsc and eigen else float("nan")
     lines += ["", f"AMG iterations {amg[0]['iterations'] if amg else 0} -> "
@@ -210,7 +239,7 @@ def write_report(results, errors, largest):
               f"{amg[-1]['unknowns'] if amg else 0} unknowns (ratio {amg_ratio:.2f}); IC "
               f"{ic[0]['iterations'] if ic else 0} -> {ic[-1]['iterations'] if ic else 0} "
               f"(ratio {ic_ratio:.2f}).",
-              f"PETSc ({'2 ranks' if results.get(('petsc', 2, top)) else '1 rank'}) over IC at "
+              f"PETSc ({petsc['ranks'] if petsc else 0} rank(s), the faster) over IC at "
               f"{eigen['unknowns'] if eigen else 0} unknowns, set-up + solve seconds: {ratio:.3f}.",
               f"Largest solve: {largest['unknowns'] if largest else 0} unknowns "
               f"({largest['solver'] if largest else '-'}, {largest['peak_rss_mb'] if largest else 0:.0f} MB peak)."]
@@ -252,4 +281,4 @@ def plot(results):
 
 
 if __name__ == "__main__":
-    main()
+    report_only() if "--report" in sys.argv else main()
