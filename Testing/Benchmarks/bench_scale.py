@@ -22,7 +22,8 @@ Writes Documentation/Benchmarks/scale.md and scale.png (seconds and
 iterations vs unknowns) and ends with `bench scale <metric> <value>` lines
 and `bench field amg_iterations_ratio` (AMG iterations at the largest size
 over the smallest). --quick runs r = 1 .. 3 only; --report rewrites the
-report from the last run's rows (build/bench-scale-results.json).
+report from the last run's rows (build/bench-scale-results.json); --resume
+runs only the configurations that file lacks.
 """
 import json
 import os
@@ -30,7 +31,6 @@ import shutil
 import statistics
 import subprocess
 import sys
-import tempfile
 import time
 from pathlib import Path
 
@@ -53,12 +53,19 @@ MPI_ENV = {"OMPI_ALLOW_RUN_AS_ROOT": "1", "OMPI_ALLOW_RUN_AS_ROOT_CONFIRM": "1",
            "OMPI_MCA_rmaps_base_oversubscribe": "1", "OMPI_MCA_hwloc_base_binding_policy": "none",
            "OMPI_MCA_mpi_yield_when_idle": "1"}
 RUN_TIMEOUT_S = 1200
-RESULTS = Path(os.environ.get("DBSPLAN_BUILD_DIR", ROOT / "build")) / "bench-scale-results.json"
+BUILD = Path(os.environ.get("DBSPLAN_BUILD_DIR", ROOT / "build"))
+RESULTS = BUILD / "bench-scale-results.json"
+SCRATCH = BUILD / "bench-scale"  # potentials (.npy) and the workers' rows
+RESUME = "--resume" in sys.argv
 
 
 def run(solver, ranks, refinement, potential=None):
     """One process (or mpirun job): the rows its ranks printed, or an error."""
-    command = [sys.executable, str(WORKER), "--refinement", str(refinement), "--solver", solver]
+    row_prefix = SCRATCH / f"row_{solver}{ranks}_{refinement}"
+    for old in SCRATCH.glob(row_prefix.name + ".*.json"):
+        old.unlink()
+    command = [sys.executable, str(WORKER), "--refinement", str(refinement), "--solver", solver,
+               "--row", str(row_prefix)]
     if potential:
         command += ["--potential", str(potential)]
     env = dict(os.environ)
@@ -72,7 +79,8 @@ def run(solver, ranks, refinement, potential=None):
     except subprocess.TimeoutExpired:
         return None, f"{solver} x{ranks} r={refinement}: over {RUN_TIMEOUT_S} s, stopped"
     wall = time.monotonic() - started
-    rows = [json.loads(line[6:]) for line in result.stdout.splitlines() if line.startswith("SCALE ")]
+    rows = [json.loads(path.read_text())
+            for path in sorted(SCRATCH.glob(row_prefix.name + ".*.json"))]
     if result.returncode or len(rows) != ranks or not all(r["ok"] for r in rows):
         tail = (result.stderr.strip().splitlines() or ["no output"])[-1]
         return None, f"{solver} x{ranks} r={refinement}: exit {result.returncode}: {tail}"
@@ -125,12 +133,17 @@ def fit_memory(rows):
 
 
 def main():
-    tmp = Path(tempfile.mkdtemp(prefix="bench-scale-"))
+    tmp = SCRATCH
+    tmp.mkdir(parents=True, exist_ok=True)
     results, errors = {}, []
+    if RESUME and RESULTS.exists():
+        results = {tuple(k): v for k, v in json.loads(RESULTS.read_text())["rows"]}
     print(f"bench: scale, load average {LOAD[0]:.1f}, {os.cpu_count()} cores", flush=True)
     for r in LEVELS:
         for solver, ranks in CONFIGS:
             key = (solver, ranks, r)
+            if key in results:
+                continue
             row, error = median_run(solver, ranks, r, tmp / f"{solver}{ranks}_{r}.npy")
             if error:
                 errors.append(error)
@@ -151,6 +164,9 @@ def main():
     a, b = fit_memory(amg_rows)
     largest = max(amg_rows, key=lambda row: row["unknowns"]) if amg_rows else None
     for r in LARGE:
+        if ("amg", 1, r) in results:
+            largest = max(largest, results[("amg", 1, r)], key=lambda row: row["unknowns"])
+            continue
         unknowns = (20 * r + 1) ** 3
         projected = a + b * unknowns
         if projected > MEMORY_BUDGET_MB:
@@ -169,7 +185,8 @@ def main():
               f"setup {row['setup_s']:.2f} s, solve {row['solve_s']:.2f} s, "
               f"{row['peak_rss_mb']:.0f} MB", flush=True)
     write_report(results, errors, largest)
-    shutil.rmtree(tmp, ignore_errors=True)
+    for path in tmp.glob("*.npy"):
+        path.unlink()
 
 
 def save(results, errors):

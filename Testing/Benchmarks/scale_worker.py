@@ -64,6 +64,7 @@ def main():
     parser.add_argument("--solver", choices=sorted(SOLVERS), required=True)
     parser.add_argument("--tolerance", type=float, default=1e-10)
     parser.add_argument("--potential", help="rank 0 saves the potential here (.npy)")
+    parser.add_argument("--row", help="each rank writes its row to ROW.<rank>.json (else stdout)")
     args = parser.parse_args()
     rank = int(os.environ.get("OMPI_COMM_WORLD_RANK", os.environ.get("PMI_RANK", "0")))
     ranks = int(os.environ.get("OMPI_COMM_WORLD_SIZE", os.environ.get("PMI_SIZE", "1")))
@@ -97,7 +98,14 @@ def main():
     if ok and args.potential and rank == 0:
         potential = vtk_to_numpy(solver.GetOutput().GetPointData().GetArray("potential"))
         np.save(args.potential, potential)
-    print("SCALE " + json.dumps(row), flush=True)
+    if args.row:
+        # One file per rank: mpirun merges the ranks' stdout line by line.
+        target = f"{args.row}.{rank}.json"
+        with open(target + ".part", "w") as stream:
+            json.dump(row, stream)
+        os.replace(target + ".part", target)
+    else:
+        print("SCALE " + json.dumps(row), flush=True)
     return 0 if ok else 1
 
 
