@@ -90,6 +90,8 @@ def run(solver, ranks, refinement, potential=None):
     row["wall_s"] = wall
     for key in ("setup_s", "solve_s", "assembly_s"):
         row[key] = max(r[key] for r in rows)
+    if all("cpu_s" in r for r in rows):
+        row["cpu_s"] = max(r["cpu_s"] for r in rows)
     return row, None
 
 
@@ -104,8 +106,9 @@ def median_run(solver, ranks, refinement, potential):
     if not rows:
         return None, errors[0]
     best = dict(rows[0])
-    for key in ("setup_s", "solve_s", "assembly_s", "mesh_s", "wall_s"):
-        best[key] = statistics.median(r[key] for r in rows)
+    for key in ("setup_s", "solve_s", "assembly_s", "mesh_s", "wall_s", "cpu_s"):
+        if all(key in r for r in rows):
+            best[key] = statistics.median(r[key] for r in rows)
     best["repeats"] = len(rows)
     return best, None
 
@@ -156,9 +159,10 @@ def main():
                   f"{row['solve_s']:.2f} s, {row['peak_rss_mb']:.0f} MB", flush=True)
     for (solver, ranks, r), row in results.items():
         reference = results.get(("ic", 1, r))
-        if reference and solver != "ic":
+        if reference and solver != "ic" and (tmp / f"ic1_{r}.npy").exists():
             row["dv"], row["dz"] = compare(row, reference, tmp / f"{solver}{ranks}_{r}.npy",
                                            tmp / f"ic1_{r}.npy")
+    save(results, errors)  # with the comparisons (a resumed run keeps them)
     # Part 2: larger problems with AMG while memory allows.
     amg_rows = [results[k] for k in sorted(results) if k[0] == "amg"]
     a, b = fit_memory(amg_rows)
@@ -223,9 +227,9 @@ def write_report(results, errors, largest):
              "memory: peak resident set of one process (the largest rank; the 2-rank sum in "
              "brackets). |dV|, dZ: largest potential difference (V, contact at 1 V) and "
              "relative impedance difference against IC.", "",
-             "| unknowns | solver | iterations | set-up s | solve s | total s | peak MB | "
+             "| unknowns | solver | iterations | set-up s | solve s | total s | CPU s | peak MB | "
              "impedance ohm | abs dV | dZ |",
-             "|---:|---|---:|---:|---:|---:|---:|---:|---:|---:|"]
+             "|---:|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|"]
     for key in sorted(results, key=lambda k: (k[2], CONFIGS.index(k[:2]) if k[:2] in CONFIGS else 9)):
         row = results[key]
         memory = f"{row['peak_rss_mb']:.0f}"
@@ -233,9 +237,10 @@ def write_report(results, errors, largest):
             memory += f" ({row['sum_rss_mb']:.0f})"
         dv = f"{row['dv']:.1e}" if "dv" in row else "—"
         dz = f"{row['dz']:.1e}" if "dz" in row else "—"
+        cpu = f"{row['cpu_s']:.1f}" if "cpu_s" in row else "—"
         lines.append(f"| {row['unknowns']} | {names[key[:2]]} | {row['iterations']} | "
                      f"{row['setup_s']:.2f} | {row['solve_s']:.2f} | {solver_seconds(row):.2f} | "
-                     f"{memory} | {row['impedance_ohm']:.4f} | {dv} | {dz} |")
+                     f"{cpu} | {memory} | {row['impedance_ohm']:.4f} | {dv} | {dz} |")
     if errors:
         lines += ["", "Runs that failed:", ""] + [f"- {e}" for e in errors]
     amg = sorted((row for k, row in results.items() if k[:2] == ("amg", 1)),

@@ -84,15 +84,20 @@ def main():
     solver.SetLabelPotential(CONTACT, 1.0)
     solver.SetLabelFloating(FLOATING)
     started = time.monotonic()
+    before = resource.getrusage(resource.RUSAGE_SELF)
     ok = solver.GetExecutive().Update() == 1
+    after = resource.getrusage(resource.RUSAGE_SELF)
     total = time.monotonic() - started
+    # CPU seconds of the whole update (assembly, set-up, solve; all threads):
+    # less sensitive than wall seconds to other processes on the cores.
+    cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
     row = {"rank": rank, "ranks": ranks, "solver": args.solver, "order": args.order,
            "refinement": args.refinement, "ok": ok, "cells": grid.GetNumberOfCells(),
            "unknowns": solver.GetNumberOfUnknowns(), "iterations": solver.GetNumberOfIterations(),
            "residual": solver.GetResidual(), "mesh_s": mesh_seconds,
            "assembly_s": solver.GetAssemblySeconds() - solver.GetSetupSeconds(),
            "setup_s": solver.GetSetupSeconds(), "solve_s": solver.GetSolveSeconds(),
-           "total_s": total, "impedance_ohm": solver.GetContactImpedance(CONTACT),
+           "total_s": total, "cpu_s": cpu, "impedance_ohm": solver.GetContactImpedance(CONTACT),
            "floating_v": solver.GetContactPotential(FLOATING),
            "peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0}
     if ok and args.potential and rank == 0:
