@@ -200,7 +200,9 @@ def save(results, errors):
 
 
 def report_only():
+    global LOAD
     data = json.loads(RESULTS.read_text())
+    LOAD = data["load"]  # of the run that measured the rows
     results = {tuple(k): v for k, v in data["rows"]}
     amg = [row for k, row in results.items() if k[0] == "amg"]
     largest = max(amg, key=lambda row: row["unknowns"]) if amg else None
@@ -250,19 +252,26 @@ def write_report(results, errors, largest):
     amg_ratio = amg[-1]["iterations"] / amg[0]["iterations"] if len(amg) > 1 else float("nan")
     ic_ratio = ic[-1]["iterations"] / ic[0]["iterations"] if len(ic) > 1 else float("nan")
     # The ratio at the largest size of part 1 (about 1e6 unknowns), with the
-    # faster of PETSc on 1 and 2 ranks (both are in the table).
+    # faster of PETSc on 1 and 2 ranks (both are in the table), in CPU
+    # seconds of the whole update (the slowest rank's): on this shared
+    # machine wall seconds of the same run varied by 2-3x with the load.
     top = max(k[2] for k in results if k[:2] == ("ic", 1)) if ic else 0
-    candidates = [results[k] for k in (("petsc", 1, top), ("petsc", 2, top)) if k in results]
-    petsc = min(candidates, key=solver_seconds) if candidates else None
     eigen = results.get(("ic", 1, top))
-    ratio = solver_seconds(petsc) / solver_seconds(eigen) if petsc and eigen else float("nan")
+    candidates = [results[k] for k in (("petsc", 1, top), ("petsc", 2, top)) if k in results]
+    use_cpu = eigen is not None and "cpu_s" in eigen and all("cpu_s" in c for c in candidates)
+    cost = (lambda row: row["cpu_s"]) if use_cpu else solver_seconds
+    petsc = min(candidates, key=cost) if candidates else None
+    ratio = cost(petsc) / cost(eigen) if petsc and eigen else float("nan")
+    wall_ratio = solver_seconds(petsc) / solver_seconds(eigen) if petsc and eigen else float("nan")
     lines += ["", f"AMG iterations {amg[0]['iterations'] if amg else 0} -> "
               f"{amg[-1]['iterations'] if amg else 0} over {amg[0]['unknowns'] if amg else 0} -> "
               f"{amg[-1]['unknowns'] if amg else 0} unknowns (ratio {amg_ratio:.2f}); IC "
               f"{ic[0]['iterations'] if ic else 0} -> {ic[-1]['iterations'] if ic else 0} "
               f"(ratio {ic_ratio:.2f}).",
               f"PETSc ({petsc['ranks'] if petsc else 0} rank(s), the faster) over IC at "
-              f"{eigen['unknowns'] if eigen else 0} unknowns, set-up + solve seconds: {ratio:.3f}.",
+              f"{eigen['unknowns'] if eigen else 0} unknowns: {ratio:.3f} in "
+              f"{'CPU seconds of the whole update' if use_cpu else 'set-up + solve wall seconds'}"
+              f" (set-up + solve wall seconds: {wall_ratio:.3f}).",
               f"Largest solve: {largest['unknowns'] if largest else 0} unknowns "
               f"({largest['solver'] if largest else '-'}, {largest['peak_rss_mb'] if largest else 0:.0f} MB peak)."]
     plot(results)
