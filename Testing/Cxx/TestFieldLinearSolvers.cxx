@@ -6,7 +6,8 @@
 // the incomplete-Cholesky back end's potential and impedance to solver
 // tolerance; AMG's iteration count stays nearly flat over three nested
 // refinements while incomplete Cholesky's grows; abort works with each back
-// end; a solver outside the enum is rejected.
+// end; a current-controlled contact (superposition) agrees; a solver
+// outside the enum is rejected.
 //
 // Run with the argument "petsc" (ctest runs it so, also under mpirun -n 2),
 // only the PETSc comparison runs: every rank builds the same meshes and the
@@ -268,6 +269,25 @@ void TestSetter()
   DBS_CHECK(!vtkDBSFieldSolver::IsLinearSolverAvailable(3), "3 is no solver");
 }
 
+/// A current-controlled contact (superposition: a base solve and a unit
+/// solve through the same preconditioner) gives IC's contact potential.
+void TestCurrentControlled(int solver, const char* name)
+{
+  auto mesh = Box(1);
+  double potential[2] = { 0.0, 0.0 };
+  const int solvers[2] = { vtkDBSFieldSolver::IncompleteCholesky, solver };
+  for (int k = 0; k < 2; ++k)
+  {
+    auto field = NewSolver(mesh, solvers[k], 1e6, 2);
+    field->SetLabelCurrent(Contact, 1e-3);
+    DBS_CHECK(field->GetExecutive()->Update() == 1, name << ": current-controlled solve");
+    DBS_CHECK(field->GetNumberOfSolves() == 2, name << ": base and unit solve");
+    potential[k] = field->GetContactPotential(Contact);
+  }
+  DBS_CHECK(std::abs(potential[1] / potential[0] - 1.0) < 1e-7,
+    name << ": contact potential at 1 mA " << potential[1] << " vs IC " << potential[0] << " V");
+}
+
 /// PETSc (on however many ranks this runs) against IC, P1 and P2.
 void TestPETSc()
 {
@@ -281,6 +301,7 @@ void TestPETSc()
               << " iterations, PETSc " << petsc.Iterations << std::endl;
   }
   TestAbort(vtkDBSFieldSolver::PETSc, "PETSc");
+  TestCurrentControlled(vtkDBSFieldSolver::PETSc, "PETSc");
 
   // Ranks that assembled different systems (here: another contrast on each
   // rank) are an error on every rank, not a wrong answer.
@@ -312,6 +333,7 @@ int TestFieldLinearSolvers(int argc, char* argv[])
     TestAlgebraicMultigrid();
     TestAbort(vtkDBSFieldSolver::IncompleteCholesky, "IC");
     TestAbort(vtkDBSFieldSolver::AlgebraicMultigrid, "AMG");
+    TestCurrentControlled(vtkDBSFieldSolver::AlgebraicMultigrid, "AMG");
   }
   TestPETSc();
   return dbstest::Summary("TestFieldLinearSolvers");
