@@ -77,7 +77,8 @@ FIELD_NUMBERS = {
     "encapsulation_thickness": ("encapsulation_thickness", 0.0, 2.0),
 }
 FIELD_CHOICES = {"inactive_contacts": ("inactive", ("floating", "insulating")),
-                 "tissues": ("tissues", ("homogeneous", "patient"))}
+                 "tissues": ("tissues", ("homogeneous", "patient")),
+                 "linear_solver": ("linear_solver", ("ic", "amg", "petsc"))}
 IMAGE_FORMATS = ("nii.gz", "nii", "vti")
 INPUT_SUFFIXES = (".nii", ".nii.gz", ".nrrd", ".nhdr", ".vti")
 CONTACT_STATES = ("off", "cathode", "anode")
@@ -143,6 +144,7 @@ class FieldOptions:
     tissues: str = "homogeneous"   #: "homogeneous" (`tissue`) or "patient" (per cell, Tissues.md)
     encapsulation_thickness: float = 0.0  #: mm, the table's encapsulation around each lead (0: none)
     outside_tissue: str = "csf"    #: the table's tissue outside the tissue map's brain
+    linear_solver: str = "ic"      #: "ic", "amg" (hypre) or "petsc" (Documentation/Field.md)
 
 
 @dataclass
