@@ -16,6 +16,7 @@
 #include "vtkObjectFactory.h"
 #include "vtkPointData.h"
 #include "vtkPoints.h"
+#include "vtkSMPThreadLocal.h"
 #include "vtkSMPTools.h"
 #include "vtkUnstructuredGrid.h"
 
@@ -197,6 +198,7 @@ void vtkDBSFieldSolver::PrintSelf(ostream& os, vtkIndent indent)
   os << indent << "OuterBoundaryPotential: " << this->OuterBoundaryPotential << "\n";
   os << indent << "BoundaryPotentialFunction: " << this->BoundaryPotentialFunction << "\n";
   os << indent << "VTAThreshold: " << this->VTAThreshold << "\n";
+  os << indent << "VTASubdivision: " << this->VTASubdivision << "\n";
   for (const auto& c : this->Conductivities)
   {
     os << indent << "Conductivity of label " << c.first << ": " << c.second << " S/m\n";
@@ -360,6 +362,20 @@ int vtkDBSFieldSolver::RequestData(
   this->KeepSolution(problem);
   this->UpdateProgress(1.0);
   return 1;
+}
+
+void vtkDBSFieldSolver::SetVTASubdivision(int levels)
+{
+  if (levels < 0 || levels > 8)
+  {
+    vtkErrorMacro("SetVTASubdivision: " << levels << " is out of range [0, 8] (octasection levels)");
+    return;
+  }
+  if (this->VTASubdivision != levels)
+  {
+    this->VTASubdivision = levels;
+    this->Modified();
+  }
 }
 
 void vtkDBSFieldSolver::ClearResults()
@@ -1084,11 +1100,140 @@ void vtkDBSFieldSolver::WriteOutput(const Problem& p, vtkUnstructuredGrid* outpu
   for (vtkIdType c = 0; c < ncells; ++c)
   {
     this->ConductingVolume += p.CellVolume[c];
-    if (p.CellVolume[c] > 0.0 && magnitude->GetValue(c) >= this->VTAThreshold)
+  }
+  this->ActivatedVolume = this->IntegrateActivatedVolume(p);
+}
+
+namespace
+{
+/// Volume fraction of a tetrahedron where |E| >= t, E affine with corner
+/// values e[4][3], by recursive octasection (Bey 1995: the 4 corner children
+/// and the octahedron split along the 0-2 / 1-3 midpoint diagonal, all of
+/// volume 1/8) to `depth` levels. A child is decided exactly when it can
+/// be: |E| is convex, so max_corners |E| < t means none of it; and
+/// |E(x)| >= |E(c)| - max_a |E_a - E(c)| (c the centroid), so that bound
+/// >= t means all of it. Only children the surface |E| = t may cross are
+/// split; at the last level the centroid decides.
+double ActivatedFraction(const double e[4][3], double t, int depth)
+{
+  double centre[3] = { 0.0, 0.0, 0.0 };
+  for (int a = 0; a < 4; ++a)
+  {
+    for (int k = 0; k < 3; ++k)
     {
-      this->ActivatedVolume += p.CellVolume[c];
+      centre[k] += 0.25 * e[a][k];
     }
   }
+  const double mc = std::sqrt(centre[0] * centre[0] + centre[1] * centre[1] + centre[2] * centre[2]);
+  double maxCorner = 0.0, spread = 0.0;
+  for (int a = 0; a < 4; ++a)
+  {
+    double m2 = 0.0, d2 = 0.0;
+    for (int k = 0; k < 3; ++k)
+    {
+      m2 += e[a][k] * e[a][k];
+      d2 += (e[a][k] - centre[k]) * (e[a][k] - centre[k]);
+    }
+    maxCorner = std::max(maxCorner, std::sqrt(m2));
+    spread = std::max(spread, std::sqrt(d2));
+  }
+  if (maxCorner < t)
+  {
+    return 0.0;
+  }
+  if (mc - spread >= t)
+  {
+    return 1.0;
+  }
+  if (depth <= 0)
+  {
+    return mc >= t ? 1.0 : 0.0;
+  }
+  // Corners 0-3, then the midpoints 01 02 03 12 13 23 (indices 4-9).
+  double n[10][3];
+  static const int mid[6][2] = { { 0, 1 }, { 0, 2 }, { 0, 3 }, { 1, 2 }, { 1, 3 }, { 2, 3 } };
+  for (int a = 0; a < 4; ++a)
+  {
+    for (int k = 0; k < 3; ++k)
+    {
+      n[a][k] = e[a][k];
+    }
+  }
+  for (int m = 0; m < 6; ++m)
+  {
+    for (int k = 0; k < 3; ++k)
+    {
+      n[4 + m][k] = 0.5 * (e[mid[m][0]][k] + e[mid[m][1]][k]);
+    }
+  }
+  static const int children[8][4] = { { 0, 4, 5, 6 }, { 4, 1, 7, 8 }, { 5, 7, 2, 9 },
+    { 6, 8, 9, 3 }, { 4, 5, 6, 8 }, { 4, 5, 7, 8 }, { 5, 6, 8, 9 }, { 5, 7, 8, 9 } };
+  double fraction = 0.0;
+  for (const auto& child : children)
+  {
+    double ce[4][3];
+    for (int a = 0; a < 4; ++a)
+    {
+      for (int k = 0; k < 3; ++k)
+      {
+        ce[a][k] = n[child[a]][k];
+      }
+    }
+    fraction += 0.125 * ActivatedFraction(ce, t, depth - 1);
+  }
+  return fraction;
+}
+}
+
+double vtkDBSFieldSolver::IntegrateActivatedVolume(const Problem& p) const
+{
+  // E = -grad V is affine in a P2 cell (constant in P1): its corner values
+  // determine it, and the VTA is the volume of {|E| >= threshold} of that
+  // field, integrated cell by cell (ActivatedFraction), not the volume of
+  // the cells whose centre value passes.
+  const int order = p.Order, nloc = p.Local;
+  const double t = this->VTAThreshold;
+  const int depth = this->VTASubdivision;
+  const vtkIdType ncells = p.NumberOfCells;
+  vtkSMPThreadLocal<double> partial(0.0);
+  vtkSMPTools::For(0, ncells, [&](vtkIdType begin, vtkIdType end) {
+    double& sum = partial.Local();
+    double x[4][3], g[4][3], phi[10], dphi[10][3], e[4][3];
+    for (vtkIdType c = begin; c < end; ++c)
+    {
+      if (!p.IsConducting(c) || !(p.CellVolume[c] > 0.0))
+      {
+        continue;
+      }
+      p.CellCorners(c, x);
+      tetra::BarycentricGradients(x, g);
+      for (int corner = 0; corner < 4; ++corner)
+      {
+        double l[4] = { 0.0, 0.0, 0.0, 0.0 };
+        l[corner] = 1.0;
+        tetra::Basis(order, l, g, phi, dphi);
+        for (int k = 0; k < 3; ++k)
+        {
+          e[corner][k] = 0.0;
+        }
+        for (int a = 0; a < nloc; ++a)
+        {
+          const double v = p.NodeValue[p.CellNodes[c * nloc + a]];
+          for (int k = 0; k < 3; ++k)
+          {
+            e[corner][k] -= v * dphi[a][k];
+          }
+        }
+      }
+      sum += p.CellVolume[c] * ActivatedFraction(e, t, depth);
+    }
+  });
+  double total = 0.0;
+  for (double value : partial)
+  {
+    total += value;
+  }
+  return total;
 }
 
 void vtkDBSFieldSolver::KeepSolution(Problem& p)

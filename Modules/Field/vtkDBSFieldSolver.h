@@ -55,7 +55,9 @@
  * (= -grad V at the cell centre, V/mm), "|E|" and "conductivity". After
  * Update: the current (A) and potential of each contact label, its impedance
  * (V_label - V_ground) / I_label, the iterations and residual, the volume of
- * tissue activated (conducting cells with |E| >= VTAThreshold, mm^3).
+ * tissue activated (mm^3: the volume of the conducting region where the
+ * finite-element |E| >= VTAThreshold, integrated inside the cells by
+ * octasection, see SetVTASubdivision).
  *
  * Units: with sigma in S/m and lengths in mm, currents are
  * 1e-3 * sum of reactions (S/m * mm = 1e-3 S).
@@ -150,6 +152,18 @@ public:
   ///@}
 
   ///@{
+  /// Levels of octasection for the VTA integral (default 4; [0, 8], others
+  /// are rejected with an error). The activated volume is the volume where
+  /// the finite-element |E| (affine E per P2 cell) reaches VTAThreshold:
+  /// cells that the threshold surface may cross are split into 8 children
+  /// of equal volume, recursively, children wholly above or below are
+  /// decided exactly (|E| is convex), the last level by its centroid. 0: the
+  /// cell-centre test (a whole cell counts when its centre value passes).
+  void SetVTASubdivision(int levels);
+  vtkGetMacro(VTASubdivision, int);
+  ///@}
+
+  ///@{
   /// Results of the last Update.
   int GetNumberOfIterations() const { return this->Iterations; } ///< sum over solves
   int GetNumberOfSolves() const { return this->Solves; }
@@ -230,6 +244,8 @@ private:
   void CollectResults(Problem& p);
   /// The output mesh and its arrays; activated and conducting volumes.
   void WriteOutput(const Problem& p, vtkUnstructuredGrid* output);
+  /// The volume where |E| >= VTAThreshold (sub-cell octasection).
+  double IntegrateActivatedVolume(const Problem& p) const;
   /// What ComputeErrorNorms needs.
   void KeepSolution(Problem& p);
   ///@}
@@ -241,6 +257,7 @@ private:
   double OuterBoundaryPotential = 0.0;
   vtkImplicitFunction* BoundaryPotentialFunction = nullptr;
   double VTAThreshold = 0.2;
+  int VTASubdivision = 4;
   std::map<int, double> Conductivities;
   std::map<int, Condition> Conditions;
 

@@ -64,6 +64,10 @@ struct Input
   /// label, and the facet size (and a fiftieth of it the facet distance) of every
   /// surface patch the label bounds.
   std::array<double, 256> LabelSize{};
+  /// Optional size field (mm, local frame; must be thread-safe): caps the
+  /// cell size and the facet size at every point, on top of the per-label
+  /// sizes (the mesher's size graded to the contact edges). Empty: none.
+  std::function<double(const double local[3])> SizeField;
 
   /// Absolute precision (mm) of the surface points CGAL finds by bisection.
   double ErrorBound = 1e-3;

@@ -52,6 +52,8 @@ struct LabelSizeField
   const std::array<double, 256>* Sizes = nullptr;
   double Global = 0.0;
   double Factor = 1.0; // applied to the per-label size (0.02, i.e. 1/50, for the facet distance)
+  /// The graded size field (Input::SizeField), or null (the facet distance takes none).
+  const std::function<double(const double*)>* Field = nullptr;
 
   double Cap(double value, int label) const
   {
@@ -62,9 +64,14 @@ struct LabelSizeField
     return value;
   }
 
-  FT operator()(const Point&, const int dimension, const Index& index) const
+  FT operator()(const Point& point, const int dimension, const Index& index) const
   {
     double value = this->Global;
+    if (this->Field && *this->Field && dimension >= 2)
+    {
+      const double q[3] = { point.x(), point.y(), point.z() };
+      value = std::min(value, (*this->Field)(q));
+    }
     if (dimension == 3)
     {
       value = this->Cap(value, this->MeshDomain->subdomain_index(index));
@@ -321,11 +328,11 @@ bool GenerateWith(const Input& input, Output& output)
     }
     Report(input, 0.05, "domain");
 
-    LabelSizeField cellSize{ &domain, &input.LabelSize, input.CellSize, 1.0 };
-    LabelSizeField facetSize{ &domain, &input.LabelSize, input.FacetSize, 1.0 };
+    LabelSizeField cellSize{ &domain, &input.LabelSize, input.CellSize, 1.0, &input.SizeField };
+    LabelSizeField facetSize{ &domain, &input.LabelSize, input.FacetSize, 1.0, &input.SizeField };
     // A lead (r = 0.635 mm) needs chords of about r / 4 for its volume within
-  // 1 %: a sagitta of 1/50 of the label size (6 um at 0.3 mm).
-  LabelSizeField facetDistance{ &domain, &input.LabelSize, input.FacetDistance, 0.02 };
+    // 1 %: a sagitta of 1/50 of the label size (6 um at 0.3 mm).
+    LabelSizeField facetDistance{ &domain, &input.LabelSize, input.FacetDistance, 0.02 };
     const double edgeSize = input.EdgeSize > 0.0 ? input.EdgeSize : input.FacetSize;
     namespace p = CGAL::parameters;
     const Criteria criteria(p::edge_size = edgeSize, p::facet_angle = input.FacetAngle,

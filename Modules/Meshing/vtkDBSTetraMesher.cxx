@@ -16,6 +16,7 @@
 #include "vtkInformation.h"
 #include "vtkInformationVector.h"
 #include "vtkIntArray.h"
+#include "vtkMath.h"
 #include "vtkMatrix3x3.h"
 #include "vtkNew.h"
 #include "vtkObjectFactory.h"
@@ -37,6 +38,7 @@
 #include <cmath>
 #include <cstdint>
 #include <deque>
+#include <limits>
 #include <sstream>
 #include <vector>
 
@@ -237,6 +239,131 @@ std::string PieceName(vtkDBSLeadGeometry* lead, int piece, vtkStringArray* names
 
 /// World point at axial position s, distance rho from the axis and angle
 /// (degrees) in a lead's frame.
+/// The contact edges as the graded size field sees them: closed curves
+/// (rings) as exact circles, open ones (a segment's arcs and side lines) as
+/// their polylines; all in one frame (the mesher's local frame).
+struct EdgeDistance
+{
+  struct Circle
+  {
+    glm::dvec3 Centre, Normal;
+    double Radius;
+  };
+  std::vector<Circle> Circles;
+  std::vector<std::vector<glm::dvec3>> Polylines;
+
+  void Add(const std::vector<glm::dvec3>& curve)
+  {
+    if (curve.size() > 3 && glm::length(curve.front() - curve.back()) < 1e-12)
+    {
+      // A ring: centre, normal and radius of the polyline's points.
+      glm::dvec3 centre(0.0);
+      for (std::size_t i = 0; i + 1 < curve.size(); ++i)
+      {
+        centre += curve[i];
+      }
+      centre /= static_cast<double>(curve.size() - 1);
+      glm::dvec3 normal(0.0);
+      double radius = 0.0;
+      for (std::size_t i = 0; i + 1 < curve.size(); ++i)
+      {
+        normal += glm::cross(curve[i] - centre, curve[i + 1] - centre);
+        radius += glm::length(curve[i] - centre);
+      }
+      this->Circles.push_back(
+        { centre, glm::normalize(normal), radius / static_cast<double>(curve.size() - 1) });
+    }
+    else if (!curve.empty())
+    {
+      this->Polylines.push_back(curve);
+    }
+  }
+
+  bool Empty() const { return this->Circles.empty() && this->Polylines.empty(); }
+
+  /// Distance (mm) from p to the nearest edge.
+  double operator()(const glm::dvec3& p) const
+  {
+    double best2 = std::numeric_limits<double>::infinity();
+    for (const Circle& c : this->Circles)
+    {
+      const glm::dvec3 q = p - c.Centre;
+      const double axial = glm::dot(q, c.Normal);
+      const double radial = glm::length(q - axial * c.Normal) - c.Radius;
+      best2 = std::min(best2, axial * axial + radial * radial);
+    }
+    for (const auto& line : this->Polylines)
+    {
+      for (std::size_t i = 0; i + 1 < line.size(); ++i)
+      {
+        const glm::dvec3 ab = line[i + 1] - line[i];
+        const double l2 = glm::dot(ab, ab);
+        const double t = l2 > 0.0 ? glm::clamp(glm::dot(p - line[i], ab) / l2, 0.0, 1.0) : 0.0;
+        const glm::dvec3 d = p - (line[i] + t * ab);
+        best2 = std::min(best2, glm::dot(d, d));
+      }
+    }
+    return std::sqrt(best2);
+  }
+};
+
+/// The contact edges of a lead (world mm): rings where a contact meets
+/// insulation (closed: the first point repeated) and a segment's arcs and
+/// side lines, as fine polylines whose chords are the feature geometry.
+std::vector<std::vector<glm::dvec3>> ContactEdges(vtkDBSLeadGeometry* lead)
+{
+  std::vector<std::vector<glm::dvec3>> curves;
+  vtkDBSElectrodeModel* model = lead->GetModel();
+  auto surface = [&lead](double s, double angle) {
+    glm::dvec3 p;
+    lead->GetSurfacePoint(s, angle, glm::value_ptr(p));
+    return p;
+  };
+  for (int k = 0; k < model->GetNumberOfContacts(); ++k)
+  {
+    const bool segment = model->IsContactSegment(k);
+    const double a0 = segment ? model->GetContactAngleStart(k) : 0.0;
+    const double extent = segment ? model->GetContactAngleExtent(k) : 360.0;
+    for (double sv : { model->GetContactStart(k), model->GetContactEnd(k) })
+    {
+      // No edge at the very tip (a contact that starts at s = 0).
+      if (sv < 1e-6 * lead->GetRadius())
+      {
+        continue;
+      }
+      const int steps = std::max(8, static_cast<int>(std::ceil(extent / 2.0)));
+      std::vector<glm::dvec3> arc;
+      for (int i = 0; i <= steps; ++i)
+      {
+        // The last angle exactly a0 + extent: it must be the very point
+        // where the segment's side line ends (a shared corner).
+        arc.push_back(surface(sv, i == steps ? a0 + extent : a0 + extent * i / steps));
+      }
+      if (!segment)
+      {
+        arc.back() = arc.front(); // closed: the first point repeated
+      }
+      curves.push_back(arc);
+    }
+    if (segment)
+    {
+      for (double angle : { a0, a0 + extent })
+      {
+        const double s0 = model->GetContactStart(k), s1 = model->GetContactEnd(k);
+        std::vector<glm::dvec3> line;
+        const int steps = std::max(2, static_cast<int>(std::ceil((s1 - s0) / 0.05)));
+        for (int i = 0; i <= steps; ++i)
+        {
+          line.push_back(
+            surface(i == 0 ? s0 : (i == steps ? s1 : s0 + (s1 - s0) * i / steps), angle));
+        }
+        curves.push_back(line);
+      }
+    }
+  }
+  return curves;
+}
+
 glm::dvec3 LeadPoint(const vtkDBSLeadGeometry* lead, double s, double rho, double angle)
 {
   const double coordinates[3] = { s, rho, angle };
@@ -266,6 +393,8 @@ struct vtkDBSTetraMesher::Work
   int LastLeadLabel = vtkDBSLeadGeometry::FirstLeadLabel - 1;
   dbs::mesh3::Input In;
   dbs::mesh3::Output Out;
+  /// The contact edges in the local frame (the graded size field's distance).
+  EdgeDistance Edges;
 
   bool IsLeadLabel(int label) const
   {
@@ -433,11 +562,11 @@ int vtkDBSTetraMesher::RequestData(
   }
   this->ReplaceLeadVoxels(work);
   this->SetSizes(work);
+  this->AddExactLeads(work);
   if (!this->EstimateMemory(work))
   {
     return 0;
   }
-  this->AddExactLeads(work);
   this->AddInitialPoints(work);
   if (!this->GenerateMesh(work) || !this->CheckLeadPieces(work) || !this->CheckLabels(work))
   {
@@ -745,9 +874,45 @@ bool vtkDBSTetraMesher::EstimateMemory(Work& work)
   const double* spacing = work.Spacing;
   const double voxel = spacing[0] * spacing[1] * spacing[2];
   double cells = 0.0;
-  for (int l = 1; l < 256; ++l)
+  if (work.In.SizeField)
   {
-    cells += work.Counts[l] * voxel / RegularTetrahedronVolume(work.SizeOf(l));
+    // Each voxel at the graded size of its centre, plus the cells within a
+    // voxel of each edge (a tube around a ring of radius R, sizes
+    // h0 + g d: 2 pi R * int 2 pi d dd / V(h0 + g d)).
+    const double vmax = std::max({ spacing[0], spacing[1], spacing[2] });
+    for (int k = 0; k < work.Dimensions[2]; ++k)
+      for (int j = 0; j < work.Dimensions[1]; ++j)
+        for (int i = 0; i < work.Dimensions[0]; ++i)
+        {
+          const vtkIdType v =
+            i + static_cast<vtkIdType>(work.Dimensions[0]) * (j + static_cast<vtkIdType>(work.Dimensions[1]) * k);
+          const int l = work.Labels[v];
+          if (l == 0)
+          {
+            continue;
+          }
+          const double q[3] = { (i + work.In.ExtentMin[0]) * spacing[0],
+            (j + work.In.ExtentMin[1]) * spacing[1], (k + work.In.ExtentMin[2]) * spacing[2] };
+          cells += voxel / RegularTetrahedronVolume(std::min(work.SizeOf(l), work.In.SizeField(q)));
+        }
+    const double h0 = this->EdgeCellSize, g = this->SizeGrading;
+    const int steps = 64;
+    for (const auto& c : work.Edges.Circles)
+    {
+      for (int t = 0; t < steps; ++t)
+      {
+        const double d = (t + 0.5) * vmax / steps;
+        cells += 2.0 * vtkMath::Pi() * c.Radius * 2.0 * vtkMath::Pi() * d * (vmax / steps) /
+          RegularTetrahedronVolume(h0 + g * d);
+      }
+    }
+  }
+  else
+  {
+    for (int l = 1; l < 256; ++l)
+    {
+      cells += work.Counts[l] * voxel / RegularTetrahedronVolume(work.SizeOf(l));
+    }
   }
   for (const auto& lead : work.Leads)
   {
@@ -805,84 +970,42 @@ void vtkDBSTetraMesher::AddExactLeads(Work& work)
       edgeSize = std::min(edgeSize, work.SizeOf(lead->GetLabel(k)));
     }
   }
-  in.EdgeSize = edgeSize;
-  if (!this->ProtectLeadEdges)
+  if (this->EdgeCellSize > 0.0)
   {
-    return;
+    edgeSize = std::min(edgeSize, this->EdgeCellSize);
   }
+  in.EdgeSize = edgeSize;
   // The contacts' edges: rings where a contact meets insulation, and the
-  // side lines of segments.
+  // side lines of segments; protected as features and, with EdgeCellSize,
+  // the graded size field's distance.
   for (const auto& lead : work.Leads)
   {
-    vtkDBSElectrodeModel* model = lead->GetModel();
-    auto surface = [&lead](double s, double angle) {
-      glm::dvec3 p;
-      lead->GetSurfacePoint(s, angle, glm::value_ptr(p));
-      return p;
-    };
-    for (int k = 0; k < model->GetNumberOfContacts(); ++k)
+    for (const auto& curve : ContactEdges(lead))
     {
-      const bool segment = model->IsContactSegment(k);
-      const double a0 = segment ? model->GetContactAngleStart(k) : 0.0;
-      const double extent = segment ? model->GetContactAngleExtent(k) : 360.0;
-      std::vector<std::vector<glm::dvec3>> curves;
-      for (double sv : { model->GetContactStart(k), model->GetContactEnd(k) })
+      std::vector<std::array<double, 3>> local;
+      std::vector<glm::dvec3> localPoints;
+      // Only curves wholly inside the image's non-zero labels are features.
+      bool inside = true;
+      for (const auto& p : curve)
       {
-        // No edge at the very tip (a contact that starts at s = 0).
-        if (sv < 1e-6 * lead->GetRadius())
-        {
-          continue;
-        }
-        // Fine polylines: their chords are the feature geometry.
-        const int steps = std::max(8, static_cast<int>(std::ceil(extent / 2.0)));
-        std::vector<glm::dvec3> arc;
-        for (int i = 0; i <= steps; ++i)
-        {
-          // The last angle exactly a0 + extent: it must be the very point
-          // where the segment's side line ends (a shared corner).
-          arc.push_back(surface(sv, i == steps ? a0 + extent : a0 + extent * i / steps));
-        }
-        if (!segment)
-        {
-          arc.back() = arc.front(); // closed: the first point repeated
-        }
-        curves.push_back(arc);
+        inside = inside && work.LabelAtWorld(p) != 0;
+        local.push_back(work.World.Local(p));
+        localPoints.emplace_back(local.back()[0], local.back()[1], local.back()[2]);
       }
-      if (segment)
+      work.Edges.Add(localPoints);
+      if (inside && this->ProtectLeadEdges)
       {
-        for (double angle : { a0, a0 + extent })
-        {
-          const double s0 = model->GetContactStart(k), s1 = model->GetContactEnd(k);
-          std::vector<glm::dvec3> line;
-          const int steps = std::max(2, static_cast<int>(std::ceil((s1 - s0) / 0.05)));
-          for (int i = 0; i <= steps; ++i)
-          {
-            line.push_back(
-              surface(i == 0 ? s0 : (i == steps ? s1 : s0 + (s1 - s0) * i / steps), angle));
-          }
-          curves.push_back(line);
-        }
-      }
-      for (const auto& curve : curves)
-      {
-        // Only curves wholly inside the image's non-zero labels.
-        bool inside = true;
-        for (const auto& p : curve)
-        {
-          inside = inside && work.LabelAtWorld(p) != 0;
-        }
-        if (!inside)
-        {
-          continue;
-        }
-        std::vector<std::array<double, 3>> local;
-        for (const auto& p : curve)
-        {
-          local.push_back(work.World.Local(p));
-        }
         in.Features.push_back(local);
       }
     }
+  }
+  if (this->EdgeCellSize > 0.0 && !work.Edges.Empty())
+  {
+    const EdgeDistance* edges = &work.Edges;
+    const double h0 = this->EdgeCellSize, grading = this->SizeGrading;
+    in.SizeField = [edges, h0, grading](const double local[3]) {
+      return h0 + grading * (*edges)(glm::dvec3(local[0], local[1], local[2]));
+    };
   }
 }
 
@@ -1227,6 +1350,8 @@ void vtkDBSTetraMesher::PrintSelf(ostream& os, vtkIndent indent)
     os << " " << entry.first << "=" << entry.second;
   }
   os << "\n";
+  os << indent << "EdgeCellSize: " << this->EdgeCellSize << "\n";
+  os << indent << "SizeGrading: " << this->SizeGrading << "\n";
   os << indent << "ProtectLeadEdges: " << this->ProtectLeadEdges << "\n";
   os << indent << "Lloyd: " << this->Lloyd << "  Odt: " << this->Odt
      << "  Perturb: " << this->Perturb << "  Exude: " << this->Exude << "\n";

@@ -31,7 +31,10 @@
  * every lead label) caps the cell size inside label L at s_L and, on a
  * surface between labels L1 and L2, the facet size at min(s_L1, s_L2) and
  * the facet distance at a fiftieth of it: fine at the contacts, coarse far
- * away. Optimisers after refinement, in CGAL's order: Lloyd, ODT (off by
+ * away. With EdgeCellSize > 0 a size field graded to the contact edges,
+ * s(d) = EdgeCellSize + SizeGrading * d (d the distance to the nearest
+ * contact edge), caps the cell and facet sizes everywhere (Babuska & Kellogg
+ * style grading towards an edge singularity; see SetEdgeCellSize). Optimisers after refinement, in CGAL's order: Lloyd, ODT (off by
  * default), perturbation and exudation (on).
  *
  * Output port 0: vtkUnstructuredGrid of linear tetrahedra (VTK_TETRA,
@@ -156,6 +159,30 @@ public:
   ///@}
 
   ///@{
+  /// Size graded to the contact edges (off when EdgeCellSize is 0, the
+  /// default): the cell size (circumradius) and facet size bound at a point
+  /// at distance d (mm) from the nearest contact edge (the rings where a
+  /// contact meets insulation, a segment's sides) is
+  ///   s(d) = EdgeCellSize + SizeGrading * d,
+  /// on top of CellSize, FacetSize and the per-label sizes (the smallest
+  /// bound wins); the protecting balls along the edges are spaced at
+  /// EdgeCellSize. The potential near an edge between a Dirichlet contact
+  /// and insulation behaves like d^(1/2) (a re-entrant Dirichlet-Neumann
+  /// corner of angle pi), so the field error is concentrated there; a
+  /// size that grows linearly away from the edge resolves it at a cost of
+  /// O(1 / (SizeGrading^2 EdgeCellSize)) cells per mm of edge.
+  /// The setters reject values out of range ([0, 1e3] mm; (0, 10]) with an
+  /// error and keep the previous value.
+  void SetEdgeCellSize(double millimetres);
+  vtkGetMacro(EdgeCellSize, double);
+  void SetSizeGrading(double millimetresPerMillimetre);
+  vtkGetMacro(SizeGrading, double);
+  /// The graded bound s at a world point (mm) for the leads added: what
+  /// the criteria use (+inf when grading is off or there are no leads).
+  double EvaluateGradedSize(const double world[3]);
+  ///@}
+
+  ///@{
   /// Absolute precision (mm) of the surface points found by bisection
   /// (CGAL's relative_error_bound times the image box diagonal).
   vtkSetClampMacro(ErrorBound, double, 1.0e-9, 1.0e3);
@@ -271,8 +298,8 @@ private:
   bool AddLeads(Work& work);
   void ReplaceLeadVoxels(Work& work);
   void SetSizes(Work& work);
-  bool EstimateMemory(Work& work);
   void AddExactLeads(Work& work);
+  bool EstimateMemory(Work& work);
   void AddInitialPoints(Work& work);
   bool GenerateMesh(Work& work);
   bool CheckLeadPieces(Work& work);
@@ -287,6 +314,8 @@ private:
   double CellSize = 4.0;
   double LeadCellSize = 0.3;
   double InsulationCellSize = 0.0;
+  double EdgeCellSize = 0.0;
+  double SizeGrading = 0.25;
   bool ProtectLeadEdges = true;
   bool Lloyd = false;
   bool Odt = false;

@@ -10,19 +10,26 @@
      mapped spherical wedge 0.5 <= r <= 2 mm.
   4. A 3389 lead in homogeneous 0.2 S/m brain, contact 1 at -1 V, ground on
      the surface of a 20 mm sphere around it, the other contacts insulating
-     and, separately, floating: the conforming CGAL mesh (vtkDBSTetraMesher,
-     the lead as exact geometry) at lead cell sizes 0.3 ... 0.1 mm, P1 and
-     P2: impedance and VTA (|E| >= 0.2 V/mm) under refinement.
+     and, separately, floating: the conforming CGAL mesh graded to the
+     contact edges (dbsplan.field's defaults) with every size scaled
+     together, scales 2.83 ... 0.71 (DBSPLAN_BENCH_FIELD_FULL=1: on to 0.35,
+     past 1 M unknowns), P2, each level in its own process (seconds, peak
+     memory): impedance and VTA under refinement; the reference (Richardson
+     with the observed rate over the three finest levels of the full study,
+     stored in field_reference.json); the standard level and its error
+     estimate (what a case shows); what each CGAL optimiser buys.
   5. Peer: OSS-DBS v2 (PyPI ossdbs, ~1.7 GB with NGSolve/netgen, pip-installed
      into the benchmark venv) on the same case with its own mesh, one process
-     per run (field_ossdbs_worker.py): impedance, VTA and seconds side by side;
-     time_ratio_vs_peer at matched accuracy (each code's cheapest level within
-     1 % of its own converged impedance). If it cannot be installed or run,
-     the error is in field.md and the ratio is nan.
+     per run (field_ossdbs_worker.py). time_ratio_vs_peer: our time to reach
+     1 % of the one reference over OSS-DBS's time to reach 1 % of it (the
+     cheapest single level of each within 1 %). If it cannot be installed or
+     run, the error is in field.md and the ratio is nan.
 
 Writes Documentation/Benchmarks/field.md and field.png (error against run
 time) and ends with `bench field <metric> <value>` lines.
 """
+import json
+import math
 import os
 import statistics
 import subprocess
@@ -151,9 +158,20 @@ def table(rows):
     return "\n".join(lines)
 
 
-LEAD_LEVELS = (0.3, 0.2, 0.15, 0.1)      # our lead_cell_size (mm), tissue cells <= 2 mm
+#: Our levels: the scale of every mesh size of dbsplan.field's defaults
+#: (edges 0.05 mm graded by 0.25 mm/mm, lead 0.3 mm, tissue 2 mm; see
+#: FieldOptions), coarse to fine in steps of sqrt(2). "standard" (what a
+#: case solves by default) is 1.0. The default run stops at 0.71; with
+#: DBSPLAN_BENCH_FIELD_FULL=1 the study goes on to the levels past 1 M
+#: unknowns, and its reference (Richardson over the three finest) is stored
+#: in field_reference.json for the default runs.
+FULL = os.environ.get("DBSPLAN_BENCH_FIELD_FULL", "") not in ("", "0")
+LEAD_SCALES = (2.83, 2.0, 1.41, 1.0, 0.71) + ((0.5, 0.35) if FULL else ())
+STANDARD = 1.0
 PEER_LEVELS = ((0.5, 4.0), (0.25, 4.0), (0.125, 4.0))  # OSS-DBS contact maxh, global maxh (mm)
+PEER_FINEST = (0.0625, 4.0)  # full study only
 GROUND_RADIUS = 20.0
+REFERENCE = OUT / "field_reference.json"
 
 
 def bench_lead():
@@ -163,44 +181,51 @@ def bench_lead():
                                     contacts=[Contact(1, "cathode", -1.0, "V")]))
 
 
-def lead_case(lead_cell_size, repeats, near=False):
-    """3389, contact 1 at -1 V, 0.2 S/m, ground on a 20 mm sphere: one CGAL
-    mesh (vtkDBSTetraMesher, lead as exact geometry; timed `repeats` times,
-    median), then P1 and P2 with the other contacts insulating and floating
-    (solves timed `repeats` times, median)."""
+def run_level(args):
+    """One level in this process (the child of lead_level): one mesh at
+    `scale` (criteria on top), P2 with the other contacts insulating and
+    floating; one JSON line per mode with seconds and peak memory."""
+    import resource
     from dbsplan import field
     from dbsplan.case import FieldOptions
     lead = bench_lead()
-    zone = dict(near_radius=5.0, near_cell_size=0.5) if near else {}
-    options = FieldOptions(lead_cell_size=lead_cell_size, brain_cell_size=2.0,
-                           ground_radius=GROUND_RADIUS, **zone)
-    mesh_times = []
-    for _ in range(repeats):
+    options = FieldOptions(ground_radius=GROUND_RADIUS, error_estimate=False)
+    started = time.monotonic()
+    mesh, _ = field.mesh_lead(lead, options, scale=args["scale"],
+                              criteria=args.get("criteria") or {})
+    mesh_s = time.monotonic() - started
+    for inactive in args.get("inactive", ("insulating", "floating")):
         started = time.monotonic()
-        mesh, _ = field.mesh_lead(lead, options)
-        mesh_times.append(time.monotonic() - started)
+        r = field.solve_lead(lead, FieldOptions(ground_radius=GROUND_RADIUS, error_estimate=False,
+                                                inactive=inactive, order=args.get("order", 2)),
+                             mesh=mesh)
+        (contact,) = r.contacts
+        print(json.dumps(dict(scale=args["scale"], inactive=inactive, order=args.get("order", 2),
+                              cells=r.cells, unknowns=r.unknowns, mesh_s=mesh_s,
+                              solve_s=time.monotonic() - started, iterations=r.iterations,
+                              impedance=contact.impedance_ohm, vta=r.vta_mm3,
+                              rss_mb=resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0)),
+              flush=True)
+
+
+def lead_level(scale, criteria=None, label="", order=2):
+    """One of our levels in its own process (clean timing and peak memory):
+    rows for the insulating and floating neighbours."""
+    args = dict(scale=scale, criteria=criteria or {}, order=order)
+    result = subprocess.run([sys.executable, __file__, "--level", json.dumps(args)],
+                            capture_output=True, text=True)
+    if result.returncode:
+        raise SystemExit(f"bench: our level {scale} failed: {result.stderr.strip()[-400:]}")
     rows = []
-    for inactive in ("insulating", "floating"):
-        for order in (1, 2):
-            times = []
-            for _ in range(repeats):
-                started = time.monotonic()
-                r = field.solve_lead(lead, FieldOptions(
-                    order=order, inactive=inactive, ground_radius=GROUND_RADIUS, **zone),
-                    mesh=mesh)
-                times.append(time.monotonic() - started)
-            (contact,) = r.contacts
-            rows.append(dict(code="DBSPlan" + (" (0.5 mm zone)" if near else ""),
-                             level=lead_cell_size, inactive=inactive,
-                             order=order, cells=r.cells, unknowns=r.unknowns,
-                             mesh_s=statistics.median(mesh_times),
-                             solve_s=statistics.median(times), iterations=r.iterations,
-                             impedance=contact.impedance_ohm, vta=r.vta_mm3))
-            rows[-1]["seconds"] = rows[-1]["mesh_s"] + rows[-1]["solve_s"]
-            print(f"bench: 3389 ours h={lead_cell_size} {inactive} P{order}: {r.cells} cells, "
-                  f"{r.unknowns} unknowns, mesh {rows[-1]['mesh_s']:.1f} s + solve "
-                  f"{rows[-1]['solve_s']:.2f} s, {r.iterations} CG its, "
-                  f"Z {contact.impedance_ohm:.1f} ohm, VTA {r.vta_mm3:.2f} mm^3", flush=True)
+    for line in result.stdout.strip().splitlines():
+        r = json.loads(line)
+        r.update(code="DBSPlan", level=scale, variant=label, seconds=r["mesh_s"] + r["solve_s"])
+        rows.append(r)
+        print(f"bench: 3389 ours scale {scale}{' ' + label if label else ''} {r['inactive']} "
+              f"P{order}: {r['cells']} cells, {r['unknowns']} unknowns, mesh {r['mesh_s']:.1f} s "
+              f"+ solve {r['solve_s']:.1f} s, {r['iterations']} CG its, "
+              f"Z {r['impedance']:.2f} ohm, VTA {r['vta']:.3f} mm^3, peak {r['rss_mb']:.0f} MB",
+              flush=True)
     return rows
 
 
@@ -238,127 +263,158 @@ def peer_case(contact_h, max_h, inactive, repeats):
     return row, None
 
 
-def converged(rows):
-    """Estimate of the mesh-converged value of each quantity from the three
-    finest levels (Aitken / Richardson with the observed ratio of successive
-    differences when they shrink monotonically; else the finest value)."""
-    out = {}
-    for key in ("impedance", "vta"):
-        v = [r[key] for r in rows[-3:]]
-        if len(v) == 3 and (v[2] - v[1]) * (v[1] - v[0]) > 0 and abs(v[2] - v[1]) < abs(v[1] - v[0]):
-            q = (v[2] - v[1]) / (v[1] - v[0])
-            out[key] = v[2] + (v[2] - v[1]) * q / (1 - q)
-        else:
-            out[key] = v[-1]
-    return out
+def estimate(rows, key="impedance"):
+    """Richardson (dbsplan.field.richardson, observed rate) over the three
+    finest rows (sizes in the ratio sqrt(2))."""
+    from dbsplan.field import richardson
+    return richardson([r[key] for r in rows], math.sqrt(2.0))
 
 
-def matched(rows, reference, tolerance=0.01):
-    """The cheapest row within `tolerance` of the reference impedance."""
+def first_within(rows, reference, tolerance=0.01):
+    """The cheapest row within `tolerance` of the reference impedance, or
+    None."""
     ok = [r for r in rows if abs(r["impedance"] / reference - 1) <= tolerance]
     return min(ok, key=lambda r: r["seconds"]) if ok else None
 
 
-def compare(ours, peers, peer_error, zone=()):
-    """The 3389 section of field.md, the headline ratio and its one-line summary.
-    Matched accuracy: for each code and inactive-contact mode the cheapest
-    level whose impedance is within 1 % of that code's own converged estimate
-    (P2 for both; P1 is listed but converges slowly)."""
+def load_reference():
+    if REFERENCE.exists():
+        return json.loads(REFERENCE.read_text())
+    return None
+
+
+def make_reference(study):
+    """The reference of both codes: Richardson over our three finest levels
+    (each neighbour mode), with its error bar."""
+    ref = {"levels": [s for s in LEAD_SCALES], "date": time.strftime("%Y-%m-%d %H:%M UTC",
+                                                                     time.gmtime())}
+    for inactive in ("insulating", "floating"):
+        rows = [r for r in study if r["inactive"] == inactive]
+        z, v = estimate(rows), estimate(rows, "vta")
+        finest = rows[-1]
+        ref[inactive] = dict(impedance=z.limit if math.isfinite(z.limit) else z.value,
+                             impedance_error=z.error, rate=z.rate, finest=finest["impedance"],
+                             finest_unknowns=finest["unknowns"], finest_scale=finest["level"],
+                             finest_rss_mb=finest["rss_mb"],
+                             vta=v.limit if math.isfinite(v.limit) else v.value,
+                             vta_error=v.error, vta_rate=v.rate)
+    return ref
+
+
+def lead_tables(study, optimisers, peers, peer_error, reference, ref_source):
+    """The 3389 sections of field.md and the headline values."""
     lines = ["## 3389 lead, contact 1 at -1 V, 0.2 S/m, ground on a 20 mm sphere", "",
              "Our mesh: vtkDBSTetraMesher (CGAL Mesh_3) of a 20 mm sphere of tissue around "
-             "contact 1 with the lead as exact geometry (contact edges protected), "
-             "`lead_cell_size` h below, tissue cells up to 2 mm; one mesh per h serves P1 and "
-             "P2 and both neighbour conditions. OSS-DBS v2: its own netgen mesh of the same "
-             "geometry (Medtronic3389, tip at the origin, BrainRegion Sphere of radius 20 mm "
-             "around (0, 0, 4.25), BrainSurface active at 0 V, a constant 0.2 S/m for every "
-             "material), curved order-2 elements, its default FEM order 2, h = MaxMeshSize on "
-             "the contact faces (edges h/2), global maxh 4 mm; CG with BDDC (insulating) or "
-             "its `local` preconditioner (floating: BDDC stalls there). Seconds: ours = "
-             "mesh + assembly + solve; OSS-DBS = its whole `main_run` (geometry, netgen "
-             "meshing, curving, assembly, solve, impedance, VTA) in its own process, "
-             "without the imports. Medians of 3 runs for h ≥ 0.2 (ours) / ≥ 0.25 (OSS-DBS), "
-             "single runs below. VTA: ours the volume of the tetrahedra whose cell-centre "
-             "|E| ≥ 0.2 V/mm; OSS-DBS integrates the indicator |E| ≥ 200 V/m over its mesh "
-             "(quadrature points).", "",
-             "| code | h (mm) | other contacts | order | cells | unknowns | mesh s | solve s "
-             "| total s | CG its | impedance (Ω) | VTA (mm³) | Z vs own limit |",
-             "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
-    limits = {}
-    for code, rows in (("DBSPlan", ours), ("OSS-DBS", peers)):
-        for inactive in ("insulating", "floating"):
-            rs = [r for r in rows if r["inactive"] == inactive and r["order"] == 2]
-            if rs:
-                limits[code, inactive] = converged(rs)
-    for r in ours + list(zone) + peers:
-        limit = limits.get((r["code"].split(" (")[0], r["inactive"]))
-        err = (r["impedance"] / limit["impedance"] - 1) if limit and r["order"] == 2 else float("nan")
-        lines.append(f"| {r['code']} | {r['level']} | {r['inactive']} | P{r['order']} | {r['cells']} "
-                     f"| {r['unknowns']} | {r['mesh_s']:.1f} | {r['solve_s']:.2f} | "
-                     f"{r['seconds']:.1f} | {r['iterations']} | {r['impedance']:.1f} | "
-                     f"{r['vta']:.2f} | {100 * err:+.2f} % |")
-    lines += ["", "Converged estimates (Aitken extrapolation of the three finest P2 levels "
-              "when their differences shrink, else the finest level):", "",
-              "| code | other contacts | impedance (Ω) | VTA (mm³) |", "|---|---|---|---|"]
-    for (code, inactive), limit in sorted(limits.items()):
-        lines.append(f"| {code} | {inactive} | {limit['impedance']:.1f} | {limit['vta']:.2f} |")
+             "contact 1 with the lead as exact geometry (contact edges protected), every size "
+             "graded to the contact edges: s(d) = 0.05 mm + 0.25 d (d the distance to the nearest "
+             "contact edge), lead cells ≤ 0.3 mm, tissue ≤ 2 mm (dbsplan.field's defaults), all "
+             "times the level's scale; no perturbation or exudation (the optimiser table below). "
+             "Scale 1 is the `standard` accuracy a case solves with. One mesh per level serves "
+             "both neighbour conditions; P2. Each level runs in its own process (peak resident "
+             "memory of that process: mesh + solve). Seconds: mesh + assembly + solve, single "
+             "runs on the shared machine. VTA: the volume where the P2 |E| ≥ 0.2 V/mm, "
+             "integrated inside the cells (vtkDBSFieldSolver VTASubdivision 4).", "",
+             "| scale | other contacts | cells | unknowns | mesh s | solve s | CG its | peak MB "
+             "| impedance (Ω) | vs reference | VTA (mm³) |",
+             "|---|---|---|---|---|---|---|---|---|---|---|"]
+    for r in study:
+        z = reference[r["inactive"]]["impedance"]
+        lines.append(f"| {r['level']} | {r['inactive']} | {r['cells']} | {r['unknowns']} | "
+                     f"{r['mesh_s']:.1f} | {r['solve_s']:.1f} | {r['iterations']} | "
+                     f"{r['rss_mb']:.0f} | {r['impedance']:.2f} | "
+                     f"{100 * (r['impedance'] / z - 1):+.2f} % | {r['vta']:.3f} |")
+    lines += ["", f"**Reference** ({ref_source}): Richardson extrapolation with the observed rate "
+              "over our three finest levels; the error bar is Roache's GCI (1.25 × the "
+              "extrapolated correction).", "",
+              "| other contacts | reference impedance (Ω) | ± | observed rate (in scale) | finest "
+              "level | VTA (mm³) | ± |", "|---|---|---|---|---|---|---|"]
+    for inactive in ("insulating", "floating"):
+        ref = reference[inactive]
+        lines.append(f"| {inactive} | {ref['impedance']:.1f} | {ref['impedance_error']:.1f} | "
+                     f"{ref['rate']:.2f} | {ref['finest']:.2f} Ω at scale {ref['finest_scale']}, "
+                     f"{ref['finest_unknowns']} unknowns, {ref['finest_rss_mb']:.0f} MB | "
+                     f"{ref['vta']:.2f} | {ref['vta_error']:.2f} |")
+    # What a user is shown at the default accuracy: the standard level and
+    # its three-level estimate (the levels 2, 1.41, 1 of the study).
+    shown, errors = {}, []
+    lines += ["", "**At the default accuracy** (`standard`, with the error estimate a case "
+              "reports: the levels 2, 1.41 and 1 — what `dbsplan.field.solve_lead` computes, "
+              "same meshes): the value shown, its estimated error, the true error against the "
+              "reference, the cost of all three levels.", "",
+              "| other contacts | impedance shown (Ω) | ± estimate | vs reference | VTA shown "
+              "(mm³) | ± | vs reference | s (3 levels) |", "|---|---|---|---|---|---|---|---|"]
+    for inactive in ("insulating", "floating"):
+        rows = [r for r in study if r["inactive"] == inactive and r["level"] >= STANDARD]
+        z, v = estimate(rows), estimate(rows, "vta")
+        ref = reference[inactive]
+        shown[inactive] = z
+        errors.append(z.error / z.value)
+        lines.append(f"| {inactive} | {z.value:.1f} | {z.error:.1f} ({100 * z.error / z.value:.2f} "
+                     f"%) | {100 * (z.value / ref['impedance'] - 1):+.2f} % | {v.value:.2f} | "
+                     f"{v.error:.2f} | {100 * (v.value / ref['vta'] - 1):+.2f} % | "
+                     f"{sum(r['seconds'] for r in rows[-3:]):.1f} |")
     lines.append("")
-    ratios = []
+    if optimisers:
+        lines += ["## What CGAL's optimisers buy in field accuracy", "",
+                  "The same graded mesh (scale 2, so that Lloyd and ODT finish) with each "
+                  "optimiser; impedance change against no optimiser, P2 insulating.", "",
+                  "| optimisers | cells | mesh s | impedance (Ω) | change | VTA (mm³) |",
+                  "|---|---|---|---|---|---|"]
+        base = next(r for r in optimisers if r["variant"] == "none")
+        for r in optimisers:
+            lines.append(f"| {r['variant']} | {r['cells']} | {r['mesh_s']:.1f} | "
+                         f"{r['impedance']:.2f} | "
+                         f"{100 * (r['impedance'] / base['impedance'] - 1):+.3f} % | "
+                         f"{r['vta']:.3f} |")
+        lines.append("")
+    lines += ["## OSS-DBS v2 on the same case, against the same reference", "",
+              "OSS-DBS v2: its own netgen mesh of the same geometry (Medtronic3389, tip at the "
+              "origin, BrainRegion Sphere of radius 20 mm around (0, 0, 4.25), BrainSurface "
+              "active at 0 V, a constant 0.2 S/m for every material), curved order-2 elements, "
+              "its default FEM order 2, h = MaxMeshSize on the contact faces (edges h/2), global "
+              "maxh 4 mm; CG with BDDC (insulating) or its `local` preconditioner (floating). "
+              "Seconds: its whole `main_run` in its own process, without the imports.", ""]
     if peer_error:
-        lines += ["## Peer (OSS-DBS v2)", "",
-                  f"OSS-DBS could not be run here: `{peer_error}` (its log is under "
-                  f"{PEER_LOG.relative_to(ROOT) if PEER_LOG.is_relative_to(ROOT) else PEER_LOG}), "
-                  "so time_ratio_vs_peer is nan.", ""]
-    gaps = []
+        lines += [f"OSS-DBS could not be run here: `{peer_error}` (log under "
+                  f"{PEER_LOG}), so time_ratio_vs_peer is nan.", ""]
+    lines += ["| h (mm) | other contacts | cells | DOF | s | impedance (Ω) | vs our reference | "
+              "VTA (mm³) |", "|---|---|---|---|---|---|---|---|"]
+    for r in peers:
+        z = reference[r["inactive"]]["impedance"]
+        lines.append(f"| {r['level']} | {r['inactive']} | {r['cells']} | {r['unknowns']} | "
+                     f"{r['seconds']:.1f} | {r['impedance']:.2f} | "
+                     f"{100 * (r['impedance'] / z - 1):+.2f} % | {r['vta']:.2f} |")
+    lines += ["", "## Time to 1 % of the reference", "",
+              "For each code the cheapest single level whose impedance is within 1 % of the one "
+              "reference above (ours: one mesh + solve, without the error estimate's extra "
+              "levels). Where a code has no such level its most accurate one is used and the "
+              "ratio is a bound (≤: OSS-DBS would need more time; ≥: we would).", "",
+              "| other contacts | ours | OSS-DBS | ratio |", "|---|---|---|---|"]
+    ratios = []
     for inactive in ("insulating", "floating"):
-        a, b = limits.get(("DBSPlan", inactive)), limits.get(("OSS-DBS", inactive))
-        if a and b:
-            gaps.append(f"{a['impedance']:.1f} against {b['impedance']:.1f} Ω {inactive} "
-                        f"({100 * (b['impedance'] / a['impedance'] - 1):+.1f} %)")
-    if gaps:
-        lines += ["The two codes' converged estimates differ: " + "; ".join(gaps) + ". Same "
-                  "geometry (OSS-DBS's Medtronic3389 and our catalogue agree: 1.27 mm, 1.5 mm "
-                  "contacts 0.5 mm apart, 1.5 mm tip), conductivity and ground sphere. Ours "
-                  "changes by < 0.2 % from h = 0.15 to 0.1 mm and with tissue cells halved; "
-                  "OSS-DBS still rises at its finest level (its sequence converges more slowly, "
-                  "so its extrapolated limit is the less certain one). Straight-sided elements "
-                  "on our polyhedral lead (contact areas 0.3 % small) would raise our impedance, "
-                  "not lower it. The gap is not explained yet. The VTA estimates for our 2 mm "
-                  "tissue cells understate the VTA (see the 0.5 mm zone rows: the VTA surface "
-                  "lies 2–3 mm from the axis, in those cells).", ""]
-    lines += ["## At matched accuracy (impedance within 1 % of the code's own converged "
-              "estimate)", "",
-              "Where a code has no level within 1 %, its most accurate level is used and the "
-              "ratio is marked ≤ or ≥ (that code would need more time for 1 %).", "",
-              "| other contacts | ours: h, unknowns, s, Z (Ω), VTA | OSS-DBS: h, DOF, s, Z (Ω), VTA "
-              "| time ratio (ours / OSS-DBS) |", "|---|---|---|---|"]
-    for inactive in ("insulating", "floating"):
-        mine = [r for r in ours if r["inactive"] == inactive and r["order"] == 2]
+        z = reference[inactive]["impedance"]
+        mine = [r for r in study if r["inactive"] == inactive]
         theirs = [r for r in peers if r["inactive"] == inactive]
-        za = limits.get(("DBSPlan", inactive), {}).get("impedance", float("nan"))
-        zb = limits.get(("OSS-DBS", inactive), {}).get("impedance", float("nan"))
-        a, b = matched(mine, za), matched(theirs, zb)
+        a, b = first_within(mine, z), first_within(theirs, z)
         bound = ""
         if a is None and mine:
-            a, bound = min(mine, key=lambda r: abs(r["impedance"] / za - 1)), "≥ "
+            a, bound = min(mine, key=lambda r: abs(r["impedance"] / z - 1)), "≥ "
         if b is None and theirs:
-            b, bound = min(theirs, key=lambda r: abs(r["impedance"] / zb - 1)), "≤ "
+            b, bound = min(theirs, key=lambda r: abs(r["impedance"] / z - 1)), "≤ "
         if a is None or b is None:
-            lines.append(f"| {inactive} | {'—' if a is None else a['level']} | "
-                         f"{'—' if b is None else b['level']} | nan |")
+            lines.append(f"| {inactive} | — | — | nan |")
+            ratios.append(float("nan"))
             continue
         ratio = a["seconds"] / b["seconds"]
         ratios.append(ratio)
-        lines.append(f"| {inactive} | {a['level']}, {a['unknowns']}, {a['seconds']:.1f} s, "
-                     f"{a['impedance']:.1f} ({100 * (a['impedance'] / za - 1):+.2f} %), "
-                     f"{a['vta']:.2f} | {b['level']}, {b['unknowns']}, {b['seconds']:.1f} s, "
-                     f"{b['impedance']:.1f} ({100 * (b['impedance'] / zb - 1):+.2f} %), "
-                     f"{b['vta']:.2f} | {bound}{ratio:.3f} |")
-    ratio = max(ratios) if len(ratios) == 2 else float("nan")
-    summary = ("the larger of the insulating and floating ratios at matched accuracy, "
-               "ours / OSS-DBS, mesh + solve" if len(ratios) == 2
-               else "peer not run or no comparable level")
+        lines.append(f"| {inactive} | scale {a['level']}, {a['unknowns']} unknowns, "
+                     f"{a['seconds']:.1f} s, {a['impedance']:.1f} Ω "
+                     f"({100 * (a['impedance'] / z - 1):+.2f} %) | h {b['level']}, "
+                     f"{b['unknowns']} DOF, {b['seconds']:.1f} s, {b['impedance']:.1f} Ω "
+                     f"({100 * (b['impedance'] / z - 1):+.2f} %) | {bound}{ratio:.3f} |")
     lines.append("")
-    return lines, ratio, summary
+    ratio = max(ratios) if ratios and all(math.isfinite(x) for x in ratios) else float("nan")
+    return lines, dict(shown=shown, error=max(errors), ratio=ratio)
 
 
 def main():
@@ -388,18 +444,30 @@ def main():
     layer_rows = convergence("two-layer", layered,
                              {1: [(n, wedge) for n in (6, 12, 24)], 2: [(n, wedge) for n in (6, 12, 24)]},
                              {1: 0.2, 2: 0.02})
-    lead_rows = []
-    for level in LEAD_LEVELS:
-        lead_rows += lead_case(level, 3 if level >= 0.2 else 1)
-    # The VTA surface lies 2-3 mm from the contact, in tissue cells of up to 2 mm:
-    # one mesh with 0.5 mm cells within 5 mm of the contact shows what they cost.
-    zone_rows = lead_case(0.2, 1, near=True)
+    study = []
+    for scale in LEAD_SCALES:
+        study += lead_level(scale)
+    optimisers = []
+    for label, criteria in (("none", {}), ("perturb", {"Perturb": True}),
+                            ("exude", {"Exude": True}),
+                            ("perturb + exude", {"Perturb": True, "Exude": True}),
+                            ("odt", {"Odt": True}), ("lloyd", {"Lloyd": True})):
+        rows = lead_level(2.0, criteria, label)
+        optimisers += [r for r in rows if r["inactive"] == "insulating"]
+    if FULL:
+        reference, ref_source = make_reference(study), "this run"
+        REFERENCE.write_text(json.dumps(reference, indent=1) + "\n")
+    else:
+        reference = load_reference()
+        ref_source = (f"the full study of {reference['date']}, field_reference.json"
+                      if reference else "this run's finest levels (no stored full study)")
+        reference = reference or make_reference(study)
     peer_rows, peer_error = [], None
     for inactive in ("insulating", "floating"):
-        for contact_h, max_h in PEER_LEVELS:
+        for contact_h, max_h in PEER_LEVELS + ((PEER_FINEST,) if FULL else ()):
             if peer_error:
                 break
-            row, peer_error = peer_case(contact_h, max_h, inactive, 3 if contact_h >= 0.25 else 1)
+            row, peer_error = peer_case(contact_h, max_h, inactive, 1)
             if row:
                 peer_rows.append(row)
     if peer_error:
@@ -411,19 +479,21 @@ def main():
     p2_error = p2[-1]["l2"]
 
     fig, (ax, bx) = plt.subplots(1, 2, figsize=(12.0, 4.4))
-    for code, rows, colour in (("DBSPlan P2", [r for r in lead_rows if r["order"] == 2], "tab:red"),
-                               ("DBSPlan P1", [r for r in lead_rows if r["order"] == 1], "tab:blue"),
+    for code, rows, colour in (("DBSPlan P2 (graded)", study, "tab:red"),
                                ("OSS-DBS P2", peer_rows, "tab:green")):
         for inactive, style in (("insulating", "-"), ("floating", "--")):
             rs = [r for r in rows if r["inactive"] == inactive]
             if rs:
-                bx.semilogx([r["seconds"] for r in rs], [r["impedance"] for r in rs], style,
-                            marker="o", color=colour, label=f"{code} {inactive}")
+                z = reference[inactive]["impedance"]
+                bx.loglog([r["seconds"] for r in rs],
+                          [max(abs(r["impedance"] / z - 1), 1e-5) for r in rs], style,
+                          marker="o", color=colour, label=f"{code} {inactive}")
+    bx.axhline(0.01, color="grey", lw=0.8)
     bx.set_xlabel("mesh + solve, s")
-    bx.set_ylabel("impedance, ohm")
+    bx.set_ylabel("|impedance / reference - 1|")
     bx.grid(True, which="both", alpha=0.3)
     bx.legend(fontsize=8)
-    bx.set_title("3389, contact 1 at -1 V, 20 mm ground sphere: impedance against run time")
+    bx.set_title("3389, contact 1 at -1 V, 20 mm sphere: error against run time", fontsize=10)
     for rows, label, style in ((sphere_rows, "spheres", "-"), (cylinder_rows, "cylinders", "--"),
                                (layer_rows, "two-layer", ":")):
         for order, colour in ((1, "tab:blue"), (2, "tab:red")):
@@ -439,11 +509,15 @@ def main():
     OUT.mkdir(parents=True, exist_ok=True)
     fig.savefig(OUT / "field.png", dpi=110)
 
-    comparison, ratio, summary = compare(lead_rows, peer_rows, peer_error, zone_rows)
+    comparison, head = lead_tables(study, optimisers, peer_rows, peer_error, reference, ref_source)
+    load = os.getloadavg()
     doc = [
         "# Benchmark: field solver", "",
-        f"Generated by `./dbsplan bench field` ({os.cpu_count()} cores; "
-        f"{time.monotonic() - started:.0f} s). Analytic cases: structured Kuhn tetrahedra "
+        f"Generated by `./dbsplan bench field` ({os.cpu_count()} cores, shared: load average "
+        f"{load[0]:.1f} / {load[1]:.1f} / {load[2]:.1f} at the end; "
+        f"{time.monotonic() - started:.0f} s; {'full study' if FULL else 'default run'}: "
+        "`DBSPLAN_BENCH_FIELD_FULL=1 ./dbsplan bench field` adds the levels past 1 M unknowns "
+        "and OSS-DBS's finest, and stores the reference). Analytic cases: structured Kuhn tetrahedra "
         "(vtkDBSVoxelTetraMesher; six per cube; nested uniform refinement with a known h, which "
         "the observed orders need), the wedge radially mapped in numpy. "
         "Method of exact solutions: Dirichlet data from the closed form on the whole boundary. "
@@ -459,12 +533,23 @@ def main():
         "## Headline", "",
         f"- p1_l2_order {p1_order:.3f} (spheres, last refinement)",
         f"- p2_l2_error_spheres {p2_error:.3e} (P2, n = {p2[-1]['n']})",
-        f"- time_ratio_vs_peer {ratio:.3f} ({summary})", ""]
+        f"- impedance_3389_insulating_ohm {head['shown']['insulating'].value:.1f} "
+        "(the standard accuracy, what a case shows)",
+        f"- impedance_3389_floating_ohm {head['shown']['floating'].value:.1f}",
+        f"- impedance_error_estimate {head['error']:.4f} (relative, the larger of the two modes)",
+        f"- time_ratio_vs_peer {head['ratio']:.3f} (ours / OSS-DBS to 1 % of one reference, "
+        "the larger of the two modes)", ""]
     (OUT / "field.md").write_text("\n".join(doc))
     print(f"bench field p1_l2_order {p1_order:.3f}")
     print(f"bench field p2_l2_error_spheres {p2_error:.3e}")
-    print(f"bench field time_ratio_vs_peer {ratio:.3f}")
+    print(f"bench field impedance_3389_insulating_ohm {head['shown']['insulating'].value:.1f}")
+    print(f"bench field impedance_3389_floating_ohm {head['shown']['floating'].value:.1f}")
+    print(f"bench field impedance_error_estimate {head['error']:.4f}")
+    print(f"bench field time_ratio_vs_peer {head['ratio']:.3f}")
 
 
 if __name__ == "__main__":
-    main()
+    if len(sys.argv) > 2 and sys.argv[1] == "--level":
+        run_level(json.loads(sys.argv[2]))
+    else:
+        main()

@@ -111,19 +111,20 @@ def test_floating_neighbours_lower_the_impedance(mesh):
 
 
 def test_slivers_left_in_the_mesh(mesh):
-    """CGAL's refinement without perturbation and exudation leaves slivers
-    (dihedral angles down to a few hundredths of a degree): the solve still
-    converges, keeps the potential within the boundary values (-1 V contact,
-    0 V sphere) and gives the impedance and VTA of the optimised mesh."""
-    grid, _ = fieldmodel.mesh_lead(lead(), FieldOptions(**SMALL),
-                                   criteria={"Perturb": False, "Exude": False})
+    """The field's meshes skip CGAL's perturbation and exudation, which
+    leaves slivers (dihedral angles down to a few hundredths of a degree):
+    the solve still converges, keeps the potential within the boundary
+    values (-1 V contact, 0 V sphere) and gives the impedance and VTA of the
+    optimised mesh."""
+    grid = mesh
     points = vtk_to_numpy(grid.GetPoints().GetData()).astype(float)
     tets = vtk_to_numpy(grid.GetCells().GetConnectivityArray()).reshape(-1, 4)
     smallest = meshquality.dihedral_angles(points, tets).min(axis=1)
     assert smallest.min() < 1.0 and (smallest < 5.0).sum() >= 50, "the raw mesh has slivers"
+    optimised_mesh, _ = fieldmodel.mesh_lead(lead(), FieldOptions(**SMALL, optimise=True))
     options = FieldOptions(**SMALL, order=2, inactive="insulating")
     sliver = fieldmodel.solve_lead(lead(), options, mesh=grid)
-    optimised = fieldmodel.solve_lead(lead(), options, mesh=mesh)
+    optimised = fieldmodel.solve_lead(lead(), options, mesh=optimised_mesh)
     assert sliver.residual < 1e-9
     assert sliver.contacts[0].impedance_ohm == pytest.approx(optimised.contacts[0].impedance_ohm,
                                                              rel=0.01)

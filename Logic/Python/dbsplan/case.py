@@ -64,8 +64,12 @@ FIELD_NUMBERS = {
     "ground_radius": ("ground_radius", 3.0, 100.0),
     "near_radius": ("near_radius", 0.0, 50.0),
     "near_cell_size": ("near_cell_size", 0.05, 5.0),
+    "edge_cell_size": ("edge_cell_size", 0.0, 1.0),
+    "size_grading": ("size_grading", 0.02, 5.0),
 }
-FIELD_CHOICES = {"inactive_contacts": ("inactive", ("floating", "insulating"))}
+FIELD_CHOICES = {"inactive_contacts": ("inactive", ("floating", "insulating")),
+                 "accuracy": ("accuracy", ("draft", "standard", "fine", "reference"))}
+FIELD_BOOLEANS = {"error_estimate": "error_estimate", "optimise_mesh": "optimise"}
 IMAGE_FORMATS = ("nii.gz", "nii", "vti")
 INPUT_SUFFIXES = (".nii", ".nii.gz", ".nrrd", ".nhdr", ".vti")
 CONTACT_STATES = ("off", "cathode", "anode")
@@ -122,6 +126,11 @@ class FieldOptions:
     near_radius: float = 0.0       #: mm, a finer zone around the active contacts (0: none)
     near_cell_size: float = 0.5    #: mm, cells in that zone
     render_spacing: float = 0.25   #: mm, grid of the field volume in the fused picture
+    edge_cell_size: float = 0.05   #: mm, cells at the contact edges (0: no grading)
+    size_grading: float = 0.25     #: mm of cell size per mm of distance from the nearest contact edge
+    accuracy: str = "standard"     #: draft / standard / fine / reference: scale of every size (dbsplan.field.ACCURACY_SCALES)
+    error_estimate: bool = True    #: also solve two coarser levels: impedance and VTA ± error
+    optimise: bool = False         #: CGAL's perturbation and exudation on the field mesh
 
 
 @dataclass
@@ -432,7 +441,8 @@ def _meshing(value: Any, case: Case) -> None:
 
 
 def _field(value: Any, case: Case, base: Path) -> None:
-    keys = list(FIELD_NUMBERS) + list(FIELD_CHOICES) + ["conductivity", "tissue"]
+    keys = list(FIELD_NUMBERS) + list(FIELD_CHOICES) + list(FIELD_BOOLEANS) + ["conductivity",
+                                                                               "tissue"]
     section = _object(value, "field", keys)
     for key, item in section.items():
         where = f"field.{key}"
@@ -443,6 +453,10 @@ def _field(value: Any, case: Case, base: Path) -> None:
         elif key in FIELD_CHOICES:
             attribute, choices = FIELD_CHOICES[key]
             case.field_options[attribute] = _string(item, where, choices)
+        elif key in FIELD_BOOLEANS:
+            if not isinstance(item, bool):
+                raise CaseError(where, f"expected true or false, got {_show(item)}")
+            case.field_options[FIELD_BOOLEANS[key]] = item
     if "conductivity" in section:
         text = _string(section["conductivity"], "field.conductivity")
         table = Path(text) if Path(text).is_absolute() else base / text

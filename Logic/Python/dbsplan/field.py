@@ -42,6 +42,53 @@ INSULATION = vtkDBSLeadGeometry.FirstLeadLabel
 NEAR = 250
 
 
+#: The case's `field.accuracy` -> the scale of every mesh size (smaller is
+#: finer; about scale^-3 the unknowns and the time).
+ACCURACY_SCALES = {"draft": 2.0, "standard": 1.0, "fine": 0.7, "reference": 0.5}
+#: Size ratio between the levels of the error estimate.
+RATIO = math.sqrt(2.0)
+#: Roache's safety factor for a three-level estimate with the observed rate.
+SAFETY = 1.25
+
+
+@dataclass
+class Estimate:
+    """A quantity on a refinement sequence (coarse to fine, sizes in the
+    ratio `ratio`): the finest value, Richardson's limit, the observed rate
+    and the error estimate of the finest value (nan when not estimated)."""
+    value: float
+    limit: float = float("nan")
+    rate: float = float("nan")
+    error: float = float("nan")
+    monotone: bool = False
+
+
+def richardson(values: Sequence[float], ratio: float = RATIO) -> Estimate:
+    """Richardson extrapolation of the last three `values` (coarse to fine,
+    mesh sizes h*ratio^2, h*ratio, h) with the observed rate
+    p = ln(d1 / d2) / ln(ratio) (d1, d2 the successive differences):
+    limit = v2 + d2 / (ratio^p - 1), error = SAFETY * |d2| / (ratio^p - 1)
+    (Roache's grid convergence index). When the differences do not shrink
+    monotonically (p not observed), the error is SAFETY * max(|d1|, |d2|) /
+    (ratio - 1), the estimate for a first-order rate, and the limit is nan.
+    Fewer than three values: only the value."""
+    v = [float(x) for x in values]
+    if not v:
+        raise ValueError("richardson needs at least one value")
+    if len(v) < 3 or not all(math.isfinite(x) for x in v[-3:]):
+        return Estimate(v[-1])
+    v0, v1, v2 = v[-3:]
+    d1, d2 = v1 - v0, v2 - v1
+    if d2 == 0.0:
+        return Estimate(v2, v2, float("inf"), 0.0, True)
+    if d1 * d2 > 0.0 and abs(d2) < abs(d1):
+        p = math.log(d1 / d2) / math.log(ratio)
+        factor = ratio ** p - 1.0
+        return Estimate(v2, v2 + d2 / factor, p, SAFETY * abs(d2) / factor, True)
+    return Estimate(v2, float("nan"), float("nan"),
+                    SAFETY * max(abs(d1), abs(d2)) / (ratio - 1.0), False)
+
+
 @dataclass
 class ContactResult:
     index: int
@@ -49,6 +96,8 @@ class ContactResult:
     potential_v: float
     current_a: float
     impedance_ohm: float
+    #: error estimate of impedance_ohm (ohm; nan without `error_estimate`)
+    impedance_error_ohm: float = float("nan")
 
 
 @dataclass
@@ -65,6 +114,13 @@ class LeadField:
     centre: tuple = (0.0, 0.0, 0.0)
     mesh: object = None
     solver: object = None
+    #: error estimate of vta_mm3 (mm^3; nan without `error_estimate`)
+    vta_error_mm3: float = float("nan")
+    #: scale of the mesh sizes of the level shown (ACCURACY_SCALES)
+    scale: float = 1.0
+    #: the levels solved, coarse to fine: scale, cells, unknowns, seconds,
+    #: impedance per active contact index, VTA
+    levels: list = dataclass_field(default_factory=list)
 
 
 def active_centre(lead) -> np.ndarray:
@@ -104,19 +160,36 @@ def domain_image(centre, radius: float, near_radius: float = 0.0) -> vtkImageDat
     return image
 
 
-def mesh_lead(lead, options: FieldOptions, progress=None, criteria: Optional[dict] = None):
-    """The conforming CGAL mesh of `lead` in its grounded sphere; `criteria`
-    (vtkDBSTetraMesher property names) are set after the options' sizes."""
+def mesh_criteria(options: FieldOptions, scale: float = 1.0) -> dict:
+    """vtkDBSTetraMesher properties of a field mesh at `scale` times the
+    options' sizes: graded to the contact edges, every size scaled
+    together (edges, grading, lead, tissue, far field)."""
+    criteria = {"LeadCellSize": scale * options.lead_cell_size,
+                "CellSize": scale * options.brain_cell_size,
+                # The grounded sphere's facets as coarse as its cells: a finer
+                # sphere (facet distance 0.1 mm) cost 2.5x the mesh time for
+                # ~0.1 % of the impedance (1 ohm per mm of radius at 20 mm).
+                "FacetSize": scale * options.brain_cell_size,
+                # Perturbation and exudation remove slivers; they do not pay
+                # in field accuracy (Documentation/Meshing.md, "Optimisers and
+                # the field"), and exudation was most of the meshing time.
+                "Perturb": options.optimise, "Exude": options.optimise}
+    if options.edge_cell_size > 0:
+        criteria["EdgeCellSize"] = scale * options.edge_cell_size
+        criteria["SizeGrading"] = min(10.0, scale * options.size_grading)
+    return criteria
+
+
+def mesh_lead(lead, options: FieldOptions, progress=None, criteria: Optional[dict] = None,
+              scale: float = 1.0):
+    """The conforming CGAL mesh of `lead` in its grounded sphere at `scale`
+    times the options' sizes; `criteria` (vtkDBSTetraMesher property names)
+    are set after them."""
     centre = active_centre(lead)
     m = meshing.mesher(domain_image(centre, options.ground_radius, options.near_radius), [lead],
-                       {"LeadCellSize": options.lead_cell_size,
-                        "CellSize": options.brain_cell_size,
-                        # The grounded sphere's facets as coarse as its cells: a finer
-                        # sphere (facet distance 0.1 mm) cost 2.5x the mesh time for
-                        # ~0.1 % of the impedance (1 ohm per mm of radius at 20 mm).
-                        "FacetSize": options.brain_cell_size, **(criteria or {})})
+                       {**mesh_criteria(options, scale), **(criteria or {})})
     if 0 < options.near_radius < options.ground_radius:
-        m.SetLabelCellSize(NEAR, max(options.near_cell_size, options.lead_cell_size))
+        m.SetLabelCellSize(NEAR, scale * max(options.near_cell_size, options.lead_cell_size))
     try:
         grid, _ = meshing.run_mesher(m, progress)
     except MeshingError as error:
@@ -126,18 +199,45 @@ def mesh_lead(lead, options: FieldOptions, progress=None, criteria: Optional[dic
 
 def solve_lead(lead, options: FieldOptions = None, progress=None, mesh=None) -> LeadField:
     """Meshes (unless `mesh`, a vtkDBSTetraMesher output of this lead, is
-    given) and solves the field of one vtkDBSLead."""
+    given) and solves the field of one vtkDBSLead at the options' accuracy;
+    with `error_estimate` (and no `mesh` given) also at two coarser levels,
+    which give the impedances and the VTA their error estimates."""
     options = options or FieldOptions()
     if options.inactive not in ("floating", "insulating"):
         raise FieldError(f"inactive contacts must be 'floating' or 'insulating', not "
                          f"{options.inactive!r}")
+    if options.accuracy not in ACCURACY_SCALES:
+        raise FieldError(f"accuracy must be one of {', '.join(ACCURACY_SCALES)}, not "
+                         f"{options.accuracy!r}")
     table = conductivities(options.conductivity)
     if table.get(options.tissue, 0.0) <= 0.0:
         raise FieldError(f"tissue '{options.tissue}' is not a conducting tissue of the "
                          "conductivity table")
+    scale = ACCURACY_SCALES[options.accuracy]
+    if mesh is not None or not options.error_estimate:
+        return _solve_level(lead, options, table, scale, progress, mesh)
+    levels = [_solve_level(lead, options, table, scale * RATIO ** k, progress)
+              for k in (2, 1)]
+    result = _solve_level(lead, options, table, scale, progress)
+    levels.append(result)
+    for c in result.contacts:
+        series = [next(x.impedance_ohm for x in f.contacts if x.index == c.index)
+                  for f in levels]
+        c.impedance_error_ohm = richardson(series).error
+    result.vta_error_mm3 = richardson([f.vta_mm3 for f in levels]).error
+    result.levels = [f.levels[0] for f in levels]
+    # The coarser levels are part of the cost of what the user is shown.
+    result.mesh_seconds = sum(f.mesh_seconds for f in levels)
+    result.solve_seconds = sum(f.solve_seconds for f in levels)
+    return result
+
+
+def _solve_level(lead, options: FieldOptions, table: dict, scale: float, progress=None,
+                 mesh=None) -> LeadField:
+    """One mesh (unless given) and solve of the lead at `scale`."""
     started = time.monotonic()
     if mesh is None:
-        mesh, centre = mesh_lead(lead, options, progress)
+        mesh, centre = mesh_lead(lead, options, progress, scale=scale)
     else:
         centre = active_centre(lead)
     mesh_seconds = time.monotonic() - started
@@ -179,11 +279,17 @@ def solve_lead(lead, options: FieldOptions = None, progress=None, mesh=None) -> 
                                       solver.GetContactPotential(label),
                                       solver.GetContactCurrent(label),
                                       solver.GetContactImpedance(label)))
+    solve_seconds = solver.GetAssemblySeconds() + solver.GetSolveSeconds()
+    level = dict(scale=scale, cells=mesh.GetNumberOfCells(),
+                 unknowns=solver.GetNumberOfUnknowns(), mesh_seconds=mesh_seconds,
+                 solve_seconds=solve_seconds,
+                 impedance={c.index: c.impedance_ohm for c in contacts},
+                 vta_mm3=solver.GetActivatedVolume())
     return LeadField(lead.GetName(), contacts, solver.GetActivatedVolume(),
                      solver.GetNumberOfUnknowns(), mesh.GetNumberOfCells(),
                      solver.GetNumberOfIterations(), solver.GetResidual(), mesh_seconds,
-                     solver.GetAssemblySeconds() + solver.GetSolveSeconds(), tuple(centre),
-                     solver.GetOutput(), solver)
+                     solve_seconds, tuple(centre), solver.GetOutput(), solver, scale=scale,
+                     levels=[level])
 
 
 def local_grid(fields: List[LeadField], spacing: float, half_size: float = 6.0) -> vtkImageData:

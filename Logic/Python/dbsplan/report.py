@@ -1,14 +1,17 @@
 """report.md: what a run did, with which parameters, how long each stage took,
 and links to every output (images shown inline)."""
 import datetime
+import math
 import os
 import platform
 from pathlib import Path
+from typing import List
 
 import numpy as np
 from vtkmodules.vtkCommonCore import vtkVersion
 
 from . import __version__, catalogue
+from .field import ACCURACY_SCALES, RATIO, SAFETY
 from .files import write_text
 from .pipeline import RunSummary
 from .tissues import conductivities
@@ -79,27 +82,7 @@ def render_report(summary: RunSummary) -> str:
         out += ["No leads in this case.", ""]
 
     if summary.fields:
-        o = summary.case.field_settings()
-        sigma = conductivities(o.conductivity)[o.tissue]
-        out += ["## Field", "",
-                f"Finite-element solution of div(σ∇V) = 0 (vtkDBSFieldSolver, P{o.order}) on a "
-                "conforming CGAL mesh of each lead in a sphere of tissue (vtkDBSTetraMesher: lead "
-                f"cells {o.lead_cell_size:g} mm, tissue cells up to {o.brain_cell_size:g} mm): "
-                f"{o.tissue} {sigma:g} S/m, insulation non-conducting, inactive contacts "
-                f"{o.inactive}, the sphere of radius {o.ground_radius:g} mm around the active "
-                f"contacts at 0 V. VTA: |E| ≥ {o.vta_threshold:g} V/mm (one volume per lead: the "
-                "field of all its active contacts together).", ""]
-        rows = []
-        for f in summary.fields:
-            for c in f.contacts:
-                rows.append([f.lead, str(c.index), c.state, f"{c.potential_v:.3f}",
-                             f"{1e3 * c.current_a:.4f}", f"{c.impedance_ohm:.0f}",
-                             f"{f.vta_mm3:.1f}", str(f.cells), str(f.unknowns),
-                             str(f.iterations), f"{f.residual:.1e}",
-                             f"{f.mesh_seconds:.1f} + {f.solve_seconds:.1f}"])
-        out += [_table(["lead", "contact", "state", "potential (V)", "current (mA)",
-                        "impedance (Ω)", "VTA of the lead (mm³)", "tetrahedra", "unknowns",
-                        "CG iterations", "residual", "mesh + solve (s)"], rows), ""]
+        out += field_section(summary)
 
     out += ["## Stages", "", "Only the stages that the requested outputs need were run.", ""]
     out += [_table(["stage", "seconds"], [[s.title, f"{s.seconds:.2f}"] for s in summary.stages]), ""]
@@ -117,6 +100,64 @@ def render_report(summary: RunSummary) -> str:
             rel = os.path.relpath(path, summary.outdir)
             out += [f"### {name}", "", f"![{name}]({rel})", ""]
     return "\n".join(out)
+
+
+def _plus_minus(value: float, error: float, digits: int) -> str:
+    """`value ± error` (just the value when the error was not estimated)."""
+    if math.isfinite(error):
+        return f"{value:.{digits}f} ± {error:.{digits}f}"
+    return f"{value:.{digits}f}"
+
+
+def field_section(summary: RunSummary) -> List[str]:
+    """The report's Field section: method, then per active contact its
+    potential, current and impedance ± error, per lead the VTA ± error and
+    the cost; the levels of the error estimate."""
+    o = summary.case.field_settings()
+    sigma = conductivities(o.conductivity)[o.tissue]
+    scale = ACCURACY_SCALES.get(o.accuracy, 1.0)
+    grading = (f"graded to the contact edges: {scale * o.edge_cell_size:g} mm at the edges, "
+               f"growing by {scale * o.size_grading:g} mm per mm of distance, "
+               if o.edge_cell_size > 0 else "")
+    out = ["## Field", "",
+           f"Finite-element solution of div(σ∇V) = 0 (vtkDBSFieldSolver, P{o.order}) on a "
+           "conforming CGAL mesh of each lead in a sphere of tissue (vtkDBSTetraMesher, accuracy "
+           f"`{o.accuracy}`; cell sizes {grading}lead cells {scale * o.lead_cell_size:g} mm, "
+           f"tissue cells up to {scale * o.brain_cell_size:g} mm): "
+           f"{o.tissue} {sigma:g} S/m, insulation non-conducting, inactive contacts "
+           f"{o.inactive}, the sphere of radius {o.ground_radius:g} mm around the active "
+           f"contacts at 0 V. VTA: the volume where |E| ≥ {o.vta_threshold:g} V/mm (integrated "
+           "inside the cells; one volume per lead: the field of all its active contacts "
+           "together).", ""]
+    if o.error_estimate:
+        out += ["± : discretisation error estimate (Richardson extrapolation with the observed "
+                f"rate over three meshes whose sizes differ by {RATIO:.3g}×, Roache's safety "
+                f"factor {SAFETY:g}; the value shown is the finest mesh's). It covers the mesh, "
+                "not the model (homogeneous tissue, no encapsulation, no electrode–tissue "
+                "interface).", ""]
+    rows = []
+    for f in summary.fields:
+        for c in f.contacts:
+            rows.append([f.lead, str(c.index), c.state, f"{c.potential_v:.3f}",
+                         f"{1e3 * c.current_a:.4f}",
+                         _plus_minus(c.impedance_ohm, c.impedance_error_ohm, 0),
+                         _plus_minus(f.vta_mm3, f.vta_error_mm3, 1), str(f.cells),
+                         str(f.unknowns), str(f.iterations), f"{f.residual:.1e}",
+                         f"{f.mesh_seconds:.1f} + {f.solve_seconds:.1f}"])
+    out += [_table(["lead", "contact", "state", "potential (V)", "current (mA)",
+                    "impedance (Ω)", "VTA of the lead (mm³)", "tetrahedra", "unknowns",
+                    "CG iterations", "residual", "mesh + solve (s, all levels)"], rows), ""]
+    levels = [(f, level) for f in summary.fields for level in f.levels if len(f.levels) > 1]
+    if levels:
+        rows = [[f.lead, f"{level['scale']:.3g}", str(level["cells"]), str(level["unknowns"]),
+                 ", ".join(f"{z:.1f}" for _, z in sorted(level["impedance"].items())),
+                 f"{level['vta_mm3']:.2f}",
+                 f"{level['mesh_seconds']:.1f} + {level['solve_seconds']:.1f}"]
+                for f, level in levels]
+        out += ["Levels of the error estimate (coarse to fine):", "",
+                _table(["lead", "size scale", "tetrahedra", "unknowns", "impedance (Ω)",
+                        "VTA (mm³)", "mesh + solve (s)"], rows), ""]
+    return out
 
 
 def write_report(summary: RunSummary) -> Path:
