@@ -487,6 +487,60 @@ void vtkDBSTetraMesher::SetLabelCellSize(int label, double size)
   this->Modified();
 }
 
+void vtkDBSTetraMesher::SetEdgeCellSize(double millimetres)
+{
+  if (!(millimetres >= 0.0 && millimetres <= 1.0e3))
+  {
+    vtkErrorMacro("SetEdgeCellSize: " << millimetres
+                                      << " mm is out of range [0, 1000] (0: no grading)");
+    return;
+  }
+  if (this->EdgeCellSize != millimetres)
+  {
+    this->EdgeCellSize = millimetres;
+    this->Modified();
+  }
+}
+
+void vtkDBSTetraMesher::SetSizeGrading(double millimetresPerMillimetre)
+{
+  if (!(millimetresPerMillimetre > 0.0 && millimetresPerMillimetre <= 10.0))
+  {
+    vtkErrorMacro("SetSizeGrading: " << millimetresPerMillimetre
+                                     << " is out of range (0, 10] (mm of size per mm of distance)");
+    return;
+  }
+  if (this->SizeGrading != millimetresPerMillimetre)
+  {
+    this->SizeGrading = millimetresPerMillimetre;
+    this->Modified();
+  }
+}
+
+double vtkDBSTetraMesher::EvaluateGradedSize(const double world[3])
+{
+  EdgeDistance edges;
+  for (int i = 0; i < this->Leads->GetNumberOfItems(); ++i)
+  {
+    vtkNew<vtkDBSLeadGeometry> geometry;
+    vtkDBSLead* lead = vtkDBSLead::SafeDownCast(this->Leads->GetItemAsObject(i));
+    if (!lead || !geometry->Build(lead, vtkDBSLeadGeometry::FirstLeadLabel))
+    {
+      continue;
+    }
+    for (const auto& curve : ContactEdges(geometry.GetPointer()))
+    {
+      edges.Add(curve);
+    }
+  }
+  if (this->EdgeCellSize <= 0.0 || edges.Empty())
+  {
+    return std::numeric_limits<double>::infinity();
+  }
+  return this->EdgeCellSize +
+    this->SizeGrading * edges(glm::dvec3(world[0], world[1], world[2]));
+}
+
 double vtkDBSTetraMesher::GetLabelCellSize(int label) const
 {
   auto it = this->LabelCellSizes.find(label);

@@ -166,12 +166,12 @@ def table(rows):
 #: unknowns, and its reference (Richardson over the three finest) is stored
 #: in field_reference.json for the default runs.
 FULL = os.environ.get("DBSPLAN_BENCH_FIELD_FULL", "") not in ("", "0")
-LEAD_SCALES = (2.83, 2.0, 1.41, 1.0, 0.71) + ((0.5, 0.35) if FULL else ())
-STANDARD = 1.0
+LEAD_SCALES = (2.83, 2.0, 1.41, 1.0, 0.71) + ((0.5,) if FULL else ())
+STANDARD = 1.0  # dbsplan.field.ACCURACY_SCALES["standard"]
 PEER_LEVELS = ((0.5, 4.0), (0.25, 4.0), (0.125, 4.0))  # OSS-DBS contact maxh, global maxh (mm)
-PEER_FINEST = (0.0625, 4.0)  # full study only
 GROUND_RADIUS = 20.0
 REFERENCE = OUT / "field_reference.json"
+FAILED = []  # levels that did not run (named in field.md)
 
 
 def bench_lead():
@@ -215,7 +215,11 @@ def lead_level(scale, criteria=None, label="", order=2):
     result = subprocess.run([sys.executable, __file__, "--level", json.dumps(args)],
                             capture_output=True, text=True)
     if result.returncode:
-        raise SystemExit(f"bench: our level {scale} failed: {result.stderr.strip()[-400:]}")
+        # (e.g. out of memory on the shared machine): reported, not fatal.
+        print(f"bench: our level {scale} failed (exit {result.returncode}): "
+              f"{result.stderr.strip()[-400:]}", flush=True)
+        FAILED.append(f"scale {scale}{' ' + label if label else ''}: exit {result.returncode}")
+        return []
     rows = []
     for line in result.stdout.strip().splitlines():
         r = json.loads(line)
@@ -356,8 +360,8 @@ def lead_tables(study, optimisers, peers, peer_error, reference, ref_source):
     lines.append("")
     if optimisers:
         lines += ["## What CGAL's optimisers buy in field accuracy", "",
-                  "The same graded mesh (scale 2, so that Lloyd and ODT finish) with each "
-                  "optimiser; impedance change against no optimiser, P2 insulating.", "",
+                  "The same graded mesh (scale 2) with each optimiser (each limited to 60 s); "
+                  "impedance change against no optimiser, P2 insulating.", "",
                   "| optimisers | cells | mesh s | impedance (Ω) | change | VTA (mm³) |",
                   "|---|---|---|---|---|---|"]
         base = next(r for r in optimisers if r["variant"] == "none")
@@ -413,6 +417,8 @@ def lead_tables(study, optimisers, peers, peer_error, reference, ref_source):
                      f"{b['unknowns']} DOF, {b['seconds']:.1f} s, {b['impedance']:.1f} Ω "
                      f"({100 * (b['impedance'] / z - 1):+.2f} %) | {bound}{ratio:.3f} |")
     lines.append("")
+    if FAILED:
+        lines += ["Levels that did not run: " + "; ".join(FAILED) + ".", ""]
     ratio = max(ratios) if ratios and all(math.isfinite(x) for x in ratios) else float("nan")
     return lines, dict(shown=shown, error=max(errors), ratio=ratio)
 
@@ -452,7 +458,7 @@ def main():
                             ("exude", {"Exude": True}),
                             ("perturb + exude", {"Perturb": True, "Exude": True}),
                             ("odt", {"Odt": True}), ("lloyd", {"Lloyd": True})):
-        rows = lead_level(2.0, criteria, label)
+        rows = lead_level(2.0, {**criteria, "OptimiserTimeLimit": 60.0}, label)
         optimisers += [r for r in rows if r["inactive"] == "insulating"]
     if FULL:
         reference, ref_source = make_reference(study), "this run"
@@ -464,7 +470,7 @@ def main():
         reference = reference or make_reference(study)
     peer_rows, peer_error = [], None
     for inactive in ("insulating", "floating"):
-        for contact_h, max_h in PEER_LEVELS + ((PEER_FINEST,) if FULL else ()):
+        for contact_h, max_h in PEER_LEVELS:
             if peer_error:
                 break
             row, peer_error = peer_case(contact_h, max_h, inactive, 1)

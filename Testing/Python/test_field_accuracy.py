@@ -5,6 +5,7 @@ closed-form distance to the catalogue's contact rings, the VTA integrated
 inside the cells (vtkDBSFieldSolver VTASubdivision) against the closed form
 of the concentric-sphere potential, and the Richardson error estimate
 (dbsplan.field.richardson) on sequences with a known limit."""
+import functools
 import math
 
 import numpy as np
@@ -158,7 +159,14 @@ def corner_mesh(n):
     return mesher.GetOutput()
 
 
+@functools.lru_cache(maxsize=None)
 def sphere_vta(n, subdivision, order=2):
+    return sphere_solve(n, subdivision, order)[0]
+
+
+@functools.lru_cache(maxsize=None)
+def sphere_solve(n, subdivision, order=2):
+    """VTA and the relative H1-seminorm error of the corner-box solve."""
     exact = vtkDBSAnalyticPotential()
     exact.SetInnerRadius(INNER)
     exact.SetOuterRadius(OUTER)
@@ -171,19 +179,23 @@ def sphere_vta(n, subdivision, order=2):
     solver.SetVTAThreshold(b / RHO ** 2)
     solver.SetVTASubdivision(subdivision)
     solver.Update()
-    return solver.GetActivatedVolume()
+    norms = [0.0] * 4
+    solver.ComputeErrorNorms(exact, norms)
+    return solver.GetActivatedVolume(), norms[2] / norms[3]
 
 
 VTA_EXACT = math.pi * RHO ** 3 / 6 - CORNER ** 3
 
 
 def test_vta_integrated_inside_cells_converges_to_the_ball():
-    errors = [abs(sphere_vta(n, 4) / VTA_EXACT - 1) for n in (8, 16, 32)]
-    assert errors[-1] <= 0.01, errors
-    assert errors[-1] < errors[0], errors
-    # The cell-centre test (whole cells) on the same meshes is further off.
-    centre = abs(sphere_vta(16, 0) / VTA_EXACT - 1)
-    assert errors[1] < 0.5 * centre, (errors, centre)
+    """n = 4, 8, 16 cubes along the box (the corner cube is 1, 2, 4 of
+    them): 0.9 %, 0.05 %, 0.02 % off the closed form when integrated inside
+    the cells; the cell-centre test (whole cells) is 4.7 %, 1.2 %, 0.35 % off."""
+    errors = [abs(sphere_vta(n, 4) / VTA_EXACT - 1) for n in (4, 8, 16)]
+    assert max(errors) <= 0.01 and errors[-1] <= 0.002, errors
+    centre = [abs(sphere_vta(n, 0) / VTA_EXACT - 1) for n in (4, 8, 16)]
+    assert centre[1] > 0.01, centre  # the old method misses 1 % at n = 8
+    assert all(e < c for e, c in zip(errors, centre)), (errors, centre)
 
 
 def test_vta_integral_is_exact_for_a_constant_field():
@@ -206,10 +218,14 @@ def test_richardson_recovers_a_known_limit_and_rate():
     r = math.sqrt(2.0)
     values = [550.0 - 30.0 * (r ** k) ** 1.5 for k in (2, 1, 0)]
     e = fieldmodel.richardson(values, r)
-    assert e.rate == pytest.approx(1.5, rel=1e-9)
+    assert e.rate == pytest.approx(1.5, rel=1e-9)  # below the cap (2)
     assert e.limit == pytest.approx(550.0, rel=1e-12)
     assert e.value == values[-1]
     assert e.error == pytest.approx(1.25 * (550.0 - values[-1]), rel=1e-9)
+    # Faster than the cap: the rate is reported, the estimate uses the cap.
+    fast = fieldmodel.richardson([550.0 - 30.0 * (r ** k) ** 3 for k in (2, 1, 0)], r)
+    assert fast.rate == pytest.approx(3.0, rel=1e-9)
+    assert fast.error == pytest.approx(1.25 * 30.0 * (r ** 3 - 1) / (r ** 2 - 1), rel=1e-9)
 
 
 def test_richardson_without_an_observed_rate():
@@ -221,14 +237,16 @@ def test_richardson_without_an_observed_rate():
         fieldmodel.richardson([])
 
 
-def test_richardson_bounds_the_vta_error_of_the_concentric_spheres():
-    """On the closed-form VTA (known answer) over n = 8, 16, 32: the
-    estimate covers the finest level's true error and is not wildly above it."""
-    values = [sphere_vta(n, 4) for n in (8, 16, 32)]
+def test_richardson_on_the_h1_error_of_the_concentric_spheres():
+    """A sequence with a known limit from the solver: the relative
+    H1-seminorm error of P2 on the corner box (n = 4, 8, 16) tends to 0 at
+    order 2. The estimator observes that rate, puts the limit near 0 and its
+    error bound covers the finest value's distance from 0."""
+    values = [sphere_solve(n, 4)[1] for n in (4, 8, 16)]
     e = fieldmodel.richardson(values, 2.0)
-    true = abs(values[-1] - VTA_EXACT)
-    assert e.error >= true, (e, true)
-    assert e.error <= 20 * max(true, 1e-4 * VTA_EXACT), (e, true)
+    assert e.monotone and 1.3 < e.rate < 2.3, e  # 1.58: n = 4 is pre-asymptotic
+    assert abs(e.limit) < 0.5 * values[-1], e
+    assert values[-1] <= e.error <= 2.5 * values[-1], e
 
 
 def test_error_estimate_on_a_lead():
@@ -237,7 +255,7 @@ def test_error_estimate_on_a_lead():
     options = FieldOptions(ground_radius=5.0, accuracy="draft", inactive="insulating")
     result = fieldmodel.solve_lead(lead(), options)
     assert [round(level["scale"], 6) for level in result.levels] == \
-        [round(2.0 * math.sqrt(2.0) ** k, 6) for k in (2, 1, 0)]
+        [round(fieldmodel.ACCURACY_SCALES["draft"] * math.sqrt(2.0) ** k, 6) for k in (2, 1, 0)]
     (contact,) = result.contacts
     assert contact.impedance_ohm == result.levels[-1]["impedance"][1]
     assert 0 < contact.impedance_error_ohm < 0.2 * contact.impedance_ohm

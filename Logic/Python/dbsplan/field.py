@@ -15,10 +15,21 @@ current-controlled (unit mA); the other contacts float (or insulate,
 ``inactive="insulating"``); the sphere's surface is ground (0 V). Each lead is
 solved in its own sphere; with several leads the potential volumes are added
 and |E| is the largest of the leads' values (leads far apart hardly interact).
+
+Mesh sizes are graded to the contact edges (vtkDBSTetraMesher's
+EdgeCellSize / SizeGrading: s(d) = edge_cell_size + size_grading * d), where
+the potential has its r^(1/2) edge singularity, and every size of a level
+(edges, grading, lead, tissue, far field) is the options' size times the
+level's scale, so that levels differ by a uniform refinement. The
+``accuracy`` setting picks the scale (ACCURACY_SCALES); with
+``error_estimate`` on, the lead is also solved at two coarser levels (scale
+times RATIO and RATIO^2) and the impedance and VTA get an error estimate by
+Richardson extrapolation with the observed rate (:func:`richardson`).
 """
+import math
 import time
-from dataclasses import dataclass
-from typing import List, Optional
+from dataclasses import dataclass, field as dataclass_field
+from typing import List, Optional, Sequence
 
 import numpy as np
 from vtkmodules.util.numpy_support import numpy_to_vtk, vtk_to_numpy
@@ -44,11 +55,16 @@ NEAR = 250
 
 #: The case's `field.accuracy` -> the scale of every mesh size (smaller is
 #: finer; about scale^-3 the unknowns and the time).
-ACCURACY_SCALES = {"draft": 2.0, "standard": 1.0, "fine": 0.7, "reference": 0.5}
+ACCURACY_SCALES = {"draft": 1.41, "standard": 1.0, "fine": 0.71, "reference": 0.5}
 #: Size ratio between the levels of the error estimate.
 RATIO = math.sqrt(2.0)
 #: Roache's safety factor for a three-level estimate with the observed rate.
 SAFETY = 1.25
+#: The observed rate is capped here: on the 3389 study (scales 2.83 ... 0.5,
+#: Documentation/Benchmarks/field.md) the impedance's rate falls from about
+#: 2.8 on the coarse levels to about 2 on the finest, so a faster rate seen
+#: on coarse levels is pre-asymptotic and would understate the error.
+MAX_RATE = 2.0
 
 
 @dataclass
@@ -63,12 +79,14 @@ class Estimate:
     monotone: bool = False
 
 
-def richardson(values: Sequence[float], ratio: float = RATIO) -> Estimate:
+def richardson(values: Sequence[float], ratio: float = RATIO,
+               max_rate: float = MAX_RATE) -> Estimate:
     """Richardson extrapolation of the last three `values` (coarse to fine,
     mesh sizes h*ratio^2, h*ratio, h) with the observed rate
-    p = ln(d1 / d2) / ln(ratio) (d1, d2 the successive differences):
-    limit = v2 + d2 / (ratio^p - 1), error = SAFETY * |d2| / (ratio^p - 1)
-    (Roache's grid convergence index). When the differences do not shrink
+    p = ln(d1 / d2) / ln(ratio) (d1, d2 the successive differences), capped
+    at `max_rate`: limit = v2 + d2 / (ratio^p - 1), error = SAFETY * |d2| /
+    (ratio^p - 1) (Roache's grid convergence index); `rate` is the observed
+    (uncapped) p. When the differences do not shrink
     monotonically (p not observed), the error is SAFETY * max(|d1|, |d2|) /
     (ratio - 1), the estimate for a first-order rate, and the limit is nan.
     Fewer than three values: only the value."""
@@ -83,7 +101,7 @@ def richardson(values: Sequence[float], ratio: float = RATIO) -> Estimate:
         return Estimate(v2, v2, float("inf"), 0.0, True)
     if d1 * d2 > 0.0 and abs(d2) < abs(d1):
         p = math.log(d1 / d2) / math.log(ratio)
-        factor = ratio ** p - 1.0
+        factor = ratio ** min(p, max_rate) - 1.0
         return Estimate(v2, v2 + d2 / factor, p, SAFETY * abs(d2) / factor, True)
     return Estimate(v2, float("nan"), float("nan"),
                     SAFETY * max(abs(d1), abs(d2)) / (ratio - 1.0), False)
