@@ -18,6 +18,8 @@ from dbsplan.errors import FieldError
 
 #: Small and coarse, for speed: a 6 mm ground sphere, 2 mm tissue cells.
 SMALL = dict(ground_radius=6.0, brain_cell_size=2.0, lead_cell_size=0.3)
+#: The graded mesh at the `draft` scale (dbsplan.field.ACCURACY_SCALES).
+SCALE = 1.41
 
 
 def run_cli(*args):
@@ -35,7 +37,7 @@ def lead(state="cathode", amplitude=-1.0, unit="V", index=1):
 def mesh():
     """The CGAL mesh of the test lead in its 6 mm sphere (shared: meshing is
     the slow part, and the same lead geometry gives the same mesh)."""
-    grid, centre = fieldmodel.mesh_lead(lead(), FieldOptions(**SMALL))
+    grid, centre = fieldmodel.mesh_lead(lead(), FieldOptions(**SMALL), scale=SCALE)
     return grid
 
 
@@ -122,7 +124,8 @@ def test_slivers_left_in_the_mesh(mesh):
     tets = vtk_to_numpy(grid.GetCells().GetConnectivityArray()).reshape(-1, 4)
     smallest = meshquality.dihedral_angles(points, tets).min(axis=1)
     assert smallest.min() < 1.0 and (smallest < 5.0).sum() >= 50, "the raw mesh has slivers"
-    optimised_mesh, _ = fieldmodel.mesh_lead(lead(), FieldOptions(**SMALL, optimise=True))
+    optimised_mesh, _ = fieldmodel.mesh_lead(lead(), FieldOptions(**SMALL, optimise=True),
+                                             scale=SCALE)
     options = FieldOptions(**SMALL, order=2, inactive="insulating")
     sliver = fieldmodel.solve_lead(lead(), options, mesh=grid)
     optimised = fieldmodel.solve_lead(lead(), options, mesh=optimised_mesh)

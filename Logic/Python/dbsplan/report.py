@@ -11,7 +11,7 @@ import numpy as np
 from vtkmodules.vtkCommonCore import vtkVersion
 
 from . import __version__, catalogue
-from .field import ACCURACY_SCALES, RATIO, SAFETY
+from .field import ACCURACY_SCALES, MAX_RATE, RATIO, SAFETY
 from .files import write_text
 from .pipeline import RunSummary
 from .tissues import conductivities
@@ -131,8 +131,8 @@ def field_section(summary: RunSummary) -> List[str]:
            "together).", ""]
     if o.error_estimate:
         out += ["± : discretisation error estimate (Richardson extrapolation with the observed "
-                f"rate over three meshes whose sizes differ by {RATIO:.3g}×, Roache's safety "
-                f"factor {SAFETY:g}; the value shown is the finest mesh's). It covers the mesh, "
+                f"rate (capped at {MAX_RATE:g}) over three meshes whose sizes differ by {RATIO:.3g}×, "
+                f"Roache's safety factor {SAFETY:g}; the value shown is the finest mesh's). It covers the mesh, "
                 "not the model (homogeneous tissue, no encapsulation, no electrode–tissue "
                 "interface).", ""]
     rows = []
@@ -140,7 +140,7 @@ def field_section(summary: RunSummary) -> List[str]:
         for c in f.contacts:
             rows.append([f.lead, str(c.index), c.state, f"{c.potential_v:.3f}",
                          f"{1e3 * c.current_a:.4f}",
-                         _plus_minus(c.impedance_ohm, c.impedance_error_ohm, 0),
+                         _plus_minus(c.impedance_ohm, c.impedance_error_ohm, 1),
                          _plus_minus(f.vta_mm3, f.vta_error_mm3, 1), str(f.cells),
                          str(f.unknowns), str(f.iterations), f"{f.residual:.1e}",
                          f"{f.mesh_seconds:.1f} + {f.solve_seconds:.1f}"])
