@@ -167,6 +167,11 @@ def test_case_field_options(tmp_path, small_case):
     assert (options.order, options.vta_threshold, options.lead_cell_size, options.brain_cell_size,
             options.ground_radius, options.inactive, options.tissue) == \
         (2, 0.3, 0.25, 1.0, 8.0, "insulating", "grey_matter")
+    small_case["field"] = {"accuracy": "fine", "error_estimate": False, "optimise_mesh": True,
+                           "edge_cell_size": 0.0, "size_grading": 0.5}
+    options = FieldOptions(**load_case(write_case(tmp_path, small_case)).field_options)
+    assert (options.accuracy, options.error_estimate, options.optimise, options.edge_cell_size,
+            options.size_grading) == ("fine", False, True, 0.0, 0.5)
     table = tmp_path / "sigma.json"
     table.write_text(json.dumps({"tissues": {"brain": 0.3, "insulation": 0.0}}))
     small_case["field"] = {"conductivity": "sigma.json"}
@@ -185,6 +190,11 @@ def test_case_field_options(tmp_path, small_case):
     ({"conductivity": "missing.json"}, "field.conductivity", "does not exist"),
     ({"lead_cell_size": 1.0, "brain_cell_size": 0.5}, "field.lead_cell_size", "must not exceed"),
     ({"spacing": 0.25}, "field.spacing", "unknown key"),
+    ({"accuracy": "best"}, "field.accuracy", "not one of"),
+    ({"error_estimate": 1}, "field.error_estimate", "expected true or false"),
+    ({"optimise_mesh": "yes"}, "field.optimise_mesh", "expected true or false"),
+    ({"size_grading": 0}, "field.size_grading", "out of range"),
+    ({"edge_cell_size": -0.1}, "field.edge_cell_size", "out of range"),
 ])
 def test_case_field_errors(tmp_path, small_case, field, key, message):
     small_case["field"] = field
