@@ -68,8 +68,8 @@
  * RequestData runs these steps in order, each a private method: check the
  * criteria, read the label image, add the leads (their geometry and
  * labels), replace the image's lead voxels by their tissue, set the
- * per-label sizes, estimate the memory, add the exact leads (labelling and
- * protected edges), add the initial points, generate the mesh (CGAL), check
+ * per-label sizes, add the exact leads (labelling, protected edges and the
+ * graded size field), estimate the memory, add the initial points, generate the mesh (CGAL), check
  * the lead pieces and the labels, fill the outputs.
  *
  * Sequential (CGAL::Sequential_tag) by default: for a given Seed the mesh is
