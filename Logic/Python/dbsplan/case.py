@@ -75,10 +75,14 @@ FIELD_NUMBERS = {
     "near_radius": ("near_radius", 0.0, 50.0),
     "near_cell_size": ("near_cell_size", 0.05, 5.0),
     "encapsulation_thickness": ("encapsulation_thickness", 0.0, 2.0),
+    "edge_cell_size": ("edge_cell_size", 0.0, 1.0),
+    "size_grading": ("size_grading", 0.02, 5.0),
 }
 FIELD_CHOICES = {"inactive_contacts": ("inactive", ("floating", "insulating")),
                  "tissues": ("tissues", ("homogeneous", "patient")),
-                 "linear_solver": ("linear_solver", ("ic", "amg", "petsc"))}
+                 "linear_solver": ("linear_solver", ("ic", "amg", "petsc")),
+                 "accuracy": ("accuracy", ("draft", "standard", "fine", "reference"))}
+FIELD_BOOLEANS = {"error_estimate": "error_estimate", "optimise_mesh": "optimise"}
 IMAGE_FORMATS = ("nii.gz", "nii", "vti")
 INPUT_SUFFIXES = (".nii", ".nii.gz", ".nrrd", ".nhdr", ".vti")
 CONTACT_STATES = ("off", "cathode", "anode")
@@ -145,6 +149,11 @@ class FieldOptions:
     encapsulation_thickness: float = 0.0  #: mm, the table's encapsulation around each lead (0: none)
     outside_tissue: str = "csf"    #: the table's tissue outside the tissue map's brain
     linear_solver: str = "ic"      #: "ic", "amg" (hypre) or "petsc" (Documentation/Field.md)
+    edge_cell_size: float = 0.05   #: mm, cells at the contact edges (0: no grading)
+    size_grading: float = 0.25     #: mm of cell size per mm of distance from the nearest contact edge
+    accuracy: str = "standard"     #: draft / standard / fine / reference: scale of every size (dbsplan.field.ACCURACY_SCALES)
+    error_estimate: bool = True    #: also solve two coarser levels: impedance and VTA ± error
+    optimise: bool = False         #: CGAL's perturbation and exudation on the field mesh
 
 
 @dataclass
@@ -658,7 +667,8 @@ def _meshing(value: Any, case: Case) -> None:
 
 
 def _field(value: Any, case: Case, base: Path) -> None:
-    keys = list(FIELD_NUMBERS) + list(FIELD_CHOICES) + ["conductivity", "tissue", "outside_tissue"]
+    keys = list(FIELD_NUMBERS) + list(FIELD_CHOICES) + list(FIELD_BOOLEANS) + [
+        "conductivity", "tissue", "outside_tissue"]
     section = _object(value, "field", keys)
     for key, item in section.items():
         where = f"field.{key}"
@@ -669,6 +679,10 @@ def _field(value: Any, case: Case, base: Path) -> None:
         elif key in FIELD_CHOICES:
             attribute, choices = FIELD_CHOICES[key]
             case.field_options[attribute] = _string(item, where, choices)
+        elif key in FIELD_BOOLEANS:
+            if not isinstance(item, bool):
+                raise CaseError(where, f"expected true or false, got {_show(item)}")
+            case.field_options[FIELD_BOOLEANS[key]] = item
     if "conductivity" in section:
         text = _string(section["conductivity"], "field.conductivity")
         table = Path(text) if Path(text).is_absolute() else base / text
