@@ -12,6 +12,11 @@ set(BUILD_SHARED_LIBS ON)
 
 include(GNUInstallDirs)
 option(DBSPLAN_BUILD_TESTING "Build the C++ tests and register all tests with ctest" ON)
+# ASan + UBSan build (./dbsplan test --sanitize, build-sanitize/): Testing/Sanitizers.
+option(DBSPLAN_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+if (DBSPLAN_SANITIZE)
+  include("${CMAKE_CURRENT_SOURCE_DIR}/Testing/Sanitizers/Sanitizers.cmake")
+endif ()
 
 # Python wrapping works only with the interpreter that VTK itself was wrapped
 # for; on Debian 12 that is /usr/bin/python3 (the launcher passes it).
@@ -27,6 +32,8 @@ find_package(CGAL 5.5 REQUIRED)
 find_package(OpenCV 4.6 REQUIRED COMPONENTS core imgproc)
 find_package(glm REQUIRED)
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
+# vtkDICOM (Debian libvtk-dicom-dev, built with GDCM): DICOM series in DBS::IO.
+find_package(DICOM 0.8 REQUIRED)
 
 # Where the wrapped package lands in the build tree: build/lib/python3/dist-packages/dbsplan
 set(DBSPLAN_PYTHON_DESTINATION "${CMAKE_INSTALL_LIBDIR}/python3/dist-packages")

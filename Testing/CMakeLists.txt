@@ -17,6 +17,7 @@ set(dbs_cxx_tests
   TestImageIO
   TestElectrodeModel
   TestFieldSolver
+  TestFieldLinearSolvers
   TestLeadGeometry
   TestLeadSource
   TestLeadVoxelizer
@@ -30,7 +31,27 @@ foreach (test IN LISTS dbs_cxx_tests)
   target_include_directories(${test} PRIVATE "${CMAKE_CURRENT_SOURCE_DIR}/Cxx")
   add_test(NAME ${test} COMMAND ${test} "${dbs_test_temp}")
   set_tests_properties(${test} PROPERTIES LABELS unit)
+  if (DBSPLAN_SANITIZE)
+    set_tests_properties(${test} PROPERTIES ENVIRONMENT "${DBSPLAN_SANITIZER_ENV}")
+  endif ()
 endforeach ()
+
+# The DICOM reader's test writes its series with vtkDICOM's own writer.
+add_executable(TestDICOMSeriesReader Cxx/TestDICOMSeriesReader.cxx)
+target_link_libraries(TestDICOMSeriesReader PRIVATE DBS::IO VTK::DICOM VTK::CommonCore
+  VTK::CommonDataModel VTK::CommonMath VTK::CommonTransforms VTK::vtksys)
+target_include_directories(TestDICOMSeriesReader PRIVATE "${CMAKE_CURRENT_SOURCE_DIR}/Cxx")
+add_test(NAME TestDICOMSeriesReader COMMAND TestDICOMSeriesReader "${dbs_test_temp}")
+set_tests_properties(TestDICOMSeriesReader PROPERTIES LABELS unit)
+
+# The PETSc linear solver on 2 MPI ranks (the test's "petsc" part only).
+find_program(DBS_MPIEXEC NAMES mpiexec mpirun)
+if (DBS_MPIEXEC)
+  add_test(NAME TestFieldLinearSolvers.mpi2
+    COMMAND "${DBS_MPIEXEC}" -n 2 $<TARGET_FILE:TestFieldLinearSolvers> "${dbs_test_temp}" petsc)
+  set_tests_properties(TestFieldLinearSolvers.mpi2 PROPERTIES LABELS unit
+    ENVIRONMENT "OMPI_ALLOW_RUN_AS_ROOT=1;OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1;OMPI_MCA_rmaps_base_oversubscribe=1;OMPI_MCA_hwloc_base_binding_policy=none")
+endif ()
 
 # --- Python tests (pytest through the interpreter VTK was wrapped for) -----
 set(dbs_python_env
@@ -39,6 +60,10 @@ set(dbs_python_env
   "DBSPLAN_SOURCE_DIR=${CMAKE_SOURCE_DIR}"
   "DBSPLAN_BASELINE_DIR=${CMAKE_CURRENT_SOURCE_DIR}/Baseline"
   "DBSPLAN_TEMP_DIR=${dbs_test_temp}")
+if (DBSPLAN_SANITIZE)
+  # The uninstrumented interpreter gets the sanitizer runtimes preloaded.
+  list(APPEND dbs_python_env ${DBSPLAN_SANITIZER_PYTHON_ENV} "DBSPLAN_SANITIZE=1")
+endif ()
 
 file(GLOB dbs_python_tests CONFIGURE_DEPENDS
   RELATIVE "${CMAKE_CURRENT_SOURCE_DIR}/Python"
@@ -83,3 +108,6 @@ add_test(NAME install.package
     "-DWORK_DIR=${dbs_test_temp}/install" "-DPYTHON=${Python3_EXECUTABLE}"
     -P "${CMAKE_CURRENT_SOURCE_DIR}/Install/TestInstalledPackage.cmake")
 set_tests_properties(install.package PROPERTIES LABELS unit TIMEOUT 900)
+if (DBSPLAN_SANITIZE)
+  set_tests_properties(install.package PROPERTIES ENVIRONMENT "${DBSPLAN_SANITIZER_PYTHON_ENV}")
+endif ()

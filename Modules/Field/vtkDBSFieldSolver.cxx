@@ -1,6 +1,8 @@
 // DBSPlan — BSD 3-Clause licence, see LICENSE.
 #include "vtkDBSFieldSolver.h"
 
+#include "dbsResourceGuard.h"
+
 #include "dbsFieldLinearSolver.h"
 #include "dbsTetraBasis.h"
 
@@ -16,6 +18,7 @@
 #include "vtkObjectFactory.h"
 #include "vtkPointData.h"
 #include "vtkPoints.h"
+#include "vtkSMPThreadLocal.h"
 #include "vtkSMPTools.h"
 #include "vtkUnstructuredGrid.h"
 
@@ -191,12 +194,15 @@ void vtkDBSFieldSolver::PrintSelf(ostream& os, vtkIndent indent)
 {
   this->Superclass::PrintSelf(os, indent);
   os << indent << "Order: " << this->Order << "\n";
+  os << indent << "LinearSolver: " << this->GetLinearSolverAsString() << "\n";
   os << indent << "Tolerance: " << this->Tolerance << "\n";
   os << indent << "MaximumIterations: " << this->MaximumIterations << "\n";
   os << indent << "GroundOuterBoundary: " << this->GroundOuterBoundary << "\n";
   os << indent << "OuterBoundaryPotential: " << this->OuterBoundaryPotential << "\n";
   os << indent << "BoundaryPotentialFunction: " << this->BoundaryPotentialFunction << "\n";
   os << indent << "VTAThreshold: " << this->VTAThreshold << "\n";
+  os << indent << "CellConductivityArrayName: " << this->CellConductivityArrayName << "\n";
+  os << indent << "VTASubdivision: " << this->VTASubdivision << "\n";
   for (const auto& c : this->Conductivities)
   {
     os << indent << "Conductivity of label " << c.first << ": " << c.second << " S/m\n";
@@ -210,6 +216,32 @@ void vtkDBSFieldSolver::PrintSelf(ostream& os, vtkIndent indent)
   os << indent << "Iterations: " << this->Iterations << " in " << this->Solves << " solve(s)\n";
   os << indent << "Residual: " << this->Residual << "\n";
   os << indent << "Unknowns: " << this->Unknowns << "\n";
+}
+
+void vtkDBSFieldSolver::SetLinearSolver(int solver)
+{
+  if (solver < IncompleteCholesky || solver > PETSc)
+  {
+    vtkErrorMacro("linear solver " << solver << " is not one of 0 (incomplete Cholesky), 1 "
+                                      "(algebraic multigrid), 2 (PETSc)");
+    return;
+  }
+  if (solver != this->LinearSolver)
+  {
+    this->LinearSolver = solver;
+    this->Modified();
+  }
+}
+
+const char* vtkDBSFieldSolver::GetLinearSolverAsString()
+{
+  return dbs::field::BackendName(static_cast<dbs::field::Backend>(this->LinearSolver));
+}
+
+bool vtkDBSFieldSolver::IsLinearSolverAvailable(int solver)
+{
+  return solver >= IncompleteCholesky && solver <= PETSc &&
+    dbs::field::IsBackendAvailable(static_cast<dbs::field::Backend>(solver));
 }
 
 void vtkDBSFieldSolver::SetLabelConductivity(int label, double sigma)
@@ -341,11 +373,16 @@ int vtkDBSFieldSolver::RequestData(
   {
     this->MarkOuterBoundary(problem);
   }
-  if (!this->NumberUnknowns(problem) || !this->AssembleSystem(problem) ||
-    !this->PrepareLinearSolver(problem))
+  if (!this->NumberUnknowns(problem) || !this->AssembleSystem(problem))
   {
     return 0;
   }
+  const auto setupStart = std::chrono::steady_clock::now();
+  if (!this->PrepareLinearSolver(problem))
+  {
+    return 0;
+  }
+  this->SetupSeconds = Seconds(setupStart);
   this->AssemblySeconds = Seconds(assemblyStart);
 
   const auto solveStart = std::chrono::steady_clock::now();
@@ -362,6 +399,20 @@ int vtkDBSFieldSolver::RequestData(
   return 1;
 }
 
+void vtkDBSFieldSolver::SetVTASubdivision(int levels)
+{
+  if (levels < 0 || levels > 8)
+  {
+    vtkErrorMacro("SetVTASubdivision: " << levels << " is out of range [0, 8] (octasection levels)");
+    return;
+  }
+  if (this->VTASubdivision != levels)
+  {
+    this->VTASubdivision = levels;
+    this->Modified();
+  }
+}
+
 void vtkDBSFieldSolver::ClearResults()
 {
   this->Results.clear();
@@ -373,6 +424,7 @@ void vtkDBSFieldSolver::ClearResults()
   this->ActivatedVolume = 0.0;
   this->ConductingVolume = 0.0;
   this->OuterCurrent = 0.0;
+  this->SetupSeconds = 0.0;
 }
 
 int vtkDBSFieldSolver::ValidateInput(vtkUnstructuredGrid* input, Problem& p)
@@ -444,6 +496,17 @@ int vtkDBSFieldSolver::ClassifyCells(Problem& p)
     p.ConditionLabels.push_back(c.first);
     p.ConditionType.push_back(c.second.Type);
   }
+  vtkDataArray* cellSigma = nullptr;
+  if (!this->CellConductivityArrayName.empty())
+  {
+    cellSigma = p.Input->GetCellData()->GetArray(this->CellConductivityArrayName.c_str());
+    if (!cellSigma || cellSigma->GetNumberOfComponents() != 1)
+    {
+      vtkErrorMacro("the mesh has no one-component cell array '"
+        << this->CellConductivityArrayName << "' (CellConductivityArrayName)");
+      return 0;
+    }
+  }
   for (vtkIdType c = 0; c < ncells; ++c)
   {
     const double value = p.Labels->GetComponent(c, 0);
@@ -451,7 +514,19 @@ int vtkDBSFieldSolver::ClassifyCells(Problem& p)
     const auto ci = conditionIndex.find(label);
     p.CellCondition[c] = ci == conditionIndex.end() ? -1 : ci->second;
     const auto it = this->Conductivities.find(label);
-    if (it == this->Conductivities.end())
+    if (it == this->Conductivities.end() && cellSigma && p.CellCondition[c] < 0)
+    {
+      const double sigma = cellSigma->GetComponent(c, 0);
+      if (!(sigma >= 0.0 && std::isfinite(sigma)))
+      {
+        vtkErrorMacro("cell " << c << " (label " << label << ") has conductivity " << sigma
+                              << " in '" << this->CellConductivityArrayName
+                              << "'; expected a finite value >= 0 S/m");
+        return 0;
+      }
+      p.CellSigma[c] = sigma;
+    }
+    else if (it == this->Conductivities.end())
     {
       if (p.CellCondition[c] < 0)
       {
@@ -771,6 +846,18 @@ int vtkDBSFieldSolver::AssembleSystem(Problem& p)
   const int nloc = p.Local, nfree = p.NumberOfFree, ndir = p.NumberOfDirichlet;
   const size_t nk = static_cast<size_t>(nloc) * nloc;
   std::vector<Triplet> tA, tB, tC;
+  // The triplets, then the compressed matrix beside them: checked against
+  // the process's memory limit before the first allocation (issue 18).
+  std::uint64_t triplets = 0, bytes = 0;
+  std::string memoryError;
+  if (!dbs::CheckedMultiply(static_cast<std::uint64_t>(ncells), nk, triplets) ||
+    !dbs::CheckedMultiply(triplets, 2 * sizeof(Triplet), bytes) ||
+    !dbs::CheckAllocation(bytes,
+      "the stiffness matrix of " + std::to_string(ncells) + " cells", memoryError))
+  {
+    vtkErrorMacro(<< (memoryError.empty() ? "the stiffness matrix size overflows" : memoryError));
+    return 0;
+  }
   tA.reserve(static_cast<size_t>(ncells) * nk);
   for (vtkIdType c = 0; c < ncells; ++c)
   {
@@ -829,7 +916,14 @@ int vtkDBSFieldSolver::AssembleSystem(Problem& p)
 
 int vtkDBSFieldSolver::PrepareLinearSolver(Problem& p)
 {
-  p.Solver = dbs::field::NewEigenPCGSolver();
+  std::string message;
+  p.Solver =
+    dbs::field::NewLinearSolver(static_cast<dbs::field::Backend>(this->LinearSolver), message);
+  if (!p.Solver)
+  {
+    vtkErrorMacro(<< message);
+    return 0;
+  }
   p.Solver->SetTolerance(this->Tolerance);
   p.Solver->SetMaximumIterations(this->MaximumIterations);
   // Between CG iterations: re-announce the progress now and then, so that an
@@ -842,7 +936,6 @@ int vtkDBSFieldSolver::PrepareLinearSolver(Problem& p)
     }
     return this->AbortExecute != 0;
   });
-  std::string message;
   if (!p.Solver->Factorize(p.A, message))
   {
     vtkErrorMacro("the linear solver failed: " << message);
@@ -1084,11 +1177,140 @@ void vtkDBSFieldSolver::WriteOutput(const Problem& p, vtkUnstructuredGrid* outpu
   for (vtkIdType c = 0; c < ncells; ++c)
   {
     this->ConductingVolume += p.CellVolume[c];
-    if (p.CellVolume[c] > 0.0 && magnitude->GetValue(c) >= this->VTAThreshold)
+  }
+  this->ActivatedVolume = this->IntegrateActivatedVolume(p);
+}
+
+namespace
+{
+/// Volume fraction of a tetrahedron where |E| >= t, E affine with corner
+/// values e[4][3], by recursive octasection (Bey 1995: the 4 corner children
+/// and the octahedron split along the 0-2 / 1-3 midpoint diagonal, all of
+/// volume 1/8) to `depth` levels. A child is decided exactly when it can
+/// be: |E| is convex, so max_corners |E| < t means none of it; and
+/// |E(x)| >= |E(c)| - max_a |E_a - E(c)| (c the centroid), so that bound
+/// >= t means all of it. Only children the surface |E| = t may cross are
+/// split; at the last level the centroid decides.
+double ActivatedFraction(const double e[4][3], double t, int depth)
+{
+  double centre[3] = { 0.0, 0.0, 0.0 };
+  for (int a = 0; a < 4; ++a)
+  {
+    for (int k = 0; k < 3; ++k)
     {
-      this->ActivatedVolume += p.CellVolume[c];
+      centre[k] += 0.25 * e[a][k];
     }
   }
+  const double mc = std::sqrt(centre[0] * centre[0] + centre[1] * centre[1] + centre[2] * centre[2]);
+  double maxCorner = 0.0, spread = 0.0;
+  for (int a = 0; a < 4; ++a)
+  {
+    double m2 = 0.0, d2 = 0.0;
+    for (int k = 0; k < 3; ++k)
+    {
+      m2 += e[a][k] * e[a][k];
+      d2 += (e[a][k] - centre[k]) * (e[a][k] - centre[k]);
+    }
+    maxCorner = std::max(maxCorner, std::sqrt(m2));
+    spread = std::max(spread, std::sqrt(d2));
+  }
+  if (maxCorner < t)
+  {
+    return 0.0;
+  }
+  if (mc - spread >= t)
+  {
+    return 1.0;
+  }
+  if (depth <= 0)
+  {
+    return mc >= t ? 1.0 : 0.0;
+  }
+  // Corners 0-3, then the midpoints 01 02 03 12 13 23 (indices 4-9).
+  double n[10][3];
+  static const int mid[6][2] = { { 0, 1 }, { 0, 2 }, { 0, 3 }, { 1, 2 }, { 1, 3 }, { 2, 3 } };
+  for (int a = 0; a < 4; ++a)
+  {
+    for (int k = 0; k < 3; ++k)
+    {
+      n[a][k] = e[a][k];
+    }
+  }
+  for (int m = 0; m < 6; ++m)
+  {
+    for (int k = 0; k < 3; ++k)
+    {
+      n[4 + m][k] = 0.5 * (e[mid[m][0]][k] + e[mid[m][1]][k]);
+    }
+  }
+  static const int children[8][4] = { { 0, 4, 5, 6 }, { 4, 1, 7, 8 }, { 5, 7, 2, 9 },
+    { 6, 8, 9, 3 }, { 4, 5, 6, 8 }, { 4, 5, 7, 8 }, { 5, 6, 8, 9 }, { 5, 7, 8, 9 } };
+  double fraction = 0.0;
+  for (const auto& child : children)
+  {
+    double ce[4][3];
+    for (int a = 0; a < 4; ++a)
+    {
+      for (int k = 0; k < 3; ++k)
+      {
+        ce[a][k] = n[child[a]][k];
+      }
+    }
+    fraction += 0.125 * ActivatedFraction(ce, t, depth - 1);
+  }
+  return fraction;
+}
+}
+
+double vtkDBSFieldSolver::IntegrateActivatedVolume(const Problem& p) const
+{
+  // E = -grad V is affine in a P2 cell (constant in P1): its corner values
+  // determine it, and the VTA is the volume of {|E| >= threshold} of that
+  // field, integrated cell by cell (ActivatedFraction), not the volume of
+  // the cells whose centre value passes.
+  const int order = p.Order, nloc = p.Local;
+  const double t = this->VTAThreshold;
+  const int depth = this->VTASubdivision;
+  const vtkIdType ncells = p.NumberOfCells;
+  vtkSMPThreadLocal<double> partial(0.0);
+  vtkSMPTools::For(0, ncells, [&](vtkIdType begin, vtkIdType end) {
+    double& sum = partial.Local();
+    double x[4][3], g[4][3], phi[10], dphi[10][3], e[4][3];
+    for (vtkIdType c = begin; c < end; ++c)
+    {
+      if (!p.IsConducting(c) || !(p.CellVolume[c] > 0.0))
+      {
+        continue;
+      }
+      p.CellCorners(c, x);
+      tetra::BarycentricGradients(x, g);
+      for (int corner = 0; corner < 4; ++corner)
+      {
+        double l[4] = { 0.0, 0.0, 0.0, 0.0 };
+        l[corner] = 1.0;
+        tetra::Basis(order, l, g, phi, dphi);
+        for (int k = 0; k < 3; ++k)
+        {
+          e[corner][k] = 0.0;
+        }
+        for (int a = 0; a < nloc; ++a)
+        {
+          const double v = p.NodeValue[p.CellNodes[c * nloc + a]];
+          for (int k = 0; k < 3; ++k)
+          {
+            e[corner][k] -= v * dphi[a][k];
+          }
+        }
+      }
+      sum += p.CellVolume[c] * ActivatedFraction(e, t, depth);
+    }
+  });
+  double total = 0.0;
+  for (double value : partial)
+  {
+    total += value;
+  }
+  return total;
 }
 
 void vtkDBSFieldSolver::KeepSolution(Problem& p)

@@ -16,9 +16,10 @@
  * l the barycentric coordinates); P2 (basis l_i(2 l_i - 1), 4 l_i l_j) uses
  * the 4-point degree-2 rule, exact for its quadratic integrand. Assembly is
  * parallel over cells (vtkSMPTools). The linear system K_FF u_F = -K_FD u_D
- * is solved (diagonally scaled to unit diagonal) by conjugate gradients with an incomplete Cholesky
- * preconditioner (Eigen; the solver sits behind dbs::field::LinearSolver so
- * another back end can replace it). The relative residual of the scaled system is
+ * is solved (diagonally scaled to unit diagonal) by preconditioned conjugate
+ * gradients behind dbs::field::LinearSolver: incomplete Cholesky (Eigen, the
+ * default), algebraic multigrid (hypre BoomerAMG) or PETSc on MPI ranks
+ * (SetLinearSolver; Documentation/Field.md, "Linear solver"). The relative residual of the scaled system is
  * checked after every solve: a solve that does not reach 10 x Tolerance is an
  * error and no field is returned.
  *
@@ -55,7 +56,9 @@
  * (= -grad V at the cell centre, V/mm), "|E|" and "conductivity". After
  * Update: the current (A) and potential of each contact label, its impedance
  * (V_label - V_ground) / I_label, the iterations and residual, the volume of
- * tissue activated (conducting cells with |E| >= VTAThreshold, mm^3).
+ * tissue activated (mm^3: the volume of the conducting region where the
+ * finite-element |E| >= VTAThreshold, integrated inside the cells by
+ * octasection, see SetVTASubdivision).
  *
  * Units: with sigma in S/m and lengths in mm, currents are
  * 1e-3 * sum of reactions (S/m * mm = 1e-3 S).
@@ -79,6 +82,7 @@
 
 #include <map>    // For the label tables
 #include <memory> // For the solution state
+#include <string> // For the cell conductivity array name
 #include <vector> // For the solution state
 
 class vtkImplicitFunction;
@@ -109,12 +113,46 @@ public:
   vtkGetMacro(MaximumIterations, int);
   ///@}
 
+  /// The linear solvers (dbs::field::Backend has the same numbers).
+  enum LinearSolvers
+  {
+    IncompleteCholesky = 0, ///< Eigen CG + incomplete Cholesky (default)
+    AlgebraicMultigrid = 1, ///< Eigen CG + one hypre BoomerAMG V-cycle
+    PETSc = 2               ///< PETSc KSPCG + BoomerAMG on PETSC_COMM_WORLD (mpirun)
+  };
+
+  ///@{
+  /// Linear solver (default IncompleteCholesky). A value outside the enum
+  /// is an error and is not stored; one that this build lacks (hypre and
+  /// PETSc are optional) fails the update with an error naming it.
+  void SetLinearSolver(int solver);
+  vtkGetMacro(LinearSolver, int);
+  void SetLinearSolverToIncompleteCholesky() { this->SetLinearSolver(IncompleteCholesky); }
+  void SetLinearSolverToAlgebraicMultigrid() { this->SetLinearSolver(AlgebraicMultigrid); }
+  void SetLinearSolverToPETSc() { this->SetLinearSolver(PETSc); }
+  /// "incomplete-cholesky", "amg" or "petsc".
+  const char* GetLinearSolverAsString();
+  /// Whether this build has the linear solver.
+  static bool IsLinearSolverAvailable(int solver);
+  ///@}
+
   ///@{
   /// Conductivity of a label in S/m (0: non-conducting, e.g. insulation).
   /// A negative or non-finite value is an error and is not stored.
   void SetLabelConductivity(int label, double siemensPerMetre);
   double GetLabelConductivity(int label) const; ///< -1 when not set
   void RemoveAllLabelConductivities();
+  ///@}
+
+  ///@{
+  /// Name of a cell array of conductivities (S/m, one per cell: e.g. sampled
+  /// from a tissue map) used for every cell whose label has no
+  /// SetLabelConductivity and no contact condition; a label's conductivity,
+  /// when set, wins (insulation, metal). Empty (default): no such array. A
+  /// named array missing from the input, or a negative or non-finite value in
+  /// a cell that uses it, is an error.
+  vtkSetStdStringFromCharMacro(CellConductivityArrayName);
+  vtkGetCharFromStdStringMacro(CellConductivityArrayName);
   ///@}
 
   ///@{
@@ -150,6 +188,18 @@ public:
   ///@}
 
   ///@{
+  /// Levels of octasection for the VTA integral (default 4; [0, 8], others
+  /// are rejected with an error). The activated volume is the volume where
+  /// the finite-element |E| (affine E per P2 cell) reaches VTAThreshold:
+  /// cells that the threshold surface may cross are split into 8 children
+  /// of equal volume, recursively, children wholly above or below are
+  /// decided exactly (|E| is convex), the last level by its centroid. 0: the
+  /// cell-centre test (a whole cell counts when its centre value passes).
+  void SetVTASubdivision(int levels);
+  vtkGetMacro(VTASubdivision, int);
+  ///@}
+
+  ///@{
   /// Results of the last Update.
   int GetNumberOfIterations() const { return this->Iterations; } ///< sum over solves
   int GetNumberOfSolves() const { return this->Solves; }
@@ -157,6 +207,8 @@ public:
   vtkIdType GetNumberOfUnknowns() const { return this->Unknowns; }
   double GetAssemblySeconds() const { return this->AssemblySeconds; }
   double GetSolveSeconds() const { return this->SolveSeconds; }
+  /// The linear solver's preconditioner set-up (part of the assembly seconds).
+  double GetSetupSeconds() const { return this->SetupSeconds; }
   double GetMinimumPotential() const { return this->PotentialRange[0]; }
   double GetMaximumPotential() const { return this->PotentialRange[1]; }
   double GetActivatedVolume() const { return this->ActivatedVolume; } ///< mm^3
@@ -230,18 +282,23 @@ private:
   void CollectResults(Problem& p);
   /// The output mesh and its arrays; activated and conducting volumes.
   void WriteOutput(const Problem& p, vtkUnstructuredGrid* output);
+  /// The volume where |E| >= VTAThreshold (sub-cell octasection).
+  double IntegrateActivatedVolume(const Problem& p) const;
   /// What ComputeErrorNorms needs.
   void KeepSolution(Problem& p);
   ///@}
 
   int Order = 1;
+  int LinearSolver = IncompleteCholesky;
   double Tolerance = 1e-10;
   int MaximumIterations = 20000;
   bool GroundOuterBoundary = true;
   double OuterBoundaryPotential = 0.0;
   vtkImplicitFunction* BoundaryPotentialFunction = nullptr;
   double VTAThreshold = 0.2;
+  int VTASubdivision = 4;
   std::map<int, double> Conductivities;
+  std::string CellConductivityArrayName;
   std::map<int, Condition> Conditions;
 
   int Iterations = 0;
@@ -250,6 +307,7 @@ private:
   vtkIdType Unknowns = 0;
   double AssemblySeconds = 0.0;
   double SolveSeconds = 0.0;
+  double SetupSeconds = 0.0;
   double PotentialRange[2] = { 0.0, 0.0 };
   double ActivatedVolume = 0.0;
   double ConductingVolume = 0.0;

@@ -18,6 +18,8 @@ from dbsplan.errors import FieldError
 
 #: Small and coarse, for speed: a 6 mm ground sphere, 2 mm tissue cells.
 SMALL = dict(ground_radius=6.0, brain_cell_size=2.0, lead_cell_size=0.3)
+#: The graded mesh at the `draft` scale (dbsplan.field.ACCURACY_SCALES).
+SCALE = 1.41
 
 
 def run_cli(*args):
@@ -35,7 +37,7 @@ def lead(state="cathode", amplitude=-1.0, unit="V", index=1):
 def mesh():
     """The CGAL mesh of the test lead in its 6 mm sphere (shared: meshing is
     the slow part, and the same lead geometry gives the same mesh)."""
-    grid, centre = fieldmodel.mesh_lead(lead(), FieldOptions(**SMALL))
+    grid, centre = fieldmodel.mesh_lead(lead(), FieldOptions(**SMALL), scale=SCALE)
     return grid
 
 
@@ -90,15 +92,16 @@ def test_voltage_and_current_controlled_agree(mesh):
 
 
 def test_impedance_against_the_benchmark_and_a_far_ground(mesh):
-    """P2 on the 6 mm sphere against the benchmark's mesh-converged value on
-    the 20 mm sphere (540 ohm, Documentation/Benchmarks/field.md, insulating
-    neighbours) less the resistance of the shell between 6 and 20 mm,
-    (1/6 - 1/20) / (4 pi sigma): far from a small contact its field is a
-    point source's. The coarse mesh here is about 2 % low (the benchmark)."""
+    """P2 on the 6 mm sphere against the benchmark's reference on the 20 mm
+    sphere (552.9 +- 1.4 ohm, insulating neighbours: Richardson over graded
+    meshes up to 394 k unknowns, Documentation/Benchmarks/field.md) less the
+    resistance of the shell between 6 and 20 mm, (1/6 - 1/20) / (4 pi sigma):
+    far from a small contact its field is a point source's. (The 540 ohm
+    pinned here before was the false plateau of the ungraded meshes.)"""
     p2 = fieldmodel.solve_lead(lead(), FieldOptions(**SMALL, order=2,
                                                     inactive="insulating"), mesh=mesh)
     shell = (1 / 6.0 - 1 / 20.0) / (4 * np.pi * 0.2e-3)
-    assert p2.contacts[0].impedance_ohm == pytest.approx(540.0 - shell, rel=0.05)
+    assert p2.contacts[0].impedance_ohm == pytest.approx(552.9 - shell, rel=0.02)
 
 
 def test_floating_neighbours_lower_the_impedance(mesh):
@@ -111,19 +114,21 @@ def test_floating_neighbours_lower_the_impedance(mesh):
 
 
 def test_slivers_left_in_the_mesh(mesh):
-    """CGAL's refinement without perturbation and exudation leaves slivers
-    (dihedral angles down to a few hundredths of a degree): the solve still
-    converges, keeps the potential within the boundary values (-1 V contact,
-    0 V sphere) and gives the impedance and VTA of the optimised mesh."""
-    grid, _ = fieldmodel.mesh_lead(lead(), FieldOptions(**SMALL),
-                                   criteria={"Perturb": False, "Exude": False})
+    """The field's meshes skip CGAL's perturbation and exudation, which
+    leaves slivers (dihedral angles down to a few hundredths of a degree):
+    the solve still converges, keeps the potential within the boundary
+    values (-1 V contact, 0 V sphere) and gives the impedance and VTA of the
+    optimised mesh."""
+    grid = mesh
     points = vtk_to_numpy(grid.GetPoints().GetData()).astype(float)
     tets = vtk_to_numpy(grid.GetCells().GetConnectivityArray()).reshape(-1, 4)
     smallest = meshquality.dihedral_angles(points, tets).min(axis=1)
     assert smallest.min() < 1.0 and (smallest < 5.0).sum() >= 50, "the raw mesh has slivers"
+    optimised_mesh, _ = fieldmodel.mesh_lead(lead(), FieldOptions(**SMALL, optimise=True),
+                                             scale=SCALE)
     options = FieldOptions(**SMALL, order=2, inactive="insulating")
     sliver = fieldmodel.solve_lead(lead(), options, mesh=grid)
-    optimised = fieldmodel.solve_lead(lead(), options, mesh=mesh)
+    optimised = fieldmodel.solve_lead(lead(), options, mesh=optimised_mesh)
     assert sliver.residual < 1e-9
     assert sliver.contacts[0].impedance_ohm == pytest.approx(optimised.contacts[0].impedance_ohm,
                                                              rel=0.01)
@@ -162,6 +167,11 @@ def test_case_field_options(tmp_path, small_case):
     assert (options.order, options.vta_threshold, options.lead_cell_size, options.brain_cell_size,
             options.ground_radius, options.inactive, options.tissue) == \
         (2, 0.3, 0.25, 1.0, 8.0, "insulating", "grey_matter")
+    small_case["field"] = {"accuracy": "fine", "error_estimate": False, "optimise_mesh": True,
+                           "edge_cell_size": 0.0, "size_grading": 0.5}
+    options = FieldOptions(**load_case(write_case(tmp_path, small_case)).field_options)
+    assert (options.accuracy, options.error_estimate, options.optimise, options.edge_cell_size,
+            options.size_grading) == ("fine", False, True, 0.0, 0.5)
     table = tmp_path / "sigma.json"
     table.write_text(json.dumps({"tissues": {"brain": 0.3, "insulation": 0.0}}))
     small_case["field"] = {"conductivity": "sigma.json"}
@@ -180,6 +190,11 @@ def test_case_field_options(tmp_path, small_case):
     ({"conductivity": "missing.json"}, "field.conductivity", "does not exist"),
     ({"lead_cell_size": 1.0, "brain_cell_size": 0.5}, "field.lead_cell_size", "must not exceed"),
     ({"spacing": 0.25}, "field.spacing", "unknown key"),
+    ({"accuracy": "best"}, "field.accuracy", "not one of"),
+    ({"error_estimate": 1}, "field.error_estimate", "expected true or false"),
+    ({"optimise_mesh": "yes"}, "field.optimise_mesh", "expected true or false"),
+    ({"size_grading": 0}, "field.size_grading", "out of range"),
+    ({"edge_cell_size": -0.1}, "field.edge_cell_size", "out of range"),
 ])
 def test_case_field_errors(tmp_path, small_case, field, key, message):
     small_case["field"] = field
@@ -194,8 +209,8 @@ def test_solve_cli_writes_volumes_and_report(tmp_path, small_case):
     result = run_cli("solve", write_case(tmp_path, small_case), "-o", out)
     assert result.returncode == 0, result.stderr
     names = sorted(p.name for p in out.iterdir())
-    assert names == ["field_magnitude.nii.gz", "field_potential.nii.gz", "report.md",
-                     "vta.nii.gz"], names
+    assert names == ["dbsplan-run.json", "field_magnitude.nii.gz", "field_potential.nii.gz",
+                     "report.md", "vta.nii.gz"], names
     report = (out / "report.md").read_text()
     assert "## Field" in report and "impedance (Ω)" in report and "VTA of the lead (mm³)" in report
     assert "radius 8 mm" in report

@@ -24,10 +24,13 @@ LAYERS = {
     "dbsplan.case": 1,                 # case schema, validation, FieldOptions
     "dbsplan.catalogue": 1,            # electrode catalogue
     "dbsplan.tissues": 1,              # conductivity tables
+    "dbsplan.frame": 1,                # stereotactic frame coordinates (Leksell), frame geometries
     # 2: input/output and the case's leads as VTK objects.
     "dbsplan.imageio": 2,              # image reading/writing, voxel-to-world geometry
+    "dbsplan.dicom": 2,                # DICOM series: scan, choose, read (vtkDBSDICOMSeriesReader)
     "dbsplan.leads": 2,                # case leads as vtkDBSLead
     "dbsplan.files": 2,                # atomic file writes
+    "dbsplan.runfolder": 2,            # output folder checks, dbsplan-run.json manifest
     "dbsplan.meshfiles": 2,            # Medit and .vtu files
     "dbsplan.progress": 2,             # the progress display of a run
     # 3: computation.
@@ -35,7 +38,11 @@ LAYERS = {
     "dbsplan.skullstrip": 3,           # skull stripping
     "dbsplan.meshing": 3,              # tetrahedral meshing
     "dbsplan.meshquality": 3,          # mesh quality report
+    "dbsplan.tissuemap": 3,            # tissue classes, conductivity per cell, encapsulation
     "dbsplan.field": 3,                # electric field: mesh, solve, resample
+    "dbsplan.reconstruction": 3,       # leads from a post-operative CT, comparison with the plan
+    "dbsplan.livefield": 3,            # live field: unit fields, superposition, cache
+    "dbsplan.registration": 3,         # CT->MRI (mutual information), fiducial fits, frame rods
     "dbsplan.superposition": 3,        # unit solutions of a lead, combined per setting
     "dbsplan.sweepfile": 3,            # sweep files expanded into validated runs
     # 4: everything that draws.
@@ -48,12 +55,21 @@ LAYERS = {
     "dbsplan.views.registration": 4,   # registration_check.png
     "dbsplan.views.fusion": 4,         # fused MRI + CT + fields + leads
     "dbsplan.views.meshpicture": 4,    # mesh.png
+    "dbsplan.views.reconstruction": 4, # reconstruction.png: planned and implanted leads
+    "dbsplan.views.tissuepicture": 4,  # tissues.png
     # 5: the plan, its report, the command line, the render-test harness.
     "dbsplan.pipeline": 5,
     "dbsplan.report": 5,
     "dbsplan.sweep": 5,                # sweeps on Dask distributed
     "dbsplan.cli": 5,
+    "dbsplan.postop": 5,               # dbsplan reconstruct: leads.json, reconstruction.md/.png
     "dbsplan.testing": 5,
+    "dbsplan.planner": 5,              # the planner window: launch (display check)
+    "dbsplan.planner.document": 5,     # the plan being edited, saving it
+    "dbsplan.planner.overlay": 5,      # the live VTA in the views
+    "dbsplan.planner.jobs": 5,         # precompute and exact solves in other processes
+    "dbsplan.planner.window": 5,       # the Qt main window (the only Qt module)
+    "dbsplan.registrationrun": 5,      # `dbsplan register`
     "dbsplan.__main__": 5,
 }
 

@@ -20,7 +20,8 @@ from dbsplan.cli import main
 from dbsplan.sweepfile import SweepError, load_sweep
 
 #: A lead field small enough for seconds per solve (coarse P1 in a 10 mm sphere).
-FIELD = {"order": 1, "lead_cell_size": 0.6, "brain_cell_size": 4.0, "ground_radius": 10.0}
+FIELD = {"order": 1, "lead_cell_size": 0.6, "brain_cell_size": 4.0, "ground_radius": 10.0,
+         "edge_cell_size": 0.0, "error_estimate": False}
 
 
 def _case(folder: Path, contacts=None) -> Path:
@@ -128,9 +129,9 @@ def test_superposition_equals_direct_solves(tmp_path):
         for key in d:
             if key.split(":")[0] in ("potential_v", "current_ma", "impedance_ohm"):
                 assert s[key] == pytest.approx(d[key], rel=1e-6, abs=1e-9), key
-        # The VTA is a sum over cells with |E| >= threshold: equal unless a
-        # cell sits on the threshold within the solver's tolerance.
-        assert s["vta_mm3"] == pytest.approx(d["vta_mm3"], rel=1e-3)
+        # The VTA by the solver's own rule on the same field: equal unless a
+        # sub-cell sits on the threshold within the solver's tolerance.
+        assert s["vta_mm3"] == pytest.approx(d["vta_mm3"], rel=1e-6)
     # Current control gives the currents asked for; voltage control the potentials.
     assert superposed.rows[2]["current_ma:left:1"] == pytest.approx(-2.0, rel=1e-9)
     assert superposed.rows[1]["current_ma:left:2"] == pytest.approx(1.0, rel=1e-9)

@@ -1,4 +1,4 @@
-"""The command line of DBSPlan (`./dbsplan run|solve|render|mesh|validate|info|strip|sweep`).
+"""The command line of DBSPlan (`./dbsplan run|solve|render|mesh|validate|info|convert|strip|register|reconstruct|plan|sweep`).
 
 The launcher script handles set-up, building and tests; everything that
 works on plans and images lives here so it can be used from Python too.
@@ -10,11 +10,13 @@ import argparse
 import sys
 from pathlib import Path
 
-from . import imageio
-from .case import load_case
+from . import dicom, imageio, planner, postop
+from .case import load_case, snapshot_size
 from .errors import DBSPlanError, ImageIOError
 from .pipeline import Plan
+from .registrationrun import run_register
 from .report import write_report
+from .runfolder import check_not_inputs
 from .skullstrip import strip
 from .sweep import run_sweep
 from .sweepfile import load_sweep
@@ -34,6 +36,7 @@ def _run(args) -> int:
 def _run_case(case, args) -> int:
     summary = _execute(case, args)
     report = write_report(summary)
+    summary.manifest.add({"report": report})
     if not args.quiet:
         print(f"dbsplan: {len(summary.stages)} stages in {summary.seconds:.1f} s; "
               f"report: {report}")
@@ -57,8 +60,8 @@ def _solve(args) -> int:
 def _render(args) -> int:
     """The fused 3D picture of a case (fused.png) and nothing else."""
     case = load_case(args.case)
-    if args.size:
-        case.snapshot_size = list(args.size)
+    if args.size is not None:
+        case.snapshot_size = snapshot_size(args.size, "--size")
     case.outputs = ["fused"]
     summary = _execute(case, args)
     for note in summary.notes:
@@ -87,8 +90,7 @@ def _mesh(args) -> int:
 def _validate(args) -> int:
     case = load_case(args.case)
     plan = Plan(case, Path("."), show_progress=False)
-    plan.check_leads_inside()
-    stages = plan.needed()
+    stages = plan.check()
     print(f"{args.case}: valid; outputs {', '.join(case.outputs)}; stages {', '.join(stages)}")
     return 0
 
@@ -97,6 +99,9 @@ def _info(args) -> int:
     status = 0
     for name in args.images:
         try:
+            if dicom.is_dicom_folder(name):  # a folder: its DICOM series
+                print("\n".join(dicom.format_folder(dicom.scan(name))))
+                continue
             meta = {}
             image = imageio.read_image(name, meta)
         except ImageIOError as error:  # said, and the next image is shown
@@ -115,11 +120,29 @@ def _info(args) -> int:
     return status
 
 
+def _convert(args) -> int:
+    if not str(args.output).lower().endswith((".nii", ".nii.gz", ".vti")):
+        raise ImageIOError(f"'{args.output}': output must end in .nii, .nii.gz or .vti")
+    if args.series is not None and not dicom.is_dicom_folder(args.input):
+        raise ImageIOError(f"'{args.input}': --series is for a DICOM folder, not a file")
+    image = imageio.read_image(args.input, series=args.series)
+    imageio.write_image(image, args.output)
+    if not args.quiet:
+        print(f"dbsplan: wrote {args.output}: {' x '.join(map(str, image.GetDimensions()))} "
+              f"voxels of {image.GetScalarTypeAsString()}, spacing "
+              f"{' '.join(f'{v:g}' for v in image.GetSpacing())} mm")
+    return 0
+
+
 def _strip(args) -> int:
     for path in [args.output] + ([args.masked] if args.masked else []):
         if not str(path).lower().endswith((".nii", ".nii.gz", ".vti")):
             print(f"dbsplan: error: '{path}': output must end in .nii, .nii.gz or .vti", file=sys.stderr)
             return 2
+    outputs = [args.output] + ([args.masked] if args.masked else [])
+    check_not_inputs(outputs, [("IN", Path(args.image))])
+    if args.masked:
+        check_not_inputs([args.masked], [("-o MASK", Path(args.output))])
     image = imageio.read_image(args.image)
     statistics = None
     if args.statistics:
@@ -171,6 +194,36 @@ def _sweep(args) -> int:
     return 1 if summary.failed else 0
 
 
+def _reconstruct(args) -> int:
+    """`dbsplan reconstruct POSTOP_CT`: the implanted leads (dbsplan.postop)."""
+    result = postop.run(args.ct, args.output, args.case, args.model, args.ct_to_mri)
+    if not args.quiet:
+        print(f"dbsplan: {result.reconstruction.status}")
+        for entry, lead in zip(result.entries, result.reconstruction.leads):
+            print(f"  {entry['name']}: {lead.note}")
+        for c in result.comparisons:
+            print(f"  {c.found} vs {c.planned}: {c.error_mm:.2f} mm (radial {c.radial_mm:.2f}, "
+                  f"depth {c.depth_mm:+.2f}), {c.angle_deg:.1f} deg; nearest the target now: "
+                  f"contact {c.nearest_contact}")
+        for path in result.outputs:
+            print(f"  {path}")
+    return 0
+
+
+def _plan(args) -> int:
+    """`dbsplan plan CASE`: the planner window (dbsplan.planner; needs a display)."""
+    load_case(args.case)  # a bad case: one line, exit 2, before any window
+    return planner.launch(args.case, args.output)
+
+
+def _register(args) -> int:
+    options = {k: v for k, v in (("levels", args.levels), ("iterations", args.iterations),
+                                 ("sampling", args.sampling), ("bins", args.bins)) if v is not None}
+    run_register(args.mri, args.ct, args.output, picture=args.picture, frame=args.frame,
+                 options=options, quiet=args.quiet)
+    return 0
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(prog="dbsplan", description="Deep brain stimulation planning on VTK.")
     sub = parser.add_subparsers(dest="command", required=True)
@@ -219,9 +272,22 @@ def main(argv=None) -> int:
     mesh.set_defaults(func=_mesh)
 
     info = sub.add_parser("info", help="print the size and world geometry of images",
-                          description="Print voxels, spacing, range and voxel-to-world matrix.")
-    info.add_argument("images", metavar="IMAGE", nargs="+")
+                          description="Print voxels, spacing, range and voxel-to-world matrix; "
+                                      "for a folder, its DICOM series.")
+    info.add_argument("images", metavar="IMAGE", nargs="+", help="image file or DICOM folder")
     info.set_defaults(func=_info)
+
+    convert = sub.add_parser("convert", help="convert a DICOM series (or an image) to NIfTI or VTI",
+                             description="Read a DICOM folder's series (or an image file) in "
+                                         "world mm (RAS) and write it atomically "
+                                         "(Documentation/ImageIO.md, DICOM).")
+    convert.add_argument("input", metavar="DIR", help="DICOM folder (or .nii, .nii.gz, .nrrd, .vti)")
+    convert.add_argument("--series", metavar="S", help="series number, UID or description "
+                                                       "(needed when the folder holds several)")
+    convert.add_argument("-o", "--output", metavar="OUT", required=True,
+                         help="output image (.nii, .nii.gz or .vti)")
+    convert.add_argument("-q", "--quiet", action="store_true", help="print nothing on success")
+    convert.set_defaults(func=_convert)
 
     strip = sub.add_parser("strip", help="skull-strip a T1 MRI into a brain mask",
                            description="Brain mask of a T1 MRI by morphology (vtkDBSSkullStrip, "
@@ -255,6 +321,49 @@ def main(argv=None) -> int:
     sweep.add_argument("--scheduler", metavar="tcp://HOST:8786", help="an existing Dask scheduler")
     sweep.add_argument("-q", "--quiet", action="store_true", help="no progress output")
     sweep.set_defaults(func=_sweep)
+
+
+    recon = sub.add_parser("reconstruct", help="find the implanted leads in a post-operative CT",
+                           description="Reconstruct every lead of POSTOP_CT (HU; vtkDBSLeadReconstruction, "
+                                       "Documentation/Reconstruction.md) into LEADS.json in the case "
+                                       "file's lead schema plus tip and trajectory; with --case also "
+                                       "reconstruction.md and reconstruction.png comparing them with the plan.")
+    recon.add_argument("ct", metavar="POSTOP_CT", help="post-operative CT in HU (.nii, .nii.gz, .nrrd, .nhdr, .vti; DICOM after conversion, e.g. dcm2niix)")
+    recon.add_argument("-o", "--output", metavar="LEADS.json", required=True)
+    recon.add_argument("--case", metavar="CASE.json", help="the plan to compare with")
+    recon.add_argument("--model", metavar="NAME", help="electrode model of every lead (default: best fit)")
+    recon.add_argument("--ct-to-mri", metavar="MATRIX.json", help="CT->MRI matrix (a 4x4 JSON array, "
+                                                                  "or a file with ct_to_mri, as a case)")
+    recon.add_argument("-q", "--quiet", action="store_true", help="print nothing on success")
+    recon.set_defaults(func=_reconstruct)
+
+    plan = sub.add_parser("plan", help="open the planning window on a case (needs a display)",
+                          description="A window with the quad view and the trajectory views: place "
+                                      "leads with the mouse or by numbers, set contacts, see the "
+                                      "VTA follow live (Documentation/Planner.md); Save writes "
+                                      "the case back, Run runs its outputs into OUTDIR.")
+    plan.add_argument("case", metavar="CASE.json")
+    plan.add_argument("-o", "--output", metavar="OUTDIR", help="output folder of Run (default out/<case name>)")
+    plan.set_defaults(func=_plan)
+
+    register = sub.add_parser("register", help="register a CT to a T1 MRI (rigid, mutual information)",
+                              description="Rigid CT -> MRI registration by Mattes mutual information "
+                              "(Documentation/Registration.md); writes {\"ct_to_mri\": 4x4, ...} "
+                              "and a registration_check picture; --frame also fits the CT's "
+                              "localiser rods to a frame geometry (ct_to_frame, FRE).")
+    register.add_argument("mri", metavar="MRI", help="T1 MRI (fixed image)")
+    register.add_argument("ct", metavar="CT", help="CT in HU (moving image)")
+    register.add_argument("-o", "--output", metavar="JSON", required=True, help="result file (.json)")
+    register.add_argument("--picture", metavar="PNG", help="registration check picture "
+                          "(default: registration_check.png beside the result)")
+    register.add_argument("--frame", metavar="GEOMETRY", help="frame geometry (a Resources/Frames "
+                          "name such as phantom_posts, or a .json file)")
+    register.add_argument("--levels", type=int, help="resolution levels (3)")
+    register.add_argument("--iterations", type=int, help="iterations per level (at most; 500)")
+    register.add_argument("--sampling", type=float, help="fraction of voxels sampled (0.1)")
+    register.add_argument("--bins", type=int, help="histogram bins (32)")
+    register.add_argument("-q", "--quiet", action="store_true", help="print nothing on success")
+    register.set_defaults(func=_register)
 
     args = parser.parse_args(argv)
     try:

@@ -12,16 +12,21 @@ from vtkmodules.vtkCommonDataModel import vtkDataObject, vtkImageData
 from vtkmodules.vtkCommonExecutionModel import vtkStreamingDemandDrivenPipeline
 from vtkmodules.vtkCommonMath import vtkMatrix4x4
 
+from . import dicom
 from .errors import ErrorCatcher, ImageIOError, last_line
 # The one place the package imports the wrapped image reader and writer.
 from .vtkDBSIO import vtkDBSImageReader, vtkDBSImageWriter
 
 
-def read_image(path, info: dict = None) -> vtkImageData:
-    """Reads .nii, .nii.gz, .nrrd, .nhdr or .vti; raises ImageIOError naming the file.
+def read_image(path, info: dict = None, series=None) -> vtkImageData:
+    """Reads .nii, .nii.gz, .nrrd, .nhdr or .vti, or a DICOM folder (the
+    series chosen by `series`: number, UID or description; None for the
+    folder's only one); raises ImageIOError naming the file or folder.
 
     When `info` is a dict, it receives "orientation" (the header fields that gave
     the geometry) and "warnings" (the reader's warnings), for reports."""
+    if dicom.is_dicom_folder(path):
+        return dicom.read(path, series, info)
     reader = vtkDBSImageReader()
     catcher = ErrorCatcher(reader)
     reader.SetFileName(str(path))
@@ -55,9 +60,46 @@ def world_bounds_of(algorithm, port: int = 0) -> tuple:
     return (low[0], high[0], low[1], high[1], low[2], high[2])
 
 
-def read_world_bounds(path) -> tuple:
-    """The world bounds of an image file from its header only (world_bounds_of);
-    raises ImageIOError naming the file."""
+def read_header(path, series=None) -> dict:
+    """What an image file's (or DICOM series') header says, without reading
+    its voxels: "dimensions", "spacing" (mm) and "bounds" (world_bounds_of).
+    Raises ImageIOError naming the file (the readers check the whole header:
+    datatype, sizes against the file's length, geometry)."""
+    if dicom.is_dicom_folder(path):
+        reader = dicom.information_source(path, series)
+    else:
+        reader = vtkDBSImageReader()
+        catcher = ErrorCatcher(reader)
+        reader.SetFileName(str(path))
+        reader.UpdateInformation()
+        if catcher.messages:
+            raise ImageIOError(f"cannot read '{path}': {last_line(catcher.messages)}")
+    info = reader.GetOutputInformation(0)
+    extent = info.Get(vtkStreamingDemandDrivenPipeline.WHOLE_EXTENT())
+    return {"dimensions": tuple(extent[2 * a + 1] - extent[2 * a] + 1 for a in range(3)),
+            "spacing": tuple(info.Get(vtkDataObject.SPACING()) or (1.0, 1.0, 1.0)),
+            "bounds": world_bounds_of(reader)}
+
+
+def check_finite(image: vtkImageData, name) -> None:
+    """Raises ImageIOError when `image` has no finite voxel (an all-NaN MRI
+    would run to the end and give blank pictures), naming the count."""
+    array = image.GetPointData().GetScalars()
+    if array is None or array.GetNumberOfTuples() == 0:
+        raise ImageIOError(f"'{name}' has no voxels")
+    values = vtk_to_numpy(array)
+    if values.dtype.kind == "f":
+        finite = np.isfinite(values)
+        if not finite.any():
+            raise ImageIOError(f"'{name}': none of its {values.size} voxel values is finite "
+                               "(all NaN or infinite)")
+
+
+def read_world_bounds(path, series=None) -> tuple:
+    """The world bounds of an image file or DICOM series from its header only
+    (world_bounds_of); raises ImageIOError naming the file."""
+    if dicom.is_dicom_folder(path):
+        return world_bounds_of(dicom.information_source(path, series))
     reader = vtkDBSImageReader()
     catcher = ErrorCatcher(reader)
     reader.SetFileName(str(path))

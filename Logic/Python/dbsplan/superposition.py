@@ -11,10 +11,13 @@ other contacts of S at 0 V and the inactive contacts floating or insulating as
 the case says (vtkDBSFieldSolver, exactly the batch solve's problem). From it:
 
 - the conductance matrix G (S): G[i, k] = current into contact i of u_k;
-- for a setting with voltages V_v on some contacts and currents I_c on the
-  others, V_c = G_cc^-1 (I_c - G_cv V_v), I = G V;
-- E = sum_k V_k E_k in every cell, |E|, the VTA (volume of the cells with
-  |E| >= threshold: the solver's own rule) and impedances V_k / I_k.
+- for a setting with voltages on some contacts and currents on the others,
+  the potentials from G (dbsplan.livefield.contact_potentials), I = G V;
+- E = sum_k V_k E_k at the corners of every cell (E is affine in a P2 cell,
+  so its corner values are the whole field), the VTA by the solver's own
+  rule (the volume where |E| >= threshold, by the same recursive
+  octasection as vtkDBSFieldSolver, to its VTASubdivision) and impedances
+  V_k / I_k.
 
 This is the batch solve's answer to the linear solver's tolerance (a test
 checks it against a direct solve of the same mesh), for any tissue
@@ -37,9 +40,8 @@ from .case import FieldOptions, Lead
 from .errors import ErrorCatcher, FieldError, last_line
 from .files import atomic
 from .leads import vtk_lead
+from .livefield import contact_potentials
 from .tissues import conductivities
-from .vtkDBSCore import vtkDBSLeadGeometry
-from .vtkDBSField import vtkDBSFieldSolver
 
 
 def basis_key(lead: Lead, options: FieldOptions) -> str:
@@ -55,18 +57,95 @@ def basis_key(lead: Lead, options: FieldOptions) -> str:
     return hashlib.sha256(text.encode()).hexdigest()[:16]
 
 
-def cell_volumes_and_centres(mesh) -> (np.ndarray, np.ndarray):
-    """Volume (mm^3) and centroid of every tetrahedron of a solver output (its
-    first four nodes are the corners for P1 and P2 cells alike)."""
+def _corners(mesh):
+    """Corner coordinates (cells, 4, 3) and connectivity (cells, nodes) of a
+    solver output (P1 tetrahedra or VTK_QUADRATIC_TETRA)."""
     points = vtk_to_numpy(mesh.GetPoints().GetData()).astype(float)
     cells = mesh.GetCells()
     offsets = vtk_to_numpy(cells.GetOffsetsArray())
     connectivity = vtk_to_numpy(cells.GetConnectivityArray())
-    corners = np.stack([connectivity[offsets[:-1] + a] for a in range(4)], axis=1)
-    x = points[corners]
+    nodes = int(offsets[1] - offsets[0]) if len(offsets) > 1 else 4
+    table = connectivity.reshape(-1, nodes)
+    return points[table[:, :4]], table, points
+
+
+def cell_volumes_and_centres(mesh) -> (np.ndarray, np.ndarray):
+    """Volume (mm^3) and centroid of every tetrahedron of a solver output."""
+    x, _, _ = _corners(mesh)
     volumes = np.abs(np.einsum("ij,ij->i", x[:, 1] - x[:, 0],
                                np.cross(x[:, 2] - x[:, 0], x[:, 3] - x[:, 0]))) / 6.0
     return volumes, x.mean(axis=1)
+
+
+#: VTK_QUADRATIC_TETRA's edge nodes 4-9: the corners each sits between.
+_EDGES = ((0, 1), (1, 2), (0, 2), (0, 3), (1, 3), (2, 3))
+
+
+def corner_fields(mesh) -> np.ndarray:
+    """E = -grad V at the 4 corners of every cell of a solver output
+    (cells, 4, 3), from its nodal "potential" (P1 or P2 basis, as the
+    solver's); zero in cells that do not conduct (conductivity 0, or a
+    potential that is not a number)."""
+    x, table, _ = _corners(mesh)
+    v = vtk_to_numpy(mesh.GetPointData().GetArray("potential")).astype(float)[table]
+    sigma = vtk_to_numpy(mesh.GetCellData().GetArray("conductivity"))
+    # Barycentric gradients: rows of M^-1, M = [x1-x0, x2-x0, x3-x0] as columns.
+    m = np.stack([x[:, 1] - x[:, 0], x[:, 2] - x[:, 0], x[:, 3] - x[:, 0]], axis=2)
+    ok = np.abs(np.linalg.det(m)) > 0
+    inverse = np.zeros_like(m)
+    inverse[ok] = np.linalg.inv(m[ok])
+    grad = np.concatenate([-inverse.sum(axis=1, keepdims=True), inverse], axis=1)  # (c, 4, 3)
+    e = np.zeros((len(x), 4, 3))
+    if table.shape[1] == 4:
+        e[:] = -np.einsum("ci,cik->ck", v, grad)[:, None, :]
+    else:
+        for a in range(4):
+            g = np.zeros((len(x), 3))
+            for i in range(4):  # corners: lambda_i (2 lambda_i - 1)
+                g += v[:, i, None] * ((4.0 if i == a else 0.0) - 1.0) * grad[:, i]
+            for n, (i, j) in enumerate(_EDGES):  # edges: 4 lambda_i lambda_j
+                if a == i:
+                    g += 4.0 * v[:, 4 + n, None] * grad[:, j]
+                elif a == j:
+                    g += 4.0 * v[:, 4 + n, None] * grad[:, i]
+            e[:, a] = -g
+    bad = ~ok | ~(sigma > 0) | ~np.isfinite(v).all(axis=1)
+    e[bad] = 0.0
+    return e
+
+
+_CHILDREN = np.array([[0, 4, 5, 6], [4, 1, 7, 8], [5, 7, 2, 9], [6, 8, 9, 3],
+                      [4, 5, 6, 8], [4, 5, 7, 8], [5, 6, 8, 9], [5, 7, 8, 9]])
+_MIDPOINTS = np.array([[0, 1], [0, 2], [0, 3], [1, 2], [1, 3], [2, 3]])
+
+
+def activated_volume(corners: np.ndarray, volumes: np.ndarray, threshold: float,
+                     depth: int) -> float:
+    """Volume where |E| >= threshold for an affine E per cell given by its
+    corner values: vtkDBSFieldSolver's rule (recursive octasection, a child
+    decided when the convexity bounds allow, the centroid at the last
+    level), vectorised over the cells."""
+    total = 0.0
+    e, w = corners, volumes
+    for level in range(depth + 1):
+        if len(w) == 0:
+            break
+        centre = e.mean(axis=1)
+        mc = np.linalg.norm(centre, axis=1)
+        largest = np.linalg.norm(e, axis=2).max(axis=1)
+        spread = np.linalg.norm(e - centre[:, None, :], axis=2).max(axis=1)
+        below = largest < threshold
+        above = ~below & (mc - spread >= threshold)
+        total += float(w[above].sum())
+        open_ = ~below & ~above
+        if level == depth:
+            total += float(w[open_ & (mc >= threshold)].sum())
+            break
+        e, w = e[open_], w[open_]
+        nodes = np.concatenate([e, 0.5 * (e[:, _MIDPOINTS[:, 0]] + e[:, _MIDPOINTS[:, 1]])], axis=1)
+        e = nodes[:, _CHILDREN].reshape(-1, 4, 3)
+        w = np.repeat(w / 8.0, 8)
+    return total
 
 
 @dataclass
@@ -75,10 +154,11 @@ class LeadBasis:
     lead: str
     contacts: List[int]          #: active contact indices, the order of G and E
     conductance: np.ndarray      #: G, S (len(contacts) squared)
-    fields: np.ndarray           #: E_k per cell, V/mm, shape (len(contacts), cells, 3)
+    fields: np.ndarray           #: E_k at the cells' corners, V/mm, (len(contacts), cells, 4, 3)
     volumes: np.ndarray          #: cell volumes, mm^3
     centres: np.ndarray          #: cell centroids, world mm
     vta_threshold: float
+    vta_subdivision: int
     unknowns: int
     seconds: float
 
@@ -101,43 +181,44 @@ class LeadBasis:
         try:
             with np.load(path, allow_pickle=False) as data:
                 basis = cls(str(data["key"]), str(data["lead"]), [int(k) for k in data["contacts"]],
-                            data["conductance"], data["fields"].astype(float), data["volumes"],
+                            data["conductance"], data["fields"], data["volumes"],
                             data["centres"].astype(float), float(data["vta_threshold"]),
-                            int(data["unknowns"]), float(data["seconds"]))
+                            int(data["vta_subdivision"]), int(data["unknowns"]),
+                            float(data["seconds"]))
         except (OSError, ValueError, KeyError, EOFError):
             return None
         n = len(basis.contacts)
         if (key is not None and basis.key != key) or basis.conductance.shape != (n, n) \
-                or basis.fields.shape != (n, len(basis.volumes), 3):
+                or basis.fields.shape != (n, len(basis.volumes), 4, 3):
             return None
         return basis
 
 
 def compute_basis(lead: Lead, options: FieldOptions, progress=None) -> LeadBasis:
-    """Meshes the lead as the batch solve does and solves one unit problem
-    per active contact on that mesh."""
+    """Meshes the lead as the batch solve does (at the options' accuracy)
+    and solves one unit problem per active contact on that mesh, with the
+    batch problem's tissue, insulation and inactive contacts
+    (dbsplan.field.prepare_solver). Homogeneous or encapsulated tissue only:
+    a patient tissue map is a stage of the pipeline."""
     started = time.monotonic()
     active = sorted(c.index for c in lead.contacts if c.state != "off")
     if not active:
         raise FieldError(f"lead '{lead.name}': nothing to solve (all contacts off)")
+    if options.tissues == "patient":
+        raise FieldError(f"lead '{lead.name}': unit solutions of the patient's tissue are not "
+                         "supported (solve each run)")
     vlead = vtk_lead(lead)
-    mesh, _ = fieldmodel.mesh_lead(vlead, options, progress)
+    scale = fieldmodel.ACCURACY_SCALES[options.accuracy]
+    mesh, _ = fieldmodel.mesh_lead(vlead, options, progress, scale=scale)
     table = conductivities(options.conductivity)
-    geometry = vtkDBSLeadGeometry()
-    if not geometry.Build(vlead, fieldmodel.INSULATION):
-        raise FieldError(vlead.GetValidationMessage())
-    labels = [geometry.GetLabel(k) for k in active]
     conductance = np.zeros((len(active), len(active)))
     fields = []
-    unknowns = 0
+    unknowns = subdivision = 0
     volumes = centres = None
     for column, k in enumerate(active):
-        solver = vtkDBSFieldSolver()
+        solver, solved_mesh, geometry = fieldmodel.prepare_solver(vlead, mesh, options, table)
         catcher = ErrorCatcher(solver)
-        solver.SetInputData(mesh)
-        solver.SetOrder(options.order)
-        solver.SetVTAThreshold(options.vta_threshold)
-        fieldmodel.set_conductivities(solver, geometry, table, options, vlead)
+        labels = [geometry.GetLabel(j) for j in active]
         for j, label in zip(active, labels):
             solver.SetLabelPotential(label, 1.0 if j == k else 0.0)
         solver.Update()
@@ -146,14 +227,14 @@ def compute_basis(lead: Lead, options: FieldOptions, progress=None) -> LeadBasis
                              f"{last_line(catcher.messages)}")
         conductance[:, column] = [solver.GetContactCurrent(label) for label in labels]
         output = solver.GetOutput()
-        fields.append(vtk_to_numpy(output.GetCellData().GetArray("E")).astype(float))
+        fields.append(corner_fields(output))
         if volumes is None:
             volumes, centres = cell_volumes_and_centres(output)
-        unknowns = solver.GetNumberOfUnknowns()
+        unknowns, subdivision = solver.GetNumberOfUnknowns(), solver.GetVTASubdivision()
     # G is symmetric up to the solver's tolerance; symmetrise the rounding away.
     conductance = 0.5 * (conductance + conductance.T)
     return LeadBasis("", lead.name, active, conductance, np.stack(fields), volumes, centres,
-                     options.vta_threshold, unknowns, time.monotonic() - started)
+                     options.vta_threshold, subdivision, unknowns, time.monotonic() - started)
 
 
 @dataclass
@@ -161,7 +242,7 @@ class Stimulation:
     """One setting of a lead's active contacts through a basis."""
     potentials: np.ndarray       #: V per active contact
     currents: np.ndarray         #: A into the tissue per active contact
-    magnitude: np.ndarray        #: |E| per cell, V/mm
+    magnitude: np.ndarray        #: |E| at the cell centroids, V/mm
     vta_mm3: float
 
     def impedances(self) -> np.ndarray:
@@ -176,21 +257,12 @@ def stimulate(basis: LeadBasis, lead: Lead) -> Stimulation:
     if sorted(settings) != basis.contacts:
         raise FieldError(f"lead '{lead.name}': active contacts {sorted(settings)} are not the "
                          f"basis's {basis.contacts}")
-    n = len(basis.contacts)
-    volt = np.array([settings[k].unit == "V" for k in basis.contacts])
-    amplitude = np.array([settings[k].amplitude * (1.0 if settings[k].unit == "V" else 1e-3)
-                          for k in basis.contacts])
-    G = basis.conductance
-    V = np.where(volt, amplitude, 0.0)
-    c = ~volt
-    if c.any():
-        # Current-controlled contacts: their potentials make I_c what is asked.
-        rhs = amplitude[c] - G[np.ix_(c, volt)] @ V[volt]
-        V[c] = np.linalg.solve(G[np.ix_(c, c)], rhs)
-    currents = G @ V
-    e = np.tensordot(V, basis.fields, axes=(0, 0)) if n else np.zeros((len(basis.volumes), 3))
-    magnitude = np.linalg.norm(e, axis=1)
-    vta = float(basis.volumes[magnitude >= basis.vta_threshold].sum())
+    modes = [settings[k].unit for k in basis.contacts]
+    V = contact_potentials(basis.conductance, modes, [settings[k].amplitude for k in basis.contacts])
+    currents = basis.conductance @ V
+    corners = np.tensordot(V, basis.fields, axes=(0, 0))
+    magnitude = np.linalg.norm(corners.mean(axis=1), axis=1)
+    vta = activated_volume(corners, basis.volumes, basis.vta_threshold, basis.vta_subdivision)
     return Stimulation(V, currents, magnitude, vta)
 
 

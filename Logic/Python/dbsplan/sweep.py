@@ -147,7 +147,8 @@ def run_task(run: Run, store: str, bases: Dict[int, dict], write_outputs: bool,
         inside = _structure_lookup(run.target_structure)
         plan = Plan(run.case, outdir, show_progress=False)
         threshold = run.case.field_settings().vta_threshold
-        if write_outputs:
+        # The patient's tissue map is a stage of the pipeline: such runs go through it.
+        if write_outputs or run.case.field_settings().tissues == "patient":
             summary = plan.run()
             write_report(summary)
             for lead_field in summary.fields:
@@ -260,7 +261,7 @@ def run_job(run: Run, store: str, bases: Dict[int, dict], write_outputs: bool,
     milliseconds) runs in the worker itself; anything that meshes or solves
     runs in a child process. The row is in store/RUN_ID/result.json; the
     task returns its status only (the client reads the row from the store)."""
-    needs_solver = write_outputs or any(
+    needs_solver = write_outputs or run.case.field_settings().tissues == "patient" or any(
         index not in bases for index, lead in enumerate(run.case.leads)
         if any(c.state != "off" for c in lead.contacts))
     try:
@@ -341,6 +342,8 @@ def plan_bases(sweep: Sweep, todo: List[Run]) -> Dict[str, tuple]:
     uses: Counter = Counter()
     first: Dict[str, tuple] = {}
     for run in todo:
+        if run.case.field_settings().tissues == "patient":
+            continue  # the tissue map is a pipeline stage: these runs solve directly
         for index, lead in enumerate(run.case.leads):
             if any(c.state != "off" for c in lead.contacts):
                 key = basis_key(lead, run.case.field_settings())
