@@ -167,10 +167,12 @@ class LeadBasis:
         path.parent.mkdir(parents=True, exist_ok=True)
         with atomic(path) as temporary:
             with open(temporary, "wb") as stream:
+                # E in double: the VTA rule compares it with the threshold as the solver does.
                 np.savez(stream, key=self.key, lead=self.lead, contacts=self.contacts,
-                         conductance=self.conductance, fields=self.fields.astype(np.float32),
+                         conductance=self.conductance, fields=self.fields,
                          volumes=self.volumes, centres=self.centres.astype(np.float32),
-                         vta_threshold=self.vta_threshold, unknowns=self.unknowns,
+                         vta_threshold=self.vta_threshold,
+                         vta_subdivision=self.vta_subdivision, unknowns=self.unknowns,
                          seconds=self.seconds)
         return path
 
