@@ -24,6 +24,12 @@ and `bench field amg_iterations_ratio` (AMG iterations at the largest size
 over the smallest). --quick runs r = 1 .. 3 only; --report rewrites the
 report from the last run's rows (build/bench-scale-results.json); --resume
 runs only the configurations that file lacks.
+
+  3. Sweeps on Dask (scale_sweep.py): 2 workers against a serial run of the
+     same sweep, and the FEM solves superposition saves; its section is
+     appended to scale.md with the headlines `bench scale
+     sweep_speedup_2_workers` and `bench scale solves_saved_by_superposition`.
+     --sweep-only runs this part alone, --solvers-only parts 1-2 alone.
 """
 import json
 import os
@@ -311,5 +317,27 @@ def plot(results):
     fig.savefig(OUT / "scale.png", dpi=100)
 
 
+def sweep_part():
+    """Part 3: appended to scale.md (replacing an earlier sweep section)."""
+    import scale_sweep  # beside this file; imports dbsplan (part 1 needs only subprocesses)
+    result = scale_sweep.run(quick=QUICK)
+    path = OUT / "scale.md"
+    text = path.read_text() if path.exists() else "# Benchmark: linear solvers and sweeps at scale\n"
+    marker = "## Sweeps on Dask"
+    if marker in text:
+        text = text[:text.index(marker)].rstrip() + "\n"
+    OUT.mkdir(parents=True, exist_ok=True)
+    path.write_text(text + "\n" + scale_sweep.markdown(result))
+    print(f"bench scale sweep_speedup_2_workers {result['speedup']:.3f}")
+    print(f"bench scale solves_saved_by_superposition {result['saved']:.3f}")
+
+
 if __name__ == "__main__":
-    report_only() if "--report" in sys.argv else main()
+    if "--report" in sys.argv:
+        report_only()
+    elif "--sweep-only" in sys.argv:
+        sweep_part()
+    else:
+        main()
+        if "--solvers-only" not in sys.argv:
+            sweep_part()

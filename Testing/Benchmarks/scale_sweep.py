@@ -28,14 +28,17 @@ from dbsplan.sweepfile import load_sweep
 ROOT = Path(__file__).resolve().parents[2]
 RUNS = 6
 REPEATS = 3
-#: The case's field: the defaults (P2, 0.3 mm at the lead, 20 mm sphere), or coarse for --quick.
-QUICK_FIELD = {"order": 1, "lead_cell_size": 0.6, "brain_cell_size": 4.0, "ground_radius": 10.0}
+#: The case's field: the demo case's (P2, graded to the contact edges, draft accuracy) without
+#: the error estimate (one mesh and solve per run, the unit a "solve" counts), or coarse for --quick.
+FIELD = {"error_estimate": False}
+QUICK_FIELD = {"order": 1, "lead_cell_size": 0.6, "brain_cell_size": 4.0, "ground_radius": 10.0,
+               "edge_cell_size": 0.0, "error_estimate": False}
 
 
 def _write(folder: Path, field: dict, grid: list) -> Path:
     case = json.loads((ROOT / "Resources" / "Cases" / "demo.json").read_text())
     case["leads"] = case["leads"][:1]
-    case["field"] = field
+    case["field"] = {**case.get("field", {}), **field}
     case["outputs"] = ["field"]
     (folder / "case.json").write_text(json.dumps(case))
     path = folder / "sweep.json"
@@ -90,14 +93,14 @@ def superposition(folder: Path, field: dict):
 
 
 def run(quick: bool = False) -> dict:
-    field = QUICK_FIELD if quick else {}
+    field = QUICK_FIELD if quick else FIELD
     load = os.getloadavg()
     with tempfile.TemporaryDirectory(prefix="dbsplan-bench-sweep-") as tmp:
         tmp = Path(tmp)
         serial, parallel, ratio = speedup(tmp, field, 1 if quick else REPEATS)
         runs, solves, direct, saved, seconds, worst_z, worst_vta = superposition(tmp, field)
     return {"load_before": load, "load_after": os.getloadavg(), "cores": os.cpu_count(),
-            "field": field or "case defaults", "runs": RUNS, "serial_s": serial,
+            "field": f"demo case's field with {json.dumps(field)}", "runs": RUNS, "serial_s": serial,
             "two_workers_s": parallel, "speedup": ratio, "stimulation_runs": runs,
             "fem_solves": solves, "direct_solves": direct, "saved": saved,
             "stimulation_seconds": seconds, "max_rel_impedance_diff": worst_z,
