@@ -67,8 +67,9 @@ from .vtkDBSCore import vtkDBSLead
 from .vtkDBSField import vtkDBSFieldResampler
 
 #: Version of the unit-field computation; part of every cache key (bump it
-#: when the method changes so old cache files are recomputed).
-VERSION = 2
+#: when the method changes so old cache files are recomputed). 3: the unit
+#: meshes are graded to the contact edges (dbsplan.field.mesh_lead, issue 15).
+VERSION = 3
 #: Near zone (radius mm, cell size mm) of the unit meshes when the case has none.
 LIVE_NEAR = (6.0, 0.5)
 #: Potential written outside the conducting mesh on the lattice (the lead
