@@ -1262,6 +1262,53 @@ double ActivatedFraction(const double e[4][3], double t, int depth)
 }
 }
 
+double vtkDBSFieldSolver::ActivatedVolumeOfCornerFields(vtkDataArray* cornerFields,
+  vtkDataArray* volumes, double threshold, int subdivision)
+{
+  if (!cornerFields || !volumes || cornerFields->GetNumberOfComponents() != 12 ||
+    volumes->GetNumberOfComponents() != 1 ||
+    cornerFields->GetNumberOfTuples() != volumes->GetNumberOfTuples())
+  {
+    vtkGenericWarningMacro("ActivatedVolumeOfCornerFields: expected one 12-component tuple of "
+                           "corner fields and one volume per cell");
+    return -1.0;
+  }
+  if (!(threshold > 0.0) || subdivision < 0 || subdivision > 8)
+  {
+    vtkGenericWarningMacro("ActivatedVolumeOfCornerFields: threshold " << threshold
+                           << " must be > 0 and subdivision " << subdivision << " in [0, 8]");
+    return -1.0;
+  }
+  vtkSMPThreadLocal<double> partial(0.0);
+  vtkSMPTools::For(0, volumes->GetNumberOfTuples(), [&](vtkIdType begin, vtkIdType end) {
+    double& sum = partial.Local();
+    double values[12], e[4][3];
+    for (vtkIdType c = begin; c < end; ++c)
+    {
+      const double volume = volumes->GetComponent(c, 0);
+      if (!(volume > 0.0))
+      {
+        continue;
+      }
+      cornerFields->GetTuple(c, values);
+      for (int a = 0; a < 4; ++a)
+      {
+        for (int k = 0; k < 3; ++k)
+        {
+          e[a][k] = values[3 * a + k];
+        }
+      }
+      sum += volume * ActivatedFraction(e, threshold, subdivision);
+    }
+  });
+  double total = 0.0;
+  for (double value : partial)
+  {
+    total += value;
+  }
+  return total;
+}
+
 double vtkDBSFieldSolver::IntegrateActivatedVolume(const Problem& p) const
 {
   // E = -grad V is affine in a P2 cell (constant in P1): its corner values

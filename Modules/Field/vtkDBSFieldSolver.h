@@ -85,6 +85,7 @@
 #include <string> // For the cell conductivity array name
 #include <vector> // For the solution state
 
+class vtkDataArray;
 class vtkImplicitFunction;
 class vtkUnstructuredGrid;
 
@@ -212,6 +213,17 @@ public:
   double GetMinimumPotential() const { return this->PotentialRange[0]; }
   double GetMaximumPotential() const { return this->PotentialRange[1]; }
   double GetActivatedVolume() const { return this->ActivatedVolume; } ///< mm^3
+  /**
+   * The VTA rule of GetActivatedVolume applied to a field given from outside
+   * (a superposition of solved fields, dbsplan.superposition): the volume
+   * where |E| >= threshold for E affine in each cell, given by its values at
+   * the cell's 4 corners (`cornerFields`: one tuple of 12 components per
+   * cell, corner-major, V/mm), with the cells' volumes (`volumes`, mm^3),
+   * by the same recursive octasection to `subdivision` levels ([0, 8]).
+   * Returns -1 (and says why) on arrays that do not match or bad arguments.
+   */
+  static double ActivatedVolumeOfCornerFields(vtkDataArray* cornerFields, vtkDataArray* volumes,
+    double threshold, int subdivision);
   double GetConductingVolume() const { return this->ConductingVolume; } ///< mm^3
   /// Current (A) from a contact label into the tissue (NaN if not a contact).
   double GetContactCurrent(int label) const;

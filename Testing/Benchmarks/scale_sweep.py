@@ -28,9 +28,10 @@ from dbsplan.sweepfile import load_sweep
 ROOT = Path(__file__).resolve().parents[2]
 RUNS = 6
 REPEATS = 3
-#: The case's field: the demo case's (P2, graded to the contact edges, draft accuracy) without
-#: the error estimate (one mesh and solve per run, the unit a "solve" counts), or coarse for --quick.
-FIELD = {"error_estimate": False}
+#: The case's field: the demo case's (P2, graded to the contact edges) at the default accuracy
+#: without the error estimate (one mesh and solve per run, the unit a "solve" counts), or coarse
+#: for --quick.
+FIELD = {"error_estimate": False, "accuracy": "standard"}
 QUICK_FIELD = {"order": 1, "lead_cell_size": 0.6, "brain_cell_size": 4.0, "ground_radius": 10.0,
                "edge_cell_size": 0.0, "error_estimate": False}
 
@@ -76,6 +77,7 @@ def superposition(folder: Path, field: dict):
     assert summary.failed == 0
     saved = 1.0 - summary.solves / summary.direct_equivalent
     count = len(summary.rows)
+    per_run = statistics.median(r["seconds"] for r in summary.rows)
     # Direct solves of every 8th run: the superposed numbers must be theirs.
     sample = sweep.runs[::8]
     sweep.runs, sweep.superposition = sample, False
@@ -88,8 +90,9 @@ def superposition(folder: Path, field: dict):
             if key.startswith("impedance_ohm:"):
                 worst_z = max(worst_z, abs(s[key] - d[key]) / abs(d[key]))
         worst_vta = max(worst_vta, abs(s["vta_mm3"] - d["vta_mm3"]) / max(d["vta_mm3"], 1e-12))
+    direct_run = statistics.median(r["seconds"] for r in direct.rows)
     return count, summary.solves, summary.direct_equivalent, saved, \
-        seconds, worst_z, worst_vta
+        seconds, worst_z, worst_vta, per_run, direct_run
 
 
 def run(quick: bool = False) -> dict:
@@ -98,13 +101,15 @@ def run(quick: bool = False) -> dict:
     with tempfile.TemporaryDirectory(prefix="dbsplan-bench-sweep-") as tmp:
         tmp = Path(tmp)
         serial, parallel, ratio = speedup(tmp, field, 1 if quick else REPEATS)
-        runs, solves, direct, saved, seconds, worst_z, worst_vta = superposition(tmp, field)
+        runs, solves, direct, saved, seconds, worst_z, worst_vta, per_run, direct_run = \
+            superposition(tmp, field)
     return {"load_before": load, "load_after": os.getloadavg(), "cores": os.cpu_count(),
             "field": f"demo case's field with {json.dumps(field)}", "runs": RUNS, "serial_s": serial,
             "two_workers_s": parallel, "speedup": ratio, "stimulation_runs": runs,
             "fem_solves": solves, "direct_solves": direct, "saved": saved,
             "stimulation_seconds": seconds, "max_rel_impedance_diff": worst_z,
-            "max_rel_vta_diff": worst_vta}
+            "max_rel_vta_diff": worst_vta, "superposed_run_s": per_run,
+            "direct_run_s": direct_run}
 
 
 def markdown(r: dict) -> str:
@@ -127,6 +132,13 @@ def markdown(r: dict) -> str:
         f"{r['fem_solves']} | {r['direct_solves']} | {r['saved']:.3f} | "
         f"{r['stimulation_seconds']:.1f} s | {r['max_rel_impedance_diff']:.1e}, "
         f"{r['max_rel_vta_diff']:.1e} |",
+        "",
+        f"Median seconds of one run (in its worker): superposed {r['superposed_run_s']:.3f} s, "
+        f"direct {r['direct_run_s']:.1f} s (its child process included: about 2 s of it is "
+        "starting Python with VTK and dbsplan, the price of keeping the worker responsive and "
+        "a crash of one run from killing the worker). The serial column runs in one process "
+        "without that start-up and with VTK's SMP tools on both cores, so short runs gain "
+        "little from 2 workers on 2 cores.",
         "",
     ])
 

@@ -241,3 +241,23 @@ def test_resume_after_sigkill_of_the_client(tmp_path):
     rows = _rows(out)
     assert [r["status"] for r in rows] == ["ok"] * 4
     assert not list(out.glob("*/.tmp-*"))
+
+
+def test_the_solver_vta_rule_on_given_corner_fields():
+    """vtkDBSFieldSolver.ActivatedVolumeOfCornerFields: a constant field is
+    all in or all out; E = (x, 0, 0) on a tetrahedron splitting at x = t
+    gives the closed-form fraction within the octasection's resolution;
+    mismatched arrays are refused."""
+    from dbsplan.superposition import activated_volume
+    from dbsplan.vtkDBSField import vtkDBSFieldSolver
+    from vtkmodules.util.numpy_support import numpy_to_vtk
+    constant = np.tile([1.0, 0.0, 0.0], (2, 4, 1))
+    assert activated_volume(constant, np.array([2.0, 3.0]), 0.5, 4) == pytest.approx(5.0)
+    assert activated_volume(constant, np.array([2.0, 3.0]), 2.0, 4) == 0.0
+    # Corners (0,0,0), (1,0,0), (0,1,0), (0,0,1); E_x = x: |E| >= 0.5 where x >= 0.5,
+    # the corner tetrahedron x >= 0.5 holds (1 - 0.5)^3 = 1/8 of the volume.
+    linear = np.array([[[0.0, 0, 0], [1.0, 0, 0], [0.0, 0, 0], [0.0, 0, 0]]])
+    assert activated_volume(linear, np.array([1.0]), 0.5, 8) == pytest.approx(0.125, abs=0.005)
+    bad = vtkDBSFieldSolver.ActivatedVolumeOfCornerFields(
+        numpy_to_vtk(np.zeros((3, 12)), deep=True), numpy_to_vtk(np.ones(2), deep=True), 0.2, 4)
+    assert bad == -1.0

@@ -16,7 +16,8 @@ the case says (vtkDBSFieldSolver, exactly the batch solve's problem). From it:
 - E = sum_k V_k E_k at the corners of every cell (E is affine in a P2 cell,
   so its corner values are the whole field), the VTA by the solver's own
   rule (the volume where |E| >= threshold, by the same recursive
-  octasection as vtkDBSFieldSolver, to its VTASubdivision) and impedances
+  octasection as the solver, vtkDBSFieldSolver.ActivatedVolumeOfCornerFields)
+  and impedances
   V_k / I_k.
 
 This is the batch solve's answer to the linear solver's tolerance (a test
@@ -32,7 +33,7 @@ from pathlib import Path
 from typing import Dict, List, Optional
 
 import numpy as np
-from vtkmodules.util.numpy_support import vtk_to_numpy
+from vtkmodules.util.numpy_support import numpy_to_vtk, vtk_to_numpy
 
 from . import __version__
 from . import field as fieldmodel
@@ -42,6 +43,7 @@ from .files import atomic
 from .leads import vtk_lead
 from .livefield import contact_potentials
 from .tissues import conductivities
+from .vtkDBSField import vtkDBSFieldSolver
 
 
 def basis_key(lead: Lead, options: FieldOptions) -> str:
@@ -114,38 +116,18 @@ def corner_fields(mesh) -> np.ndarray:
     return e
 
 
-_CHILDREN = np.array([[0, 4, 5, 6], [4, 1, 7, 8], [5, 7, 2, 9], [6, 8, 9, 3],
-                      [4, 5, 6, 8], [4, 5, 7, 8], [5, 6, 8, 9], [5, 7, 8, 9]])
-_MIDPOINTS = np.array([[0, 1], [0, 2], [0, 3], [1, 2], [1, 3], [2, 3]])
-
-
 def activated_volume(corners: np.ndarray, volumes: np.ndarray, threshold: float,
                      depth: int) -> float:
     """Volume where |E| >= threshold for an affine E per cell given by its
-    corner values: vtkDBSFieldSolver's rule (recursive octasection, a child
-    decided when the convexity bounds allow, the centroid at the last
-    level), vectorised over the cells."""
-    total = 0.0
-    e, w = corners, volumes
-    for level in range(depth + 1):
-        if len(w) == 0:
-            break
-        centre = e.mean(axis=1)
-        mc = np.linalg.norm(centre, axis=1)
-        largest = np.linalg.norm(e, axis=2).max(axis=1)
-        spread = np.linalg.norm(e - centre[:, None, :], axis=2).max(axis=1)
-        below = largest < threshold
-        above = ~below & (mc - spread >= threshold)
-        total += float(w[above].sum())
-        open_ = ~below & ~above
-        if level == depth:
-            total += float(w[open_ & (mc >= threshold)].sum())
-            break
-        e, w = e[open_], w[open_]
-        nodes = np.concatenate([e, 0.5 * (e[:, _MIDPOINTS[:, 0]] + e[:, _MIDPOINTS[:, 1]])], axis=1)
-        e = nodes[:, _CHILDREN].reshape(-1, 4, 3)
-        w = np.repeat(w / 8.0, 8)
-    return total
+    corner values (cells, 4, 3): vtkDBSFieldSolver's own VTA rule
+    (ActivatedVolumeOfCornerFields: recursive octasection to `depth`)."""
+    fields = numpy_to_vtk(np.ascontiguousarray(corners.reshape(len(volumes), 12), float), deep=True)
+    weights = numpy_to_vtk(np.ascontiguousarray(volumes, float), deep=True)
+    volume = vtkDBSFieldSolver.ActivatedVolumeOfCornerFields(fields, weights, threshold, depth)
+    if volume < 0:
+        raise FieldError(f"VTA of a superposed field: {len(volumes)} cells, threshold "
+                         f"{threshold:g}, subdivision {depth}: refused by the solver")
+    return volume
 
 
 @dataclass
