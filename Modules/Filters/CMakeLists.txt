@@ -15,8 +15,9 @@ set(private_classes
   dbsTissueStatistics)
 
 # Private headers without a source file: counter-based noise of the
-# phantoms, the voxel-to-world frame and trilinear sampler.
+# phantoms, the voxel-to-world frame and trilinear sampler, the range-checked setters.
 set(private_headers
+  dbsCheckedSetter.h
   dbsCounterRandom.h
   dbsImageFrame.h)
 

@@ -1,6 +1,8 @@
 // DBSPlan — BSD 3-Clause licence, see LICENSE.
 #include "vtkDBSLeadReconstruction.h"
 
+#include "dbsCheckedSetter.h"
+
 #include "dbsImageFrame.h"
 #include "dbsTissueStatistics.h"
 
@@ -539,36 +541,21 @@ double RingMedian(const ImageSampler& sample, const Curve& c, double s, double r
 } // namespace
 
 //------------------------------------------------------------------------------
-// Setters that refuse a value outside their range (error, old value kept).
-#define DBS_CHECKED_SETTER(name, type, lo, hi)                                              \
-  void vtkDBSLeadReconstruction::Set##name(type value)                                      \
-  {                                                                                         \
-    if (!(value >= (lo) && value <= (hi)))                                                  \
-    {                                                                                       \
-      vtkErrorMacro(#name " " << value << " is outside [" << (lo) << ", " << (hi) << "]."); \
-      return;                                                                               \
-    }                                                                                       \
-    if (this->name != value)                                                                \
-    {                                                                                       \
-      this->name = value;                                                                   \
-      this->Modified();                                                                     \
-    }                                                                                       \
-  }
-DBS_CHECKED_SETTER(MetalThreshold, double, 0.0, 100000.0)
-DBS_CHECKED_SETTER(MetalFraction, double, 0.01, 0.9)
-DBS_CHECKED_SETTER(MinimumMetalContrast, double, 100.0, 100000.0)
-DBS_CHECKED_SETTER(MinimumLength, double, 2.0, 500.0)
-DBS_CHECKED_SETTER(MaximumRadius, double, 0.5, 20.0)
-DBS_CHECKED_SETTER(MergeDistance, double, 0.0, 10.0)
-DBS_CHECKED_SETTER(PolynomialDegree, int, 1, 6)
-DBS_CHECKED_SETTER(Iterations, int, 1, 10)
-DBS_CHECKED_SETTER(SampleStep, double, 0.1, 5.0)
-DBS_CHECKED_SETTER(CrossSectionRadius, double, 0.5, 10.0)
-DBS_CHECKED_SETTER(MarkerGap, double, 0.0, 10.0)
-DBS_CHECKED_SETTER(MarkerLength, double, 0.1, 10.0)
-DBS_CHECKED_SETTER(MarkerArc, double, 10.0, 350.0)
-DBS_CHECKED_SETTER(MaximumOrientationSpacing, double, 0.1, 5.0)
-#undef DBS_CHECKED_SETTER
+// Setters that refuse a value outside their range (dbsCheckedSetter.h).
+DBS_CHECKED_SETTER(vtkDBSLeadReconstruction, MetalThreshold, double, 0.0, 100000.0)
+DBS_CHECKED_SETTER(vtkDBSLeadReconstruction, MetalFraction, double, 0.01, 0.9)
+DBS_CHECKED_SETTER(vtkDBSLeadReconstruction, MinimumMetalContrast, double, 100.0, 100000.0)
+DBS_CHECKED_SETTER(vtkDBSLeadReconstruction, MinimumLength, double, 2.0, 500.0)
+DBS_CHECKED_SETTER(vtkDBSLeadReconstruction, MaximumRadius, double, 0.5, 20.0)
+DBS_CHECKED_SETTER(vtkDBSLeadReconstruction, MergeDistance, double, 0.0, 10.0)
+DBS_CHECKED_SETTER(vtkDBSLeadReconstruction, PolynomialDegree, int, 1, 6)
+DBS_CHECKED_SETTER(vtkDBSLeadReconstruction, Iterations, int, 1, 10)
+DBS_CHECKED_SETTER(vtkDBSLeadReconstruction, SampleStep, double, 0.1, 5.0)
+DBS_CHECKED_SETTER(vtkDBSLeadReconstruction, CrossSectionRadius, double, 0.5, 10.0)
+DBS_CHECKED_SETTER(vtkDBSLeadReconstruction, MarkerGap, double, 0.0, 10.0)
+DBS_CHECKED_SETTER(vtkDBSLeadReconstruction, MarkerLength, double, 0.1, 10.0)
+DBS_CHECKED_SETTER(vtkDBSLeadReconstruction, MarkerArc, double, 10.0, 350.0)
+DBS_CHECKED_SETTER(vtkDBSLeadReconstruction, MaximumOrientationSpacing, double, 0.1, 5.0)
 
 //------------------------------------------------------------------------------
 vtkDBSLeadReconstruction::vtkDBSLeadReconstruction()

@@ -1,6 +1,8 @@
 // DBSPlan — BSD 3-Clause licence, see LICENSE.
 #include "vtkDBSPostOpCTSource.h"
 
+#include "dbsCheckedSetter.h"
+
 #include "dbsCounterRandom.h"
 #include "dbsImageFrame.h"
 
@@ -392,35 +394,20 @@ vtkDBSPostOpCTSource::~vtkDBSPostOpCTSource() = default;
 
 
 //------------------------------------------------------------------------------
-// Setters that refuse a value outside their range (error, old value kept).
-#define DBS_CHECKED_SETTER(name, lo, hi)                                                     \
-  void vtkDBSPostOpCTSource::Set##name(double value)                                         \
-  {                                                                                          \
-    if (!(value >= (lo) && value <= (hi)))                                                   \
-    {                                                                                        \
-      vtkErrorMacro(#name " " << value << " is outside [" << (lo) << ", " << (hi) << "].");  \
-      return;                                                                                \
-    }                                                                                        \
-    if (this->name != value)                                                                 \
-    {                                                                                        \
-      this->name = value;                                                                    \
-      this->Modified();                                                                      \
-    }                                                                                        \
-  }
-DBS_CHECKED_SETTER(ContactHU, 0.0, 100000.0)
-DBS_CHECKED_SETTER(ShaftHU, 0.0, 100000.0)
-DBS_CHECKED_SETTER(TipHU, 0.0, 100000.0)
-DBS_CHECKED_SETTER(MarkerHU, 0.0, 100000.0)
-DBS_CHECKED_SETTER(MarkerGap, 0.0, 10.0)
-DBS_CHECKED_SETTER(MarkerLength, 0.1, 10.0)
-DBS_CHECKED_SETTER(MarkerArc, 10.0, 350.0)
-DBS_CHECKED_SETTER(InPlaneFWHM, 0.05, 5.0)
-DBS_CHECKED_SETTER(SliceFWHM, 0.0, 10.0)
-DBS_CHECKED_SETTER(StreakHU, 0.0, 2000.0)
-DBS_CHECKED_SETTER(NoiseHU, 0.0, 500.0)
-DBS_CHECKED_SETTER(MaximumHU, 1000.0, 32767.0)
-DBS_CHECKED_SETTER(ExtracranialLength, 0.0, 100.0)
-#undef DBS_CHECKED_SETTER
+// Setters that refuse a value outside their range (dbsCheckedSetter.h).
+DBS_CHECKED_SETTER(vtkDBSPostOpCTSource, ContactHU, double, 0.0, 100000.0)
+DBS_CHECKED_SETTER(vtkDBSPostOpCTSource, ShaftHU, double, 0.0, 100000.0)
+DBS_CHECKED_SETTER(vtkDBSPostOpCTSource, TipHU, double, 0.0, 100000.0)
+DBS_CHECKED_SETTER(vtkDBSPostOpCTSource, MarkerHU, double, 0.0, 100000.0)
+DBS_CHECKED_SETTER(vtkDBSPostOpCTSource, MarkerGap, double, 0.0, 10.0)
+DBS_CHECKED_SETTER(vtkDBSPostOpCTSource, MarkerLength, double, 0.1, 10.0)
+DBS_CHECKED_SETTER(vtkDBSPostOpCTSource, MarkerArc, double, 10.0, 350.0)
+DBS_CHECKED_SETTER(vtkDBSPostOpCTSource, InPlaneFWHM, double, 0.05, 5.0)
+DBS_CHECKED_SETTER(vtkDBSPostOpCTSource, SliceFWHM, double, 0.0, 10.0)
+DBS_CHECKED_SETTER(vtkDBSPostOpCTSource, StreakHU, double, 0.0, 2000.0)
+DBS_CHECKED_SETTER(vtkDBSPostOpCTSource, NoiseHU, double, 0.0, 500.0)
+DBS_CHECKED_SETTER(vtkDBSPostOpCTSource, MaximumHU, double, 1000.0, 32767.0)
+DBS_CHECKED_SETTER(vtkDBSPostOpCTSource, ExtracranialLength, double, 0.0, 100.0)
 
 //------------------------------------------------------------------------------
 int vtkDBSPostOpCTSource::FillInputPortInformation(int, vtkInformation* info)
