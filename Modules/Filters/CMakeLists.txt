@@ -9,9 +9,14 @@ set(classes
   vtkDBSSkullStrip
   vtkDBSTissueClassifier)
 
-# Skull stripping's binary morphology and tissue statistics (not VTK classes).
+# Skull stripping's binary morphology and tissue statistics; the lead
+# reconstruction's centre line, contact pattern and metal components (not VTK
+# classes).
 set(private_classes
   dbsBinaryMorphology
+  dbsContactPattern
+  dbsLeadCentreLine
+  dbsMetalComponents
   dbsTissueStatistics)
 
 # Private headers without a source file: counter-based noise of the
@@ -27,9 +32,10 @@ vtk_module_add_module(DBS::Filters
   PRIVATE_HEADERS ${private_headers})
 
 # GLM is header-only; its vector types keep the geometry close to the GLSL
-# that the renderer uses for the same computations. OpenCV provides CLAHE
+# that the renderer uses for the same computations. Eigen solves the lead
+# reconstruction's least-squares fits. OpenCV provides CLAHE
 # and fills the holes of 2-D slices in vtkDBSSkullStrip.
-vtk_module_link(DBS::Filters PRIVATE glm::glm opencv_core opencv_imgproc)
+vtk_module_link(DBS::Filters PRIVATE glm::glm Eigen3::Eigen opencv_core opencv_imgproc)
 
 # The diffusion kernel's polynomial exp clamps its argument with a float
 # comparison; GCC vectorises that select only when it may assume the

@@ -2,6 +2,9 @@
 #include "vtkDBSLeadReconstruction.h"
 
 #include "dbsCheckedSetter.h"
+#include "dbsContactPattern.h"
+#include "dbsLeadCentreLine.h"
+#include "dbsMetalComponents.h"
 
 #include "dbsImageFrame.h"
 #include "dbsTissueStatistics.h"
@@ -42,6 +45,10 @@ namespace
 {
 using dbs::ImageFrame;
 using dbs::ImageSampler;
+using Curve = dbs::CentreLine;
+using Component = dbs::MetalComponent;
+using dbs::NormalPlane;
+using dbs::RingMedian;
 using Result = vtkDBSLeadReconstruction::Result;
 constexpr double Pi = 3.14159265358979323846;
 constexpr double NaN = std::numeric_limits<double>::quiet_NaN();
@@ -51,7 +58,6 @@ constexpr double InSkullHU = 400.0;       // ring median: the curve is in bone
 constexpr double OutOfSkullHU = 200.0;    // ... and has left it
 constexpr double RingRadius = 5.0;        // mm around the curve for the skull test
 constexpr double PastSkull = 5.0;         // mm fitted past the skull
-constexpr double TableStep = 0.05;        // mm of arc length between curve table points
 constexpr double ProfileStep = 0.1;       // mm between profile samples
 constexpr double ProfileRadius = 0.4;     // mm: the profile averages a small disk
 constexpr double TipSearch = 1.5;         // mm around the artefact end for the model fit
@@ -69,475 +75,6 @@ std::string Format(double v, int digits = 1)
   return s.str();
 }
 
-// ---- small linear algebra -----------------------------------------------------
-// Solves the n x n system A x = b (row-major) by Gaussian elimination with
-// partial pivoting; false when singular.
-bool Solve(std::vector<double> a, std::vector<double> b, int n, std::vector<double>& x)
-{
-  for (int c = 0; c < n; ++c)
-  {
-    int p = c;
-    for (int r = c + 1; r < n; ++r)
-    {
-      if (std::abs(a[r * n + c]) > std::abs(a[p * n + c]))
-      {
-        p = r;
-      }
-    }
-    if (std::abs(a[p * n + c]) < 1e-12)
-    {
-      return false;
-    }
-    if (p != c)
-    {
-      for (int k = 0; k < n; ++k)
-      {
-        std::swap(a[p * n + k], a[c * n + k]);
-      }
-      std::swap(b[p], b[c]);
-    }
-    for (int r = c + 1; r < n; ++r)
-    {
-      const double f = a[r * n + c] / a[c * n + c];
-      for (int k = c; k < n; ++k)
-      {
-        a[r * n + k] -= f * a[c * n + k];
-      }
-      b[r] -= f * b[c];
-    }
-  }
-  x.assign(n, 0.0);
-  for (int r = n - 1; r >= 0; --r)
-  {
-    double s = b[r];
-    for (int k = r + 1; k < n; ++k)
-    {
-      s -= a[r * n + k] * x[k];
-    }
-    x[r] = s / a[r * n + r];
-  }
-  return true;
-}
-
-// ---- the curve ----------------------------------------------------------------
-// A smooth centre line as a table of points every TableStep mm of arc length,
-// continued straight along its end tangents beyond both ends.
-struct Curve
-{
-  std::vector<glm::dvec3> P;
-
-  double Length() const { return (this->P.size() - 1) * TableStep; }
-  glm::dvec3 Tangent(double s) const
-  {
-    const double l = this->Length();
-    const double a = std::clamp(s - 0.5, 0.0, l - 1.0), b = std::clamp(s + 0.5, 1.0, l);
-    return glm::normalize(this->Point(b) - this->Point(a));
-  }
-  glm::dvec3 Point(double s) const
-  {
-    const double l = this->Length();
-    if (s < 0.0)
-    {
-      return this->P.front() + s * glm::normalize(this->P[20] - this->P.front());
-    }
-    if (s > l)
-    {
-      const size_t n = this->P.size();
-      return this->P.back() + (s - l) * glm::normalize(this->P.back() - this->P[n - 21]);
-    }
-    const double x = s / TableStep;
-    const size_t i = std::min(static_cast<size_t>(x), this->P.size() - 2);
-    const double f = x - i;
-    return (1.0 - f) * this->P[i] + f * this->P[i + 1];
-  }
-};
-
-// Least-squares polynomial of `degree` through points q_j at parameters u_j,
-// re-tabulated by arc length from u_lo to u_hi.
-bool FitPolynomialCurve(const std::vector<double>& u, const std::vector<glm::dvec3>& q,
-  int degree, Curve& curve)
-{
-  const int n = static_cast<int>(u.size());
-  degree = std::min(degree, std::max(1, n / 4));
-  if (n < 2)
-  {
-    return false;
-  }
-  const double lo = u.front(), hi = u.back();
-  const double mid = 0.5 * (lo + hi), half = std::max(0.5 * (hi - lo), 1e-6);
-  const int m = degree + 1;
-  std::vector<double> ata(m * m, 0.0);
-  std::array<std::vector<double>, 3> atb;
-  for (auto& v : atb)
-  {
-    v.assign(m, 0.0);
-  }
-  std::vector<double> pw(m);
-  for (int j = 0; j < n; ++j)
-  {
-    const double w = (u[j] - mid) / half;
-    pw[0] = 1.0;
-    for (int d = 1; d < m; ++d)
-    {
-      pw[d] = pw[d - 1] * w;
-    }
-    for (int r = 0; r < m; ++r)
-    {
-      for (int c = 0; c < m; ++c)
-      {
-        ata[r * m + c] += pw[r] * pw[c];
-      }
-      for (int a = 0; a < 3; ++a)
-      {
-        atb[a][r] += pw[r] * q[j][a];
-      }
-    }
-  }
-  std::array<std::vector<double>, 3> coef;
-  for (int a = 0; a < 3; ++a)
-  {
-    if (!Solve(ata, atb[a], m, coef[a]))
-    {
-      return false;
-    }
-  }
-  auto eval = [&](double uu) {
-    const double w = (uu - mid) / half;
-    glm::dvec3 p(0.0);
-    for (int a = 0; a < 3; ++a)
-    {
-      double v = 0.0;
-      for (int d = m - 1; d >= 0; --d)
-      {
-        v = v * w + coef[a][d];
-      }
-      p[a] = v;
-    }
-    return p;
-  };
-  // Dense evaluation, then resampling by arc length.
-  const int dense = std::max(200, static_cast<int>((hi - lo) / 0.01));
-  std::vector<glm::dvec3> pts(dense + 1);
-  std::vector<double> s(dense + 1, 0.0);
-  for (int i = 0; i <= dense; ++i)
-  {
-    pts[i] = eval(lo + (hi - lo) * i / dense);
-    if (i)
-    {
-      s[i] = s[i - 1] + glm::length(pts[i] - pts[i - 1]);
-    }
-  }
-  const int count = std::max(2, static_cast<int>(s.back() / TableStep) + 1);
-  curve.P.resize(count);
-  int seg = 0;
-  for (int k = 0; k < count; ++k)
-  {
-    const double sk = k * TableStep;
-    while (seg < dense - 1 && s[seg + 1] < sk)
-    {
-      ++seg;
-    }
-    const double f = std::clamp((sk - s[seg]) / std::max(s[seg + 1] - s[seg], 1e-12), 0.0, 1.0);
-    curve.P[k] = pts[seg] + f * (pts[seg + 1] - pts[seg]);
-  }
-  return curve.P.size() >= 42; // at least 2 mm: the end tangents need 1 mm
-}
-
-// Two unit vectors normal to `t`.
-void NormalPlane(const glm::dvec3& t, glm::dvec3& u, glm::dvec3& v)
-{
-  const glm::dvec3 helper = std::abs(t.x) < 0.9 ? glm::dvec3(1, 0, 0) : glm::dvec3(0, 1, 0);
-  u = glm::normalize(glm::cross(t, helper));
-  v = glm::cross(t, u);
-}
-
-// ---- components -----------------------------------------------------------------
-struct Component
-{
-  std::vector<vtkIdType> Voxels;
-};
-
-// Groups of metal voxels (>= t) in which every voxel lies within `gap` mm
-// of another of its group: 26-connected components, bridged across the
-// short gaps where a thin shaft passes between voxel centres.
-std::vector<Component> LabelComponents(
-  const ImageFrame& f, const std::vector<float>& v, double t, double gap)
-{
-  const int nx = f.Size(0), ny = f.Size(1), nz = f.Size(2);
-  std::vector<vtkIdType> metal;
-  for (vtkIdType id = 0; id < static_cast<vtkIdType>(v.size()); ++id)
-  {
-    if (v[id] >= t)
-    {
-      metal.push_back(id);
-    }
-  }
-  // Neighbour offsets (in voxels) within the gap, by the image's spacing.
-  const int r[3] = { std::max(1, static_cast<int>(gap / f.Spacing[0])),
-    std::max(1, static_cast<int>(gap / f.Spacing[1])),
-    std::max(1, static_cast<int>(gap / f.Spacing[2])) };
-  std::vector<std::array<int, 3>> offsets;
-  for (int dk = -r[2]; dk <= r[2]; ++dk)
-  {
-    for (int dj = -r[1]; dj <= r[1]; ++dj)
-    {
-      for (int di = -r[0]; di <= r[0]; ++di)
-      {
-        const double x = di * f.Spacing[0], y = dj * f.Spacing[1], z = dk * f.Spacing[2];
-        const bool adjacent = std::abs(di) <= 1 && std::abs(dj) <= 1 && std::abs(dk) <= 1;
-        if ((di || dj || dk) && (adjacent || x * x + y * y + z * z <= gap * gap))
-        {
-          offsets.push_back({ di, dj, dk });
-        }
-      }
-    }
-  }
-  std::unordered_map<vtkIdType, int> label;
-  label.reserve(metal.size() * 2);
-  for (vtkIdType id : metal)
-  {
-    label[id] = 0;
-  }
-  std::vector<Component> out;
-  std::vector<vtkIdType> stack;
-  for (vtkIdType seed : metal)
-  {
-    if (label[seed])
-    {
-      continue;
-    }
-    Component c;
-    const int name = static_cast<int>(out.size()) + 1;
-    label[seed] = name;
-    stack.assign(1, seed);
-    while (!stack.empty())
-    {
-      const vtkIdType id = stack.back();
-      stack.pop_back();
-      c.Voxels.push_back(id);
-      const int i = static_cast<int>(id % nx), j = static_cast<int>((id / nx) % ny),
-                k = static_cast<int>(id / (static_cast<vtkIdType>(nx) * ny));
-      for (const auto& d : offsets)
-      {
-        const int a = i + d[0], b = j + d[1], cc = k + d[2];
-        if (a < 0 || b < 0 || cc < 0 || a >= nx || b >= ny || cc >= nz)
-        {
-          continue;
-        }
-        const vtkIdType o = a + static_cast<vtkIdType>(nx) * (b + static_cast<vtkIdType>(ny) * cc);
-        auto it = label.find(o);
-        if (it != label.end() && !it->second)
-        {
-          it->second = name;
-          stack.push_back(o);
-        }
-      }
-    }
-    out.push_back(std::move(c));
-  }
-  return out;
-}
-
-// ---- the model pattern along the lead ---------------------------------------------
-// Piecewise-constant regressors of a model along s (mm from the tip):
-// contact coverage, shaft (wires) and insulated tip, each times the solid's
-// cross-section fraction (the hemispherical cap).
-struct Pattern
-{
-  struct Piece
-  {
-    double A, B, Contact, Shaft, Tip;
-  };
-  std::vector<Piece> Pieces;
-  double FirstStart = 0.0, LastEnd = 0.0;
-};
-
-Pattern MakePattern(vtkDBSElectrodeModel* model, double markerStart, double markerEnd,
-  double markerFraction)
-{
-  Pattern p;
-  const int nc = model->GetNumberOfContacts();
-  p.FirstStart = std::numeric_limits<double>::infinity();
-  for (int k = 0; k < nc; ++k)
-  {
-    p.FirstStart = std::min(p.FirstStart, model->GetContactStart(k));
-    p.LastEnd = std::max(p.LastEnd, model->GetContactEnd(k));
-  }
-  std::vector<double> breaks = model->GetAxialBreaks();
-  const double r = model->GetRadius();
-  for (int q = 1; q <= 4; ++q)
-  {
-    breaks.push_back(r * q / 4.0); // the cap in 4 pieces
-  }
-  breaks.push_back(0.0);
-  const bool directional = model->GetSegmentsPerRing() > 1;
-  if (directional)
-  {
-    breaks.push_back(markerStart);
-    breaks.push_back(markerEnd);
-  }
-  breaks.push_back(1000.0);
-  std::sort(breaks.begin(), breaks.end());
-  breaks.erase(std::unique(breaks.begin(), breaks.end(),
-                 [](double a, double b) { return std::abs(a - b) < 1e-9; }),
-    breaks.end());
-  for (size_t i = 0; i + 1 < breaks.size(); ++i)
-  {
-    const double a = breaks[i], b = breaks[i + 1];
-    if (a < 0.0)
-    {
-      continue;
-    }
-    const double mid = 0.5 * (a + b);
-    double cover = 0.0;
-    for (int k = 0; k < nc; ++k)
-    {
-      if (mid >= model->GetContactStart(k) && mid <= model->GetContactEnd(k))
-      {
-        cover += model->GetContactAngleExtent(k) / 360.0;
-      }
-    }
-    if (directional && mid >= markerStart && mid <= markerEnd)
-    {
-      cover += markerFraction; // the marker is as dense as a contact
-    }
-    cover = std::min(cover, 1.0);
-    const double area = mid < r ? (r * r - (r - mid) * (r - mid)) / (r * r) : 1.0;
-    Pattern::Piece piece{ a, b, cover * area, mid >= p.FirstStart ? (1.0 - cover) * area : 0.0,
-      mid < p.FirstStart ? (1.0 - cover) * area : 0.0 };
-    p.Pieces.push_back(piece);
-  }
-  return p;
-}
-
-// Box [a, b] blurred by a Gaussian of standard deviation sigma, at x.
-inline double BlurredBox(double x, double a, double b, double sigma)
-{
-  const double k = 1.0 / (std::sqrt(2.0) * sigma);
-  return 0.5 * (std::erf((x - a) * k) - std::erf((x - b) * k));
-}
-
-struct PatternFit
-{
-  double Residual = 1.0, Tip = 0.0, Sigma = 0.0;
-};
-
-// Best (tip position, sigma) of one model for a profile sampled at s_i.
-PatternFit FitPattern(const Pattern& pattern, const std::vector<double>& s,
-  const std::vector<double>& profile, double tipGuess)
-{
-  PatternFit best;
-  const int n = static_cast<int>(s.size());
-  double mean = 0.0;
-  for (double v : profile)
-  {
-    mean += v;
-  }
-  mean /= std::max(n, 1);
-  double tss = 0.0;
-  for (double v : profile)
-  {
-    tss += (v - mean) * (v - mean);
-  }
-  if (!(tss > 0.0))
-  {
-    return best;
-  }
-  static const double sigmas[] = { 0.3, 0.45, 0.6, 0.75, 0.9, 1.05, 1.2 };
-  const int steps = static_cast<int>(std::lround(TipSearch / TipSearchStep));
-  std::vector<double> reg(4 * static_cast<size_t>(n));
-  for (double sigma : sigmas)
-  {
-    for (int q = -steps; q <= steps; ++q)
-    {
-      const double tip = tipGuess + q * TipSearchStep;
-      for (int i = 0; i < n; ++i)
-      {
-        double c = 0.0, sh = 0.0, tp = 0.0;
-        const double x = s[i] - tip;
-        for (const Pattern::Piece& piece : pattern.Pieces)
-        {
-          if (x < piece.A - 4.0 * sigma || x > piece.B + 4.0 * sigma)
-          {
-            continue;
-          }
-          const double w = BlurredBox(x, piece.A, piece.B, sigma);
-          c += w * piece.Contact;
-          sh += w * piece.Shaft;
-          tp += w * piece.Tip;
-        }
-        reg[4 * i] = 1.0;
-        reg[4 * i + 1] = c;
-        reg[4 * i + 2] = sh;
-        reg[4 * i + 3] = tp;
-      }
-      std::vector<double> ata(16, 0.0), atb(4, 0.0), x;
-      for (int i = 0; i < n; ++i)
-      {
-        for (int r = 0; r < 4; ++r)
-        {
-          for (int cc = 0; cc < 4; ++cc)
-          {
-            ata[r * 4 + cc] += reg[4 * i + r] * reg[4 * i + cc];
-          }
-          atb[r] += reg[4 * i + r] * profile[i];
-        }
-      }
-      for (int d = 0; d < 4; ++d)
-      {
-        ata[d * 4 + d] += 1e-9 * (ata[d * 4 + d] + 1.0); // the tip regressor may vanish
-      }
-      if (!Solve(ata, atb, 4, x) || !(x[1] > 0.0) || !(x[1] > x[2]))
-      {
-        continue; // contacts must be brighter than the shaft
-      }
-      double rss = 0.0;
-      for (int i = 0; i < n; ++i)
-      {
-        const double m = x[0] + x[1] * reg[4 * i + 1] + x[2] * reg[4 * i + 2] + x[3] * reg[4 * i + 3];
-        rss += (profile[i] - m) * (profile[i] - m);
-      }
-      if (rss / tss < best.Residual)
-      {
-        best.Residual = rss / tss;
-        best.Tip = tip;
-        best.Sigma = sigma;
-      }
-    }
-  }
-  return best;
-}
-
-// The mean of the image over a small disk normal to the curve at s.
-double DiskMean(const ImageSampler& sample, const Curve& c, double s)
-{
-  const glm::dvec3 p = c.Point(s), t = c.Tangent(s);
-  glm::dvec3 u, v;
-  NormalPlane(t, u, v);
-  double sum = sample(p);
-  for (int q = 0; q < 6; ++q)
-  {
-    const double a = q * Pi / 3.0;
-    sum += sample(p + ProfileRadius * (std::cos(a) * u + std::sin(a) * v));
-  }
-  return sum / 7.0;
-}
-
-// The median of the image on a ring of radius `radius` normal to the curve at s.
-double RingMedian(const ImageSampler& sample, const Curve& c, double s, double radius)
-{
-  const glm::dvec3 p = c.Point(s), t = c.Tangent(s);
-  glm::dvec3 u, v;
-  NormalPlane(t, u, v);
-  std::array<double, 16> ring;
-  for (int q = 0; q < 16; ++q)
-  {
-    const double a = q * Pi / 8.0;
-    ring[q] = sample(p + radius * (std::cos(a) * u + std::sin(a) * v));
-  }
-  std::nth_element(ring.begin(), ring.begin() + 8, ring.end());
-  return ring[8];
-}
 } // namespace
 
 //------------------------------------------------------------------------------
@@ -857,7 +394,7 @@ bool FitTrajectory(const Params& P, const ImageFrame& f, const std::vector<float
       qs.push_back(sum[b] / wsum[b]);
     }
   }
-  if (!FitPolynomialCurve(us, qs, P.PolynomialDegree, curve))
+  if (!dbs::FitPolynomialCentreLine(us, qs, P.PolynomialDegree, curve))
   {
     return false;
   }
@@ -880,7 +417,7 @@ bool FitTrajectory(const Params& P, const ImageFrame& f, const std::vector<float
       }
     }
     Curve next;
-    if (us.size() < 8 || !FitPolynomialCurve(us, qs, P.PolynomialDegree, next))
+    if (us.size() < 8 || !dbs::FitPolynomialCentreLine(us, qs, P.PolynomialDegree, next))
     {
       return false;
     }
@@ -908,7 +445,7 @@ bool FitTrajectory(const Params& P, const ImageFrame& f, const std::vector<float
   }
   if (pastSkull && curve.Length() > fitEnd)
   {
-    curve.P.resize(static_cast<size_t>(fitEnd / TableStep) + 1);
+    curve.P.resize(static_cast<size_t>(fitEnd / Curve::Step) + 1);
   }
   return true;
 }
@@ -1047,7 +584,7 @@ bool ReconstructLead(const Params& P, const ImageFrame& f, const std::vector<flo
   for (double s = -8.0; s <= last; s += ProfileStep)
   {
     ps.push_back(s);
-    profile.push_back(DiskMean(sample, curve, s));
+    profile.push_back(dbs::DiskMean(sample, curve, s, ProfileRadius));
   }
   double end = 0.0;
   if (!ArtefactEnd(ps, profile, end))
@@ -1056,7 +593,7 @@ bool ReconstructLead(const Params& P, const ImageFrame& f, const std::vector<flo
     return false;
   }
   // Model and tip from the contact pattern.
-  PatternFit best;
+  dbs::ContactPatternFit best;
   vtkDBSElectrodeModel* bestModel = nullptr;
   std::string ranking;
   std::vector<std::pair<double, std::string>> fits;
@@ -1069,7 +606,8 @@ bool ReconstructLead(const Params& P, const ImageFrame& f, const std::vector<flo
       lastEnd = std::max(lastEnd, model->GetContactEnd(k));
     }
     const double m0 = lastEnd + P.MarkerGap;
-    const Pattern pattern = MakePattern(model, m0, m0 + P.MarkerLength, P.MarkerArc / 360.0);
+    const dbs::ContactPattern pattern =
+      dbs::ContactPattern::Of(model, m0, m0 + P.MarkerLength, P.MarkerArc / 360.0);
     std::vector<double> ws, wp;
     const double guess = end - firstStart;
     for (size_t i = 0; i < ps.size(); ++i)
@@ -1080,7 +618,8 @@ bool ReconstructLead(const Params& P, const ImageFrame& f, const std::vector<flo
         wp.push_back(profile[i]);
       }
     }
-    const PatternFit fit = FitPattern(pattern, ws, wp, guess);
+    const dbs::ContactPatternFit fit =
+      dbs::FitContactPattern(pattern, ws, wp, guess, TipSearch, TipSearchStep);
     fits.emplace_back(fit.Residual, model->GetName());
     if (!bestModel || fit.Residual < best.Residual)
     {
@@ -1383,7 +922,7 @@ int vtkDBSLeadReconstruction::RequestData(
   }
   const ImageSampler sample{ f, values, -1024.0 };
   const std::vector<Component> components =
-    LabelComponents(f, values, this->MetalThresholdUsed, this->MergeDistance);
+    dbs::LabelMetalComponents(f, values, this->MetalThresholdUsed, this->MergeDistance);
   const glm::dvec3 head = HeadCentre(f, values);
   std::vector<vtkSmartPointer<vtkDBSElectrodeModel>> models = this->CandidateModels();
   if (models.empty())

@@ -1,6 +1,7 @@
 // DBSPlan — BSD 3-Clause licence, see LICENSE.
 #include "vtkDBSTissueClassifier.h"
 
+#include "dbsCheckedSetter.h"
 #include "dbsTissueStatistics.h"
 
 #include "vtkDataArray.h"
@@ -85,47 +86,9 @@ void vtkDBSTissueClassifier::SetMaskConnection(vtkAlgorithmOutput* output)
   this->SetInputConnection(1, output);
 }
 
-void vtkDBSTissueClassifier::SetBeta(double beta)
-{
-  if (!(beta >= 0.0 && beta <= 10.0))
-  {
-    vtkErrorMacro("Beta " << beta << " is outside [0, 10]");
-    return;
-  }
-  if (beta != this->Beta)
-  {
-    this->Beta = beta;
-    this->Modified();
-  }
-}
-
-void vtkDBSTissueClassifier::SetMaximumIterations(int iterations)
-{
-  if (iterations < 1 || iterations > 500)
-  {
-    vtkErrorMacro("MaximumIterations " << iterations << " is outside [1, 500]");
-    return;
-  }
-  if (iterations != this->MaximumIterations)
-  {
-    this->MaximumIterations = iterations;
-    this->Modified();
-  }
-}
-
-void vtkDBSTissueClassifier::SetConvergenceTolerance(double tolerance)
-{
-  if (!(tolerance >= 0.0 && tolerance <= 1.0))
-  {
-    vtkErrorMacro("ConvergenceTolerance " << tolerance << " is outside [0, 1]");
-    return;
-  }
-  if (tolerance != this->ConvergenceTolerance)
-  {
-    this->ConvergenceTolerance = tolerance;
-    this->Modified();
-  }
-}
+DBS_CHECKED_SETTER(vtkDBSTissueClassifier, Beta, double, 0.0, 10.0)
+DBS_CHECKED_SETTER(vtkDBSTissueClassifier, MaximumIterations, int, 1, 500)
+DBS_CHECKED_SETTER(vtkDBSTissueClassifier, ConvergenceTolerance, double, 0.0, 1.0)
 
 void vtkDBSTissueClassifier::SetInitialMeans(double csf, double grey, double white)
 {
