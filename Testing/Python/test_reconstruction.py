@@ -307,3 +307,41 @@ def test_cli_reconstruct_against_a_plan(tmp_path_factory):
     (folder / "scaled.json").write_text(json.dumps((2.0 * np.eye(4)).tolist()))
     assert cli.main(["reconstruct", str(ct_path), "--ct-to-mri", str(folder / "scaled.json"),
                      "-o", str(out)]) == 2
+
+
+def test_cli_reconstruct_a_dicom_ct_series(tmp_path):
+    # The same post-operative CT as a DICOM series (LPS, shuffled file names,
+    # a second series in the folder): the leads found equal those of the
+    # NIfTI file, so the reader's geometry reaches the reconstruction intact.
+    from vtkmodules.util.numpy_support import vtk_to_numpy
+    from dicom_series import Series
+
+    source = phantom(spacing=(1.5, 1.5, 1.5), rotation=(4.0, -3.0, 6.0))
+    post = post_op(source)
+    image = post.GetOutput()
+    nifti = imageio.write_image(image, tmp_path / "postop_ct.nii.gz")
+    dims = image.GetDimensions()
+    hu = vtk_to_numpy(image.GetPointData().GetScalars()).reshape(dims[::-1])
+    ras = np.array([[image.GetDirectionMatrix().GetElement(r, c) for c in range(3)]
+                    for r in range(3)])
+    lps = np.diag([-1.0, -1.0, 1.0])
+    origin = lps @ np.array(image.GetOrigin())
+    stored = np.clip(np.rint(hu), -32768, 32767).astype(np.int16)
+    folder = tmp_path / "dicom"
+    Series(stored, spacing=image.GetSpacing(), origin=origin, axes=lps @ ras, modality="CT",
+           number=3, description="postop CT").write(folder, shuffle=True, prefix="CT")
+    Series(stored[:8], spacing=image.GetSpacing(), origin=origin, axes=lps @ ras, modality="CT",
+           number=4, description="scout").write(folder, prefix="SC")
+    from_nifti, from_dicom = tmp_path / "a" / "leads.json", tmp_path / "b" / "leads.json"
+    assert cli.main(["reconstruct", str(nifti), "-o", str(from_nifti), "-q"]) == 0
+    # Two series in the folder: refused without --series, in one line.
+    assert cli.main(["reconstruct", str(folder), "-o", str(from_dicom), "-q"]) == 2
+    assert cli.main(["reconstruct", str(nifti), "--series", "3", "-o", str(from_dicom)]) == 2
+    assert cli.main(["reconstruct", str(folder), "--series", "3", "-o", str(from_dicom),
+                     "-q"]) == 0
+    a = json.loads(from_nifti.read_text())["leads"]
+    b = json.loads(from_dicom.read_text())["leads"]
+    assert len(a) == len(b) == 2
+    for la, lb in zip(sorted(a, key=lambda l: l["tip"]), sorted(b, key=lambda l: l["tip"])):
+        assert np.linalg.norm(np.subtract(la["tip"], lb["tip"])) < 0.05
+        assert np.linalg.norm(np.subtract(la["entry"], lb["entry"])) < 0.05

@@ -196,7 +196,9 @@ def _sweep(args) -> int:
 
 def _reconstruct(args) -> int:
     """`dbsplan reconstruct POSTOP_CT`: the implanted leads (dbsplan.postop)."""
-    result = postop.run(args.ct, args.output, args.case, args.model, args.ct_to_mri)
+    if args.series is not None and not dicom.is_dicom_folder(args.ct):
+        raise ImageIOError(f"'{args.ct}': --series is for a DICOM folder, not a file")
+    result = postop.run(args.ct, args.output, args.case, args.model, args.ct_to_mri, args.series)
     if not args.quiet:
         print(f"dbsplan: {result.reconstruction.status}")
         for entry, lead in zip(result.entries, result.reconstruction.leads):
@@ -328,7 +330,10 @@ def main(argv=None) -> int:
                                        "Documentation/Reconstruction.md) into LEADS.json in the case "
                                        "file's lead schema plus tip and trajectory; with --case also "
                                        "reconstruction.md and reconstruction.png comparing them with the plan.")
-    recon.add_argument("ct", metavar="POSTOP_CT", help="post-operative CT in HU (.nii, .nii.gz, .nrrd, .nhdr, .vti; DICOM after conversion, e.g. dcm2niix)")
+    recon.add_argument("ct", metavar="POSTOP_CT", help="post-operative CT in HU: a DICOM folder "
+                                                       "or .nii, .nii.gz, .nrrd, .nhdr, .vti")
+    recon.add_argument("--series", metavar="S", help="the CT's series number, UID or description "
+                                                     "(needed when the DICOM folder holds several)")
     recon.add_argument("-o", "--output", metavar="LEADS.json", required=True)
     recon.add_argument("--case", metavar="CASE.json", help="the plan to compare with")
     recon.add_argument("--model", metavar="NAME", help="electrode model of every lead (default: best fit)")

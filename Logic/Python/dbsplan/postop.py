@@ -46,7 +46,7 @@ def read_matrix(path) -> np.ndarray:
 
 
 def run(ct_path, output, case_path=None, model: Optional[str] = None,
-        matrix_path=None) -> PostOpResult:
+        matrix_path=None, series=None) -> PostOpResult:
     output = Path(output)
     inputs = {Path(ct_path).resolve()} | ({Path(case_path).resolve()} if case_path else set())
     if output.suffix.lower() != ".json":
@@ -55,7 +55,7 @@ def run(ct_path, output, case_path=None, model: Optional[str] = None,
         raise ReconstructionError(f"'{output}': refusing to overwrite an input")
     case = load_case(case_path) if case_path else None
     matrix = read_matrix(matrix_path) if matrix_path else None
-    ct = imageio.read_image(ct_path)
+    ct = imageio.read_image(ct_path, series=series)  # a file, or a DICOM folder's series
     try:
         recon = reconstruct(ct, model=model, ct_to_mri=matrix)
     except ReconstructionError as error:
@@ -71,7 +71,8 @@ def run(ct_path, output, case_path=None, model: Optional[str] = None,
         comparison_picture(planned, entries, picture)
         section = report_section(recon, entries, comparisons, picture.name)
         report = write_text(f"# DBSPlan lead reconstruction: {case.name}\n\n- Post-operative CT: "
-                            f"`{ct_path}`\n- Case: `{case_path}`\n- Leads file: `{output.name}`\n\n"
+                            f"`{ct_path}`" + (f" (series {series})" if series is not None else "")
+                            + f"\n- Case: `{case_path}`\n- Leads file: `{output.name}`\n\n"
                             + section, output.parent / "reconstruction.md")
         outputs += [picture, report]
     return PostOpResult(recon, entries, comparisons, outputs)
