@@ -417,19 +417,28 @@ bool vtkDBSTrajectoryView::Place()
   return true;
 }
 
-void vtkDBSTrajectoryView::Render()
+bool vtkDBSTrajectoryView::PlaceViews()
 {
   if (!this->Built && !this->Build())
   {
-    return;
+    return false;
   }
   if (!this->Place())
   {
-    return;
+    return false;
   }
   for (auto& overlay : this->Overlays)
   {
     overlay->SetSlabThickness(this->SlabThickness);
+  }
+  return true;
+}
+
+void vtkDBSTrajectoryView::Render()
+{
+  if (!this->PlaceViews())
+  {
+    return;
   }
   if (!this->HostWindow)
   {

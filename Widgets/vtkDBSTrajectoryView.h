@@ -146,6 +146,12 @@ public:
   /// Places the views on the selected lead and renders.
   void Render();
 
+  /// Places the views on the selected lead (slice planes, cameras, depth
+  /// ticks, caption) without rendering: for a host that renders its shared
+  /// window itself, once, after a lead moved. Builds the views first when
+  /// needed; false (and an error) without an image or a lead to follow.
+  bool PlaceViews();
+
   /// Renders and writes the window as PNG, atomically (false and an error on failure).
   bool WritePNG(const std::string& path);
 

@@ -102,6 +102,9 @@ def test_moved_lead_is_the_same_field_under_its_transform(units):
     assert np.allclose(m[:3, :3].T @ m[:3, :3], np.eye(3), atol=1e-12)
     world = q @ m[:3, :3].T + m[:3, 3]
     expected = live.magnitude[ijk[:, 2], ijk[:, 1], ijk[:, 0]]
+    geometry = vtkDBSLeadGeometry()
+    assert geometry.Build(lead, field.INSULATION)
+    expected[[geometry.IsInside(p) for p in world]] = 0.0  # no tissue in the lead's solid
     assert np.allclose(live.sample_world(world), expected, rtol=1e-5, atol=1e-7)
     # The lead's axis is the lattice's q3 direction and its tip the origin of q.
     axis = [0.0] * 3
@@ -114,6 +117,41 @@ def test_moved_lead_is_the_same_field_under_its_transform(units):
     live.update()
     assert live.vta_mm3 > small
     assert np.allclose(live.magnitude, 1.5 * before, rtol=1e-5, atol=1e-7)
+
+
+def test_sampling_next_to_the_lead_body(units):
+    """Between a tissue lattice point and one in the lead body the value is
+    the tissue point's (the body's zeros are not averaged in); inside the
+    lead's solid it is 0."""
+    units, _ = units
+    lead = livefield.canonical_lead(SETTINGS.model)
+    lead.SetContact(1, CATHODE, -3.0, V)
+    lead.SetTarget(12.0, -3.0, -4.0)
+    lead.SetEntry(35.0, 25.0, 62.0)
+    live = livefield.LiveField(units, lead)
+    tissue = np.all(np.isfinite(units.potentials), axis=0)
+    nx, ny, nz = units.dims
+    m = live.matrix()
+    geometry = vtkDBSLeadGeometry()
+    assert geometry.Build(lead, field.INSULATION)
+    checked = 0
+    for k in range(nz):
+        for j in range(ny):
+            for i in range(nx - 1):
+                if not (tissue[k, j, i + 1] and not tissue[k, j, i]):
+                    continue
+                # a quarter of the way from the tissue point i + 1 towards the body point i
+                q = units.origin + (np.array([i + 0.75, j, k])) * units.spacing
+                world = (m[:3, :3] @ q + m[:3, 3])[None, :]
+                if geometry.IsInside(world[0]):
+                    continue
+                value = live.sample_world(world)[0]
+                assert value == pytest.approx(live.magnitude[k, j, i + 1], rel=1e-5, abs=1e-9)
+                checked += 1
+    assert checked > 10
+    # On the axis, between the contacts, inside the solid: 0.
+    inside = (m[:3, :3] @ np.array([0.0, 0.0, 5.0]) + m[:3, 3])[None, :]
+    assert geometry.IsInside(inside[0]) and live.sample_world(inside)[0] == 0.0
 
 
 def test_cache_hit_and_corrupt_file(units, tmp_path):

@@ -61,6 +61,26 @@ def test_planes_follow_the_lead_and_the_depth(mri):
     assert view2.GetSlicePlane(0).GetOrigin() == pytest.approx((10.0, 0.0, 0.0))
 
 
+def test_place_views_moves_the_planes_without_a_frame(mri):
+    # A host window re-places the views after a move and renders once itself.
+    vtk_lead = leadviews.vtk_lead(LEADS[1])
+    view = leadviews.trajectory_view(mri, [vtk_lead], depth=0.0, size=(300, 100))
+    view.Render()
+    frames = []
+    view.GetRenderWindow().AddObserver("EndEvent", lambda obj, event: frames.append(event))
+    vtk_lead.SetTarget(10.0, 0.0, 0.0)
+    assert view.PlaceViews()
+    assert view.GetSlicePlane(0).GetOrigin() == pytest.approx((10.0, 0.0, 0.0))
+    assert view.GetSlicePlane(1).EvaluateFunction((10.0, 0.0, 0.0)) == pytest.approx(0.0, abs=1e-9)
+    focal = view.GetRenderer(0).GetActiveCamera().GetFocalPoint()
+    assert focal == pytest.approx((10.0, 0.0, 0.0))
+    assert not frames, "PlaceViews renders nothing"
+    empty = leadviews.trajectory_view(mri, [], size=(90, 30))
+    errors = []
+    empty.AddObserver("ErrorEvent", lambda obj, event: errors.append(event))
+    assert not empty.PlaceViews() and errors
+
+
 def test_letters_of_the_oblique_views(mri):
     # The right lead runs up, forward and out (to the right): in-line 1 is
     # seen from the left with the entry up, so the top reads superior (then

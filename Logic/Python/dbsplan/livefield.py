@@ -63,7 +63,7 @@ from .errors import ErrorCatcher, FieldError, last_line
 from .files import atomic
 from .leads import vtk_lead
 from .tissues import conductivities
-from .vtkDBSCore import vtkDBSLead
+from .vtkDBSCore import vtkDBSLead, vtkDBSLeadGeometry
 from .vtkDBSField import vtkDBSFieldResampler
 
 #: Version of the unit-field computation; part of every cache key (bump it
@@ -518,6 +518,8 @@ class LiveField:
         scalars.SetName("|E|")
         self.image.GetPointData().SetScalars(scalars)
         self._scalars = scalars
+        #: 1 at the lattice's tissue points, 0 in the lead body (NaN potentials)
+        self._tissue = np.all(np.isfinite(units.potentials), axis=0).astype(np.float32)
         self.vta_mm3 = 0.0
         self.clipped = False
         self.update()
@@ -560,17 +562,36 @@ class LiveField:
         return out
 
     def sample_world(self, points: np.ndarray) -> np.ndarray:
-        """|E| at world points (M x 3), trilinear on the lattice, 0 outside it."""
+        """|E| of the tissue at world points (M x 3): trilinear on the
+        lattice over its tissue points only (the weights of lattice points
+        in the lead body, where |E| is 0, left out and the others
+        renormalised), 0 inside the lead's solid (vtkDBSLeadGeometry) and
+        outside the lattice."""
         m = self.matrix()
-        q = (np.asarray(points, float) - m[:3, 3]) @ m[:3, :3]
+        points = np.asarray(points, float)
+        q = (points - m[:3, 3]) @ m[:3, :3]
         index = (q - self.units.origin) / self.units.spacing
         top = np.asarray(self.units.dims, float) - 1.0
         outside = np.any((index < -1e-6) | (index > top + 1e-6), axis=1)
         index = np.clip(index, 0.0, top)  # lattice points on the edge, rounding aside
-        values = map_coordinates(self.magnitude, [index[:, 2], index[:, 1], index[:, 0]],
-                                 order=1, mode="nearest")
-        values[outside] = 0.0
+        coordinates = [index[:, 2], index[:, 1], index[:, 0]]
+        weight = map_coordinates(self._tissue, coordinates, order=1, mode="nearest")
+        values = map_coordinates(self.magnitude, coordinates, order=1, mode="nearest")
+        values = np.where(weight > 1e-6, values / np.maximum(weight, 1e-6), 0.0)
+        values[outside | self._inside_lead(points, q)] = 0.0
         return values
+
+    def _inside_lead(self, points: np.ndarray, q: np.ndarray) -> np.ndarray:
+        """Whether world points (lead-frame q) are inside the lead's solid:
+        vtkDBSLeadGeometry.IsInside for the points within its radius of the axis."""
+        geometry = vtkDBSLeadGeometry()
+        if not geometry.Build(self.lead, vtkDBSLeadGeometry.FirstLeadLabel):
+            raise LiveFieldError(f"lead '{self.lead.GetName()}': {self.lead.GetValidationMessage()}")
+        inside = np.zeros(len(points), bool)
+        near = np.hypot(q[:, 0], q[:, 1]) <= geometry.GetRadius() * (1.0 + 1e-9)
+        for i in np.nonzero(near)[0]:
+            inside[i] = geometry.IsInside(points[i])
+        return inside
 
     def sample_grid(self, grid: vtkImageData) -> np.ndarray:
         """|E| on the points of a world image grid (its direction matrix

@@ -430,17 +430,8 @@ class PlannerWindow(QtWidgets.QMainWindow):
         started = time.perf_counter()
         self._scene_quality(still)
         if moved and self.trajectory is not None:
-            # The trajectory view places its planes in its Render(): run that
-            # with nothing drawn and no buffer swap, so one frame shows both.
-            renderers = [self.trajectory.GetRenderer(v) for v in range(3)] + \
-                [self.quad.GetRenderer(v) for v in range(4)]
-            self.render_window.SwapBuffersOff()
-            for renderer in renderers:
-                renderer.DrawOff()
-            self.trajectory.Render()
-            for renderer in renderers:
-                renderer.DrawOn()
-            self.render_window.SwapBuffersOn()
+            # Planes and cameras only: the one frame below shows them.
+            self.trajectory.PlaceViews()
         self.quad.Render()
         self.last_render_seconds = time.perf_counter() - started
         if not still:
@@ -810,11 +801,35 @@ class PlannerWindow(QtWidgets.QMainWindow):
         before = self.drag_before[1]
         self.drag_before = None
         after = lead_state(lead)
-        if after != before:
-            self.undo_stack.push(LeadEdit(self, lead, before, after, "drag lead"))
         if lead is not self.selected_lead():
             self.selected = next(i for i, other in enumerate(self.doc.leads) if other is lead)
-        self.lead_edited(lead)
+            if self.trajectory is not None and self._shown(lead):
+                self.trajectory.SetSelectedLead(self.visible_leads().index(lead))
+        if after != before:
+            # The step's redo (lead_edited) draws the one frame of the release.
+            self.undo_stack.push(LeadEdit(self, lead, before, after, "drag lead"))
+        else:
+            self.lead_edited(lead)
+        # vtkLineWidget2 renders again after this event: that frame would
+        # only repeat the one just drawn (_skip_next_render).
+        self._skip_next_render()
+
+    def _skip_next_render(self):
+        """The interactor's next Render() draws nothing (a widget's render
+        right after the window drew the same frame); back on at its
+        RenderEvent, or when the event loop runs again."""
+        interactor = self.interactor
+        if not interactor.GetEnableRender():
+            return
+        interactor.EnableRenderOff()
+
+        def restore(*_args):
+            if observer[0] is not None:
+                interactor.RemoveObserver(observer[0])
+                observer[0] = None
+            interactor.EnableRenderOn()
+        observer = [interactor.AddObserver("RenderEvent", restore)]
+        QtCore.QTimer.singleShot(0, restore)
 
     # -- the panel ----------------------------------------------------------------
 
