@@ -10,10 +10,13 @@
   3. Live against FEM: the demo's left lead moved 2 mm and turned (target
      (-10, -2, -4), entry (-33, 27, 61)), homogeneous tissue, two
      stimulations (contact 1 at -2.5 V; contacts 1 / 2 at -2 V / +1 V), the
-     others floating. The FEM is the batch solve of that lead (dbsplan.field:
-     its own CGAL mesh in its own grounded sphere, P2); both VTAs on one
-     0.2 mm world grid: Dice against the batch's cell |E| mask and against
-     the |E| of its P2 potential (the live field's own definition).
+     others floating. The FEM is the batch solve of that lead and
+     stimulation (dbsplan.field: its own CGAL mesh in its own grounded sphere
+     around the active contacts, P2); both VTAs on one 0.2 mm world grid:
+     Dice against the batch's cell |E| mask and against the |E| of its P2
+     potential (the live field's own definition). The reference's own
+     convergence: the bipolar stimulation's FEM again at 0.71 x every mesh
+     size.
   4. The window, real rendering under Xvfb at 1280 x 800, events injected:
      an amplitude change through the contacts table (spin box value) to the
      rendered frame with the new VTA; a 2 mm drag of the tip in the axial
@@ -46,6 +49,10 @@ MODEL = "Medtronic 3389"
 MOVED = {"target": [-10.0, -2.0, -4.0], "entry": [-33.0, 27.0, 61.0]}
 STIMULATIONS = {"C1 -2.5 V": [(1, "cathode", -2.5)],
                 "C1 -2 V, C2 +1 V": [(1, "cathode", -2.0), (2, "anode", 1.0)]}
+#: The convergence check of the FEM reference: this stimulation again at
+#: FINE_SCALE times every mesh size (dbsplan.field.ACCURACY_SCALES "fine").
+FINE_STIMULATION = "C1 -2 V, C2 +1 V"
+FINE_SCALE = 0.71
 
 
 def percentile(values, q):
@@ -124,45 +131,79 @@ def dice(a, b):
     return 2.0 * np.count_nonzero(a & b) / max(1, np.count_nonzero(a) + np.count_nonzero(b))
 
 
-def live_against_fem(case, units, reference, options, stimulations):
+def fem_masks(solved, grid, threshold):
+    """The batch FEM's VTA on `grid`: the resampler's cell |E| mask and the
+    mask of its P2 potential differentiated on the grid (the live field's
+    definition of |E|)."""
     from vtkmodules.util.numpy_support import vtk_to_numpy
     from dbsplan import field, livefield
+    _, _, vta = field.resample([solved], grid, threshold)
+    cell = vtk_to_numpy(vta.GetPointData().GetScalars()) > 0
+    lattice = {"origin": np.array(grid.GetOrigin()), "dims": grid.GetDimensions(),
+               "spacing": grid.GetSpacing()[0], "matrix": np.eye(4)}
+    phi = livefield.UnitFields._resample(solved.mesh, lattice)
+    e = livefield._gradient(phi, phi < 1e5, grid.GetSpacing()[0])
+    return cell, (np.sqrt((e ** 2).sum(axis=0)) >= threshold).ravel()
+
+
+def plain_trilinear(live, grid):
+    """|E| of the live field on a world grid by plain trilinear
+    interpolation of its lattice (the lead body's zeros averaged in, no
+    test of the lead's solid): what LiveField.sample_grid did before, kept
+    here to show what the tissue-only sampling changes."""
+    from scipy.ndimage import map_coordinates
+    dims = grid.GetDimensions()
+    ijk = np.stack(np.meshgrid(*[np.arange(d) for d in dims], indexing="ij"), -1)
+    ijk = ijk.transpose(2, 1, 0, 3).reshape(-1, 3).astype(float)
+    world = np.asarray(grid.GetOrigin()) + ijk * np.asarray(grid.GetSpacing())
+    m = live.matrix()
+    index = ((world - m[:3, 3]) @ m[:3, :3] - live.units.origin) / live.units.spacing
+    top = np.asarray(live.units.dims, float) - 1.0
+    outside = np.any((index < -1e-6) | (index > top + 1e-6), axis=1)
+    index = np.clip(index, 0.0, top)
+    values = map_coordinates(live.magnitude, [index[:, 2], index[:, 1], index[:, 0]], order=1,
+                             mode="nearest")
+    values[outside] = 0.0
+    return values
+
+
+def live_against_fem(case, units, reference, options, stimulations, scale=1.0, finer=None):
+    """Each stimulation's batch FEM (its own mesh: the sphere and near zone
+    around its active contacts, as the batch run meshes it; mesh sizes times
+    `scale`) against the live field on one 0.2 mm world grid. `finer`
+    (stimulation -> fem_smooth mask of a finer FEM on the same grid) adds
+    the Dice of this FEM against it."""
+    from dbsplan import field, livefield
     rows = []
-    mesh = None
     for name in stimulations:
         contacts = STIMULATIONS[name]
         lead = moved_lead(contacts)
         started = time.perf_counter()
-        # One batch mesh per reference (around the first stimulation's contacts).
-        if mesh is None:
-            mesh, _ = field.mesh_lead(lead, options)
+        mesh, _ = field.mesh_lead(lead, options, scale=scale)
         solved = field.solve_lead(lead, options, mesh=mesh)
         fem_seconds = time.perf_counter() - started
         grid = field.local_grid([solved], 0.2, half_size=8.0)
-        potential, magnitude, vta = field.resample([solved], grid, options.vta_threshold)
-        fem_cell = vtk_to_numpy(vta.GetPointData().GetScalars()) > 0
-        # The FEM's P2 potential differentiated on the grid (the live field's definition).
-        lattice = {"origin": np.array(grid.GetOrigin()), "dims": grid.GetDimensions(),
-                   "spacing": 0.2, "matrix": np.eye(4)}
-        phi = livefield.UnitFields._resample(solved.mesh, lattice)
-        e = livefield._gradient(phi, phi < 1e5, 0.2)
-        fem_smooth = (np.sqrt((e ** 2).sum(axis=0)) >= options.vta_threshold).ravel()
+        fem_cell, fem_smooth = fem_masks(solved, grid, options.vta_threshold)
         live = livefield.LiveField(units, lead, options.vta_threshold)
         started = time.perf_counter()
         live_mask = live.sample_grid(grid) >= options.vta_threshold
         sample_seconds = time.perf_counter() - started
+        plain_mask = plain_trilinear(live, grid) >= options.vta_threshold
         voxel = 0.2 ** 3
-        rows.append({"stimulation": name, "reference": reference,
+        rows.append({"stimulation": name, "reference": reference, "scale": scale,
                      "dice_cell": dice(live_mask, fem_cell), "dice_smooth": dice(live_mask, fem_smooth),
+                     "dice_plain": dice(plain_mask, fem_smooth),
                      "vta_live": live.vta_mm3, "vta_live_grid": live_mask.sum() * voxel,
                      "vta_fem_cell": fem_cell.sum() * voxel, "vta_fem_smooth": fem_smooth.sum() * voxel,
                      "vta_fem_solver": solved.vta_mm3, "fem_s": fem_seconds,
-                     "sample_s": sample_seconds, "cells": solved.cells,
-                     "impedance_live": None})
+                     "sample_s": sample_seconds, "cells": solved.cells, "grid": grid,
+                     "fem_smooth": fem_smooth, "live_mask": live_mask,
+                     "dice_fem_vs_finer": (dice(fem_smooth, finer[name])
+                                           if finer and name in finer else None)})
     return rows
 
 
-def window_latency(cache, repeats=20, drags=8):
+def window_latency(cache, repeats=40, drags=10):
     from PyQt5 import QtCore, QtGui, QtWidgets
     from dbsplan.planner.window import PlannerWindow
     from dbsplan.vtkDBSWidgets import vtkDBSQuadView
@@ -184,13 +225,14 @@ def window_latency(cache, repeats=20, drags=8):
     lead = w.selected_lead()
     live = w.lives[id(lead)]
     box = w.contacts.cellWidget(1, 1)
-    amplitude = []
+    amplitude, amplitude_cpu = [], []
     volumes = []
     for i in range(repeats):
         value = -1.5 - 0.25 * (i % 8)
-        started = time.perf_counter()
+        started, cpu = time.perf_counter(), time.process_time()
         box.setValue(value)          # what typing into the spin box does
         amplitude.append(time.perf_counter() - started)
+        amplitude_cpu.append(time.process_time() - cpu)
         assert lead.GetContactAmplitude(1) == value
         volumes.append(live.vta_mm3)
         app.processEvents()
@@ -210,7 +252,7 @@ def window_latency(cache, repeats=20, drags=8):
         x, y, _ = axial.GetDisplayPoint()
         return x, height - 1 - y
 
-    moves, releases, totals = [], [], []
+    moves, releases, totals, totals_cpu = [], [], [], []
     for i in range(drags):
         target = np.array(lead.GetTarget())
         sign = 1.0 if i % 2 == 0 else -1.0
@@ -218,16 +260,17 @@ def window_latency(cache, repeats=20, drags=8):
         end = pixel(target + [2.0 * sign, 0.0, 0.0])
         send(QtCore.QEvent.MouseMove, round(start[0]), round(start[1]), QtCore.Qt.NoButton)
         send(QtCore.QEvent.MouseButtonPress, round(start[0]), round(start[1]), QtCore.Qt.LeftButton)
-        last = 0.0
+        last = last_cpu = 0.0
         for t in (0.25, 0.5, 0.75, 1.0):
             x = round((1 - t) * start[0] + t * end[0])
             y = round((1 - t) * start[1] + t * end[1])
-            began = time.perf_counter()
+            began, cpu = time.perf_counter(), time.process_time()
             send(QtCore.QEvent.MouseMove, x, y, QtCore.Qt.LeftButton)
-            last = time.perf_counter() - began
-        began = time.perf_counter()
+            last, last_cpu = time.perf_counter() - began, time.process_time() - cpu
+        began, cpu = time.perf_counter(), time.process_time()
         send(QtCore.QEvent.MouseButtonRelease, round(end[0]), round(end[1]), QtCore.Qt.NoButton)
         release = time.perf_counter() - began
+        totals_cpu.append(last_cpu + time.process_time() - cpu)
         moved = np.linalg.norm(np.array(lead.GetTarget()) - target)
         assert 1.5 < moved < 2.5, moved
         assert np.allclose(live.matrix()[:3, 3], lead.GetTarget())
@@ -237,7 +280,8 @@ def window_latency(cache, repeats=20, drags=8):
         app.processEvents()
     w.close()
     return {"open_s": open_seconds, "size": size, "amplitude": amplitude, "moves": moves,
-            "releases": releases, "totals": totals}
+            "releases": releases, "totals": totals, "amplitude_cpu": amplitude_cpu,
+            "totals_cpu": totals_cpu}
 
 
 def main():
@@ -257,9 +301,16 @@ def main():
                                   near_cell_size=settings.near_cell_size)
     fem_rows = live_against_fem(case, units, f"batch, the case's own settings (no near zone)",
                                 batch, ["C1 -2.5 V"])
+    # The convergence check first: the lowest stimulation's FEM at 0.71 x
+    # every mesh size (accuracy "fine"), on the grid of the standard one
+    # (local_grid depends on the active contacts only).
+    refined = live_against_fem(case, units, f"finer FEM: the near-zone batch at {FINE_SCALE:g} x "
+                               "every mesh size", matched, [FINE_STIMULATION], scale=FINE_SCALE)
+    finer = {r["stimulation"]: r["fem_smooth"] for r in refined}
     fem_rows += live_against_fem(case, units, f"batch with the unit mesh's near zone "
                                  f"({settings.near_radius:g} mm, {settings.near_cell_size:g} mm cells)",
-                                 matched, list(STIMULATIONS))
+                                 matched, list(STIMULATIONS), finer=finer)
+    fem_rows += refined
     print("bench interactive: window", flush=True)
     window = window_latency(cache)
     load_after = os.getloadavg()
@@ -268,6 +319,8 @@ def main():
     move_ms = [1000 * v for v in window["moves"]]
     release_ms = [1000 * v for v in window["releases"]]
     total_ms = [1000 * v for v in window["totals"]]
+    amp_cpu_ms = [1000 * v for v in window["amplitude_cpu"]]
+    total_cpu_ms = [1000 * v for v in window["totals_cpu"]]
     dice_value = min(r["dice_smooth"] for r in fem_rows if r["reference"].startswith("batch with"))
     lines = [
         "# Benchmark: the planner's live field and window",
@@ -303,31 +356,47 @@ def main():
         "",
         "## Live field against the batch FEM of the same moved lead (homogeneous tissue)",
         "",
-        "| FEM | stimulation | Dice vs FEM P2 |E| | Dice vs FEM cell |E| (batch mask) | VTA live mm³ | "
-        "VTA FEM P2 |E| mm³ | VTA FEM cell mm³ (solver) | FEM s (mesh, first row only, + solve) | "
-        "live resample s |",
-        "|---|---|---|---|---|---|---|---|---|",
+        "Each FEM is the batch solve of that stimulation (dbsplan.field: its own CGAL mesh in its "
+        "own grounded sphere around the active contacts, P2). Both VTAs on one 0.2 mm world "
+        "grid. Live |E| on the grid: LiveField.sample_grid (trilinear over the lattice's tissue "
+        "points, 0 inside the lead's solid); the plain trilinear column is the earlier sampling "
+        "(the lead body's zeros averaged in, points inside the lead's solid not excluded). The "
+        "finer FEM checks the reference's own convergence: the last column is the Dice of the "
+        "row's FEM against it.",
+        "",
+        "| FEM | stimulation | tetrahedra | Dice vs FEM P2 |E| | Dice, plain trilinear | "
+        "Dice vs FEM cell |E| (batch mask) | VTA live mm³ | VTA FEM P2 |E| mm³ | "
+        "VTA FEM cell mm³ (solver) | FEM s (mesh + solve) | live resample s | "
+        "Dice FEM vs finer FEM |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for r in fem_rows:
-        lines.append(f"| {r['reference']} | {r['stimulation']} | {r['dice_smooth']:.4f} | {r['dice_cell']:.4f} | "
+        finer_dice = "" if r["dice_fem_vs_finer"] is None else f"{r['dice_fem_vs_finer']:.4f}"
+        lines.append(f"| {r['reference']} | {r['stimulation']} | {r['cells']} | {r['dice_smooth']:.4f} | "
+                     f"{r['dice_plain']:.4f} | {r['dice_cell']:.4f} | "
                      f"{r['vta_live']:.1f} | {r['vta_fem_smooth']:.1f} | "
                      f"{r['vta_fem_cell']:.1f} ({r['vta_fem_solver']:.1f}) | {r['fem_s']:.1f} | "
-                     f"{r['sample_s']:.3f} |")
+                     f"{r['sample_s']:.3f} | {finer_dice} |")
     lines += [
         "",
         f"## The window ({window['size'][0]} x {window['size'][1]}, opened in "
         f"{window['open_s']:.1f} s with the unit fields cached)",
         "",
-        "| update | n | median ms | p95 ms | target ms |",
-        "|---|---|---|---|---|",
+        "Wall-clock latency of the event (what the user waits for: one frame of the whole "
+        "window rendered and swapped to the X server) and, for scale under the machine's "
+        "load, the CPU time the planner's process spent on it (all its threads, llvmpipe's "
+        "rasteriser included; not Xvfb's).",
+        "",
+        "| update | n | median ms | p95 ms | median CPU ms | target ms |",
+        "|---|---|---|---|---|---|",
         f"| amplitude change → frame with the new VTA | {len(amp_ms)} | {statistics.median(amp_ms):.0f} | "
-        f"{percentile(amp_ms, 95):.0f} | ≤ 100 |",
+        f"{percentile(amp_ms, 95):.0f} | {statistics.median(amp_cpu_ms):.0f} | ≤ 100 |",
         f"| 2 mm tip drag: last mouse move → frame with the moved VTA | {len(move_ms)} | "
-        f"{statistics.median(move_ms):.0f} | {percentile(move_ms, 95):.0f} | |",
+        f"{statistics.median(move_ms):.0f} | {percentile(move_ms, 95):.0f} | | |",
         f"| 2 mm tip drag: release → frame with slices and trajectory views re-placed | "
-        f"{len(release_ms)} | {statistics.median(release_ms):.0f} | {percentile(release_ms, 95):.0f} | |",
+        f"{len(release_ms)} | {statistics.median(release_ms):.0f} | {percentile(release_ms, 95):.0f} | | |",
         f"| 2 mm tip drag: both (headline) | {len(total_ms)} | {statistics.median(total_ms):.0f} | "
-        f"{percentile(total_ms, 95):.0f} | ≤ 1000 (aim 100) |",
+        f"{percentile(total_ms, 95):.0f} | {statistics.median(total_cpu_ms):.0f} | ≤ 1000 (aim 100) |",
         "",
         "## Against Lead-DBS FastField",
         "",
