@@ -50,13 +50,19 @@ def send_mouse(widget, kind, x, y, buttons):
 
 
 def drag(widget, start, end, steps=6):
-    """Press, move in steps and release the left button, in widget pixels."""
+    """Press, move in steps and release the left button, in widget pixels;
+    returns the number of frames the release drew."""
     send_mouse(widget, QtCore.QEvent.MouseMove, *start, QtCore.Qt.NoButton)
     send_mouse(widget, QtCore.QEvent.MouseButtonPress, *start, QtCore.Qt.LeftButton)
     for t in np.linspace(0.0, 1.0, steps + 1)[1:]:
         x, y = (1 - t) * np.asarray(start, float) + t * np.asarray(end, float)
         send_mouse(widget, QtCore.QEvent.MouseMove, round(x), round(y), QtCore.Qt.LeftButton)
+    frames = []
+    window = widget.GetRenderWindow()
+    tag = window.AddObserver("EndEvent", lambda *_: frames.append(1))
     send_mouse(widget, QtCore.QEvent.MouseButtonRelease, *end, QtCore.Qt.NoButton)
+    window.RemoveObserver(tag)
+    return len(frames)
 
 
 def to_widget(w, renderer, point):
@@ -112,9 +118,14 @@ def test_scripted_session(window, qtbot, tmp_path):
     # What the pixels of the drag are in mm on the plane of the handle.
     moved = to_world_in_plane(w, axial, end, before) - to_world_in_plane(w, axial, start, before)
     assert abs(np.linalg.norm(moved) - 3.0) < 0.3 and abs(moved[2]) < 1e-6
-    drag(w.vtk_widget, start, end)
+    # The release draws one frame, with the slices and trajectory views re-placed.
+    assert drag(w.vtk_widget, start, end) == 1
     after = np.array(lead.GetTarget())
     assert np.allclose(after, before + moved, atol=0.1), f"{after} != {before} + {moved}"
+    assert np.allclose(w.trajectory.GetSlicePlane(0).GetOrigin(), after), "probe's eye at the tip"
+    assert np.allclose(w.quad.GetAxialPlane().GetOrigin(), w.doc.focus_of(lead))
+    QtWidgets.QApplication.processEvents()
+    assert w.interactor.GetEnableRender(), "rendering is back on after the release"
     assert np.allclose(lead.GetEntry(), [-35.0, 25.0, 62.0]), "the entry stays (MoveParallel)"
     assert [b.value() for b in w.target_boxes] == pytest.approx(list(after), abs=0.006)
     assert w.undo_stack.count() == 1 and w.undo_stack.undoText() == "drag lead"
