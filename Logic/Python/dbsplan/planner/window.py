@@ -801,15 +801,21 @@ class PlannerWindow(QtWidgets.QMainWindow):
         before = self.drag_before[1]
         self.drag_before = None
         after = lead_state(lead)
-        if lead is not self.selected_lead():
+        reselected = lead is not self.selected_lead()
+        if reselected:
             self.selected = next(i for i, other in enumerate(self.doc.leads) if other is lead)
             if self.trajectory is not None and self._shown(lead):
                 self.trajectory.SetSelectedLead(self.visible_leads().index(lead))
         if after != before:
             # The step's redo (lead_edited) draws the one frame of the release.
             self.undo_stack.push(LeadEdit(self, lead, before, after, "drag lead"))
+        elif reselected:
+            # A click on another lead's handle: the views follow it.
+            self.quad.SetFocus(*self.doc.focus_of(lead))
+            self.refresh_panel()
+            self.render(moved=True)
         else:
-            self.lead_edited(lead)
+            return  # nothing changed: the widget's own frame is the only one
         # vtkLineWidget2 renders again after this event: that frame would
         # only repeat the one just drawn (_skip_next_render).
         self._skip_next_render()
