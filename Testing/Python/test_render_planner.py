@@ -176,6 +176,27 @@ def test_scripted_session(window, qtbot, tmp_path):
     qtbot.waitUntil(lambda: w.run_process is None, timeout=30000)
     assert "stopped" in w.run_label.text() and w.run_button.isEnabled()
 
+    # A click (no move) on the right lead's tip handle in the axial view
+    # selects that lead; the slices and trajectory views follow it in one frame.
+    right_lead = w.doc.leads[1]
+    tip = to_widget(w, axial, np.array(right_lead.GetTarget()))
+    x0, y0, x1, y1 = axial.GetViewport()
+    width, height = w.render_window.GetSize()
+    assert x0 * width < tip[0] < x1 * width and (1 - y1) * height < tip[1] < (1 - y0) * height, \
+        "the right lead's tip is in the axial view"
+    send_mouse(w.vtk_widget, QtCore.QEvent.MouseMove, *tip, QtCore.Qt.NoButton)
+    send_mouse(w.vtk_widget, QtCore.QEvent.MouseButtonPress, *tip, QtCore.Qt.LeftButton)
+    frames = []
+    tag = w.render_window.AddObserver("EndEvent", lambda *_: frames.append(1))
+    send_mouse(w.vtk_widget, QtCore.QEvent.MouseButtonRelease, *tip, QtCore.Qt.NoButton)
+    w.render_window.RemoveObserver(tag)
+    assert len(frames) == 1
+    assert w.selected_lead() is right_lead and w.undo_stack.count() == 2, "selected, not moved"
+    assert right_lead.GetTarget() == (12.0, -3.0, -4.0)
+    assert np.allclose(w.trajectory.GetSlicePlane(0).GetOrigin(), right_lead.GetTarget())
+    assert np.allclose(w.quad.GetAxialPlane().GetOrigin(), w.doc.focus_of(right_lead))
+    assert w.lead_list.currentRow() == 1
+
 
 def test_approximate_field_is_replaced_by_the_exact_solve_after_a_pause(qtbot, tmp_path):
     """Insulating inactive contacts: the unit fields (which float them) are
