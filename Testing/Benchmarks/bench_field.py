@@ -167,8 +167,21 @@ def table(rows):
 #: in field_reference.json for the default runs.
 FULL = os.environ.get("DBSPLAN_BENCH_FIELD_FULL", "") not in ("", "0")
 LEAD_SCALES = (2.83, 2.0, 1.41, 1.0, 0.71) + ((0.5,) if FULL else ())
+#: Levels between the sqrt(2) sequence, only for the time to 1 % (not in the
+#: Richardson sequences).
+EXTRA_SCALES = (1.19,)
 STANDARD = 1.0  # dbsplan.field.ACCURACY_SCALES["standard"]
-PEER_LEVELS = ((0.5, 4.0), (0.25, 4.0), (0.125, 4.0))  # OSS-DBS contact maxh, global maxh (mm)
+#: Our linear solver on every level: hypre BoomerAMG-preconditioned CG
+#: (field.linear_solver "amg"; iterations nearly flat in the unknowns,
+#: Documentation/Scale.md), the choice that makes the 1 M-unknown levels
+#: affordable; DBSPLAN_BENCH_FIELD_SOLVER=ic|amg|petsc overrides it.
+LINEAR_SOLVER = os.environ.get("DBSPLAN_BENCH_FIELD_SOLVER", "amg")
+#: OSS-DBS contact maxh, global maxh (mm), coarse to fine; per neighbour
+#: mode the peer is refined until it is within 1 % of our reference (the
+#: last one only if the previous are not).
+PEER_LEVELS = ((0.5, 4.0), (0.25, 4.0), (0.125, 4.0), (0.0625, 4.0))
+#: Every row as it is measured (partial results survive a stopped run).
+ROW_LOG = BUILD / "bench-field-rows.jsonl"
 GROUND_RADIUS = 20.0
 REFERENCE = OUT / "field_reference.json"
 FAILED = []  # levels that did not run (named in field.md)
@@ -190,6 +203,7 @@ def run_level(args):
     from dbsplan.case import FieldOptions
     lead = bench_lead()
     options = FieldOptions(ground_radius=GROUND_RADIUS, error_estimate=False)
+    load = os.getloadavg()[0]
     started = time.monotonic()
     mesh, _ = field.mesh_lead(lead, options, scale=args["scale"],
                               criteria=args.get("criteria") or {})
@@ -197,21 +211,31 @@ def run_level(args):
     for inactive in args.get("inactive", ("insulating", "floating")):
         started = time.monotonic()
         r = field.solve_lead(lead, FieldOptions(ground_radius=GROUND_RADIUS, error_estimate=False,
-                                                inactive=inactive, order=args.get("order", 2)),
+                                                inactive=inactive, order=args.get("order", 2),
+                                                linear_solver=args.get("solver", LINEAR_SOLVER)),
                              mesh=mesh)
         (contact,) = r.contacts
         print(json.dumps(dict(scale=args["scale"], inactive=inactive, order=args.get("order", 2),
                               cells=r.cells, unknowns=r.unknowns, mesh_s=mesh_s,
                               solve_s=time.monotonic() - started, iterations=r.iterations,
                               impedance=contact.impedance_ohm, vta=r.vta_mm3,
+                              solver=args.get("solver", LINEAR_SOLVER),
+                              load=(load + os.getloadavg()[0]) / 2,
                               rss_mb=resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0)),
               flush=True)
 
 
-def lead_level(scale, criteria=None, label="", order=2):
+def log_row(row):
+    ROW_LOG.parent.mkdir(parents=True, exist_ok=True)
+    with ROW_LOG.open("a") as f:
+        f.write(json.dumps(row) + "\n")
+
+
+def lead_level(scale, criteria=None, label="", order=2, inactive=("insulating", "floating"),
+               extra=False):
     """One of our levels in its own process (clean timing and peak memory):
     rows for the insulating and floating neighbours."""
-    args = dict(scale=scale, criteria=criteria or {}, order=order)
+    args = dict(scale=scale, criteria=criteria or {}, order=order, inactive=list(inactive))
     result = subprocess.run([sys.executable, __file__, "--level", json.dumps(args)],
                             capture_output=True, text=True)
     if result.returncode:
@@ -223,8 +247,10 @@ def lead_level(scale, criteria=None, label="", order=2):
     rows = []
     for line in result.stdout.strip().splitlines():
         r = json.loads(line)
-        r.update(code="DBSPlan", level=scale, variant=label, seconds=r["mesh_s"] + r["solve_s"])
+        r.update(code="DBSPlan", level=scale, variant=label, seconds=r["mesh_s"] + r["solve_s"],
+                 extra=extra)
         rows.append(r)
+        log_row(r)
         print(f"bench: 3389 ours scale {scale}{' ' + label if label else ''} {r['inactive']} "
               f"P{order}: {r['cells']} cells, {r['unknowns']} unknowns, mesh {r['mesh_s']:.1f} s "
               f"+ solve {r['solve_s']:.1f} s, {r['iterations']} CG its, "
@@ -242,6 +268,7 @@ def peer_case(contact_h, max_h, inactive, repeats):
     import json
     worker = Path(__file__).with_name("field_ossdbs_worker.py")
     runs = []
+    load = os.getloadavg()[0]
     for k in range(repeats):
         workdir = PEER_LOG / f"h{contact_h}-{inactive}-{k}"
         args = dict(contact_h=contact_h, max_h=max_h, order=2, inactive=inactive,
@@ -259,8 +286,10 @@ def peer_case(contact_h, max_h, inactive, repeats):
                unknowns=r["dof"], seconds=statistics.median(x["seconds"] for x in runs),
                solve_s=statistics.median(x["timings"].get("ComputeSolution", [float("nan")])[0]
                                          for x in runs),
-               iterations=float("nan"), impedance=r["impedance"], vta=r["vta"])
+               iterations=float("nan"), impedance=r["impedance"], vta=r["vta"],
+               load=(load + os.getloadavg()[0]) / 2)
     row["mesh_s"] = row["seconds"] - row["solve_s"]
+    log_row(row)
     print(f"bench: 3389 OSS-DBS h={contact_h} {inactive}: {r['elements']} cells, {r['dof']} DOF, "
           f"{row['seconds']:.1f} s (solve {row['solve_s']:.2f} s), Z {r['impedance']:.1f} ohm, "
           f"VTA {r['vta']:.2f} mm^3", flush=True)
@@ -305,71 +334,99 @@ def make_reference(study):
     return ref
 
 
+def pct(value, reference):
+    return f"{100 * (value / reference - 1):+.2f} %"
+
+
 def lead_tables(study, optimisers, peers, peer_error, reference, ref_source):
     """The 3389 sections of field.md and the headline values."""
+    sequence = [r for r in study if not r.get("extra")]
     lines = ["## 3389 lead, contact 1 at -1 V, 0.2 S/m, ground on a 20 mm sphere", "",
              "Our mesh: vtkDBSTetraMesher (CGAL Mesh_3) of a 20 mm sphere of tissue around "
              "contact 1 with the lead as exact geometry (contact edges protected), every size "
              "graded to the contact edges: s(d) = 0.05 mm + 0.25 d (d the distance to the nearest "
-             "contact edge), lead cells ≤ 0.3 mm, tissue ≤ 2 mm (dbsplan.field's defaults), all "
-             "times the level's scale; no perturbation or exudation (the optimiser table below). "
-             "Scale 1 is the `standard` accuracy a case solves with. One mesh per level serves "
-             "both neighbour conditions; P2. Each level runs in its own process (peak resident "
-             "memory of that process: mesh + solve). Seconds: mesh + assembly + solve, single "
-             "runs on the shared machine. VTA: the volume where the P2 |E| ≥ 0.2 V/mm, "
-             "integrated inside the cells (vtkDBSFieldSolver VTASubdivision 4).", "",
+             "contact edge), lead cells ≤ 0.3 mm, tissue ≤ 2 mm and the sphere's facets ≤ 2 mm "
+             "(dbsplan.field's defaults), all times the level's scale, so that edges, grading, "
+             "lead, tissue and the far boundary refine together; no perturbation or exudation "
+             "(the optimiser table below). Scale 1 is the `standard` accuracy a case solves "
+             "with. One mesh per level serves both neighbour conditions; P2; linear solver "
+             f"`{LINEAR_SOLVER}` (field.linear_solver; CG tolerance the solver's default). Each "
+             "level runs in its own process (peak resident memory of that process: mesh + "
+             "solve). Seconds: mesh + assembly + solve + VTA, single runs on the shared machine; "
+             "load: the 1-minute load average during the level. VTA: the volume where the P2 "
+             "|E| ≥ 0.2 V/mm, integrated inside the cells (vtkDBSFieldSolver VTASubdivision 4). "
+             "Scale 1.19 (marked *) lies between the √2 levels and serves only the time to 1 %.",
+             "",
              "| scale | other contacts | cells | unknowns | mesh s | solve s | CG its | peak MB "
-             "| impedance (Ω) | vs reference | VTA (mm³) |",
-             "|---|---|---|---|---|---|---|---|---|---|---|"]
-    for r in study:
-        z = reference[r["inactive"]]["impedance"]
-        lines.append(f"| {r['level']} | {r['inactive']} | {r['cells']} | {r['unknowns']} | "
-                     f"{r['mesh_s']:.1f} | {r['solve_s']:.1f} | {r['iterations']} | "
-                     f"{r['rss_mb']:.0f} | {r['impedance']:.2f} | "
-                     f"{100 * (r['impedance'] / z - 1):+.2f} % | {r['vta']:.3f} |")
-    lines += ["", f"**Reference** ({ref_source}): Richardson extrapolation with the observed rate "
-              "over our three finest levels; the error bar is Roache's GCI (1.25 × the "
-              "extrapolated correction).", "",
-              "| other contacts | reference impedance (Ω) | ± | observed rate (in scale) | finest "
-              "level | VTA (mm³) | ± |", "|---|---|---|---|---|---|---|"]
+             "| load | impedance (Ω) | vs reference | VTA (mm³) | vs reference |",
+             "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    for r in sorted(study, key=lambda r: (r["inactive"] != "insulating", -r["level"])):
+        ref = reference[r["inactive"]]
+        lines.append(f"| {r['level']}{'*' if r.get('extra') else ''} | {r['inactive']} | "
+                     f"{r['cells']} | {r['unknowns']} | {r['mesh_s']:.1f} | {r['solve_s']:.1f} | "
+                     f"{r['iterations']} | {r['rss_mb']:.0f} | {r.get('load', float('nan')):.1f} | "
+                     f"{r['impedance']:.2f} | {pct(r['impedance'], ref['impedance'])} | "
+                     f"{r['vta']:.3f} | {pct(r['vta'], ref['vta'])} |")
+    lines += ["", f"**Reference** ({ref_source}): Richardson extrapolation with the rate observed "
+              "on our three finest levels (capped at dbsplan.field.MAX_RATE = 2 per √2 step); "
+              "the error bar is Roache's GCI (1.25 × the extrapolated correction).", "",
+              "| other contacts | reference impedance (Ω) | ± | observed rate (per √2) | finest "
+              "level | VTA (mm³) | ± | VTA rate |", "|---|---|---|---|---|---|---|---|"]
     for inactive in ("insulating", "floating"):
         ref = reference[inactive]
         lines.append(f"| {inactive} | {ref['impedance']:.1f} | {ref['impedance_error']:.1f} | "
                      f"{ref['rate']:.2f} | {ref['finest']:.2f} Ω at scale {ref['finest_scale']}, "
                      f"{ref['finest_unknowns']} unknowns, {ref['finest_rss_mb']:.0f} MB | "
-                     f"{ref['vta']:.2f} | {ref['vta_error']:.2f} |")
+                     f"{ref['vta']:.2f} | {ref['vta_error']:.2f} | {ref['vta_rate']:.2f} |")
+    lines.append("")
+    for inactive in ("insulating", "floating"):
+        rows = [r for r in sequence if r["inactive"] == inactive][-3:]
+        if len(rows) == 3:
+            spread = max(r["vta"] for r in rows) / min(r["vta"] for r in rows) - 1
+            lines.append(f"- VTA {inactive}, finest three levels (scales "
+                         f"{', '.join(str(r['level']) for r in rows)}): "
+                         f"{', '.join(format(r['vta'], '.3f') for r in rows)} mm³, "
+                         f"spread {100 * spread:.2f} % "
+                         f"({'within' if spread <= 0.01 else 'NOT within'} 1 %).")
     # What a user is shown at the default accuracy: the standard level and
     # its three-level estimate (the levels 2, 1.41, 1 of the study).
     shown, errors = {}, []
     lines += ["", "**At the default accuracy** (`standard`, with the error estimate a case "
               "reports: the levels 2, 1.41 and 1 — what `dbsplan.field.solve_lead` computes, "
               "same meshes): the value shown, its estimated error, the true error against the "
-              "reference, the cost of all three levels.", "",
-              "| other contacts | impedance shown (Ω) | ± estimate | vs reference | VTA shown "
-              "(mm³) | ± | vs reference | s (3 levels) |", "|---|---|---|---|---|---|---|---|"]
+              "reference, whether the interval shown (value ± estimate) contains the reference, "
+              "the cost of all three levels.", "",
+              "| other contacts | impedance shown (Ω) | ± estimate | vs reference | contains "
+              "reference | VTA shown (mm³) | ± | vs reference | contains reference | "
+              "s (3 levels) |", "|---|---|---|---|---|---|---|---|---|---|"]
     for inactive in ("insulating", "floating"):
-        rows = [r for r in study if r["inactive"] == inactive and r["level"] >= STANDARD]
+        rows = [r for r in sequence if r["inactive"] == inactive and r["level"] >= STANDARD]
         z, v = estimate(rows), estimate(rows, "vta")
         ref = reference[inactive]
         shown[inactive] = z
         errors.append(z.error / z.value)
+        z_in = abs(z.value - ref["impedance"]) <= z.error
+        v_in = abs(v.value - ref["vta"]) <= v.error
         lines.append(f"| {inactive} | {z.value:.1f} | {z.error:.1f} ({100 * z.error / z.value:.2f} "
-                     f"%) | {100 * (z.value / ref['impedance'] - 1):+.2f} % | {v.value:.2f} | "
-                     f"{v.error:.2f} | {100 * (v.value / ref['vta'] - 1):+.2f} % | "
-                     f"{sum(r['seconds'] for r in rows[-3:]):.1f} |")
+                     f"%) | {pct(z.value, ref['impedance'])} | {'yes' if z_in else 'NO'} | "
+                     f"{v.value:.2f} | {v.error:.2f} | {pct(v.value, ref['vta'])} | "
+                     f"{'yes' if v_in else 'NO'} | {sum(r['seconds'] for r in rows[-3:]):.1f} |")
     lines.append("")
     if optimisers:
         lines += ["## What CGAL's optimisers buy in field accuracy", "",
-                  "The same graded mesh (scale 2) with each optimiser (each limited to 60 s); "
-                  "impedance change against no optimiser, P2 insulating.", "",
-                  "| optimisers | cells | mesh s | impedance (Ω) | change | VTA (mm³) |",
-                  "|---|---|---|---|---|---|"]
-        base = next(r for r in optimisers if r["variant"] == "none")
+                  "The same graded mesh (scale 2) with each optimiser (each limited to 60 s of "
+                  "CGAL time); change of the impedance and VTA against no optimiser, and the "
+                  "error against the reference, P2 insulating.", "",
+                  "| optimisers | cells | mesh s | load | impedance (Ω) | change | vs reference | "
+                  "VTA (mm³) | change |", "|---|---|---|---|---|---|---|---|---|"]
+        base = next((r for r in optimisers if r["variant"] == "none"), None)
+        z = reference["insulating"]["impedance"]
         for r in optimisers:
             lines.append(f"| {r['variant']} | {r['cells']} | {r['mesh_s']:.1f} | "
-                         f"{r['impedance']:.2f} | "
-                         f"{100 * (r['impedance'] / base['impedance'] - 1):+.3f} % | "
-                         f"{r['vta']:.3f} |")
+                         f"{r.get('load', float('nan')):.1f} | {r['impedance']:.2f} | "
+                         f"{pct(r['impedance'], base['impedance']) if base else '—'} | "
+                         f"{pct(r['impedance'], z)} | {r['vta']:.3f} | "
+                         f"{pct(r['vta'], base['vta']) if base else '—'} |")
         lines.append("")
     lines += ["## OSS-DBS v2 on the same case, against the same reference", "",
               "OSS-DBS v2: its own netgen mesh of the same geometry (Medtronic3389, tip at the "
@@ -377,17 +434,20 @@ def lead_tables(study, optimisers, peers, peer_error, reference, ref_source):
               "active at 0 V, a constant 0.2 S/m for every material), curved order-2 elements, "
               "its default FEM order 2, h = MaxMeshSize on the contact faces (edges h/2), global "
               "maxh 4 mm; CG with BDDC (insulating) or its `local` preconditioner (floating). "
-              "Seconds: its whole `main_run` in its own process, without the imports.", ""]
+              "Seconds: its whole `main_run` in its own process, without the imports. Run right "
+              "after our study; each mode is refined (h halved) until it is within 1 % of our "
+              "reference.", ""]
     if peer_error:
         lines += [f"OSS-DBS could not be run here: `{peer_error}` (log under "
                   f"{PEER_LOG}), so time_ratio_vs_peer is nan.", ""]
-    lines += ["| h (mm) | other contacts | cells | DOF | s | impedance (Ω) | vs our reference | "
-              "VTA (mm³) |", "|---|---|---|---|---|---|---|---|"]
+    lines += ["| h (mm) | other contacts | cells | DOF | s | load | impedance (Ω) | vs our "
+              "reference | VTA (mm³) | vs our reference |", "|---|---|---|---|---|---|---|---|---|---|"]
     for r in peers:
-        z = reference[r["inactive"]]["impedance"]
+        ref = reference[r["inactive"]]
         lines.append(f"| {r['level']} | {r['inactive']} | {r['cells']} | {r['unknowns']} | "
-                     f"{r['seconds']:.1f} | {r['impedance']:.2f} | "
-                     f"{100 * (r['impedance'] / z - 1):+.2f} % | {r['vta']:.2f} |")
+                     f"{r['seconds']:.1f} | {r.get('load', float('nan')):.1f} | "
+                     f"{r['impedance']:.2f} | {pct(r['impedance'], ref['impedance'])} | "
+                     f"{r['vta']:.2f} | {pct(r['vta'], ref['vta'])} |")
     lines += ["", "## Time to 1 % of the reference", "",
               "For each code the cheapest single level whose impedance is within 1 % of the one "
               "reference above (ours: one mesh + solve, without the error estimate's extra "
@@ -412,19 +472,61 @@ def lead_tables(study, optimisers, peers, peer_error, reference, ref_source):
         ratio = a["seconds"] / b["seconds"]
         ratios.append(ratio)
         lines.append(f"| {inactive} | scale {a['level']}, {a['unknowns']} unknowns, "
-                     f"{a['seconds']:.1f} s, {a['impedance']:.1f} Ω "
-                     f"({100 * (a['impedance'] / z - 1):+.2f} %) | h {b['level']}, "
-                     f"{b['unknowns']} DOF, {b['seconds']:.1f} s, {b['impedance']:.1f} Ω "
-                     f"({100 * (b['impedance'] / z - 1):+.2f} %) | {bound}{ratio:.3f} |")
+                     f"{a['seconds']:.1f} s ({a['mesh_s']:.1f} mesh + {a['solve_s']:.1f} solve), "
+                     f"{a['impedance']:.1f} Ω ({pct(a['impedance'], z)}), load "
+                     f"{a.get('load', float('nan')):.1f} | h {b['level']}, {b['unknowns']} DOF, "
+                     f"{b['seconds']:.1f} s, {b['impedance']:.1f} Ω ({pct(b['impedance'], z)}), "
+                     f"load {b.get('load', float('nan')):.1f} | {bound}{ratio:.3f} |")
     lines.append("")
     if FAILED:
         lines += ["Levels that did not run: " + "; ".join(FAILED) + ".", ""]
+    lines += ["The heterogeneous comparison (patient tissue, OSS-DBS on the same label map) is "
+              "in [tissue.md](tissue.md).", ""]
     ratio = max(ratios) if ratios and all(math.isfinite(x) for x in ratios) else float("nan")
     return lines, dict(shown=shown, error=max(errors), ratio=ratio)
 
 
 def main():
     started = time.monotonic()
+    load_start = os.getloadavg()
+    if ROW_LOG.exists():
+        ROW_LOG.unlink()
+    # The 3389 study first, then OSS-DBS right after it (the same minutes),
+    # then the optimisers and the analytic cases.
+    study = []
+    for scale in LEAD_SCALES:
+        study += lead_level(scale)
+    for scale in EXTRA_SCALES:
+        study += lead_level(scale, extra=True)
+    sequence = [r for r in study if not r["extra"]]
+    if FULL:
+        reference, ref_source = make_reference(sequence), "this run"
+        REFERENCE.write_text(json.dumps(reference, indent=1) + "\n")
+    else:
+        reference = load_reference()
+        ref_source = (f"the full study of {reference['date']}, field_reference.json"
+                      if reference else "this run's finest levels (no stored full study)")
+        reference = reference or make_reference(sequence)
+    peer_rows, peer_error = [], None
+    for inactive in ("insulating", "floating"):
+        z = reference[inactive]["impedance"]
+        for contact_h, max_h in PEER_LEVELS:
+            if peer_error:
+                break
+            row, peer_error = peer_case(contact_h, max_h, inactive, 1)
+            if row:
+                peer_rows.append(row)
+                if abs(row["impedance"] / z - 1) <= 0.01:
+                    break  # within 1 % of the reference: no finer level needed
+    if peer_error:
+        print(f"bench: OSS-DBS failed: {peer_error}", flush=True)
+    optimisers = []
+    for label, criteria in (("none", {}), ("perturb", {"Perturb": True}),
+                            ("exude", {"Exude": True}),
+                            ("perturb + exude", {"Perturb": True, "Exude": True}),
+                            ("odt", {"Odt": True}), ("lloyd", {"Lloyd": True})):
+        optimisers += lead_level(2.0, {**criteria, "OptimiserTimeLimit": 60.0}, label,
+                                 inactive=("insulating",))
     spheres = vtkDBSAnalyticPotential()
     spheres.SetInnerRadius(0.5)
     spheres.SetOuterRadius(4.0)
@@ -450,34 +552,6 @@ def main():
     layer_rows = convergence("two-layer", layered,
                              {1: [(n, wedge) for n in (6, 12, 24)], 2: [(n, wedge) for n in (6, 12, 24)]},
                              {1: 0.2, 2: 0.02})
-    study = []
-    for scale in LEAD_SCALES:
-        study += lead_level(scale)
-    optimisers = []
-    for label, criteria in (("none", {}), ("perturb", {"Perturb": True}),
-                            ("exude", {"Exude": True}),
-                            ("perturb + exude", {"Perturb": True, "Exude": True}),
-                            ("odt", {"Odt": True}), ("lloyd", {"Lloyd": True})):
-        rows = lead_level(2.0, {**criteria, "OptimiserTimeLimit": 60.0}, label)
-        optimisers += [r for r in rows if r["inactive"] == "insulating"]
-    if FULL:
-        reference, ref_source = make_reference(study), "this run"
-        REFERENCE.write_text(json.dumps(reference, indent=1) + "\n")
-    else:
-        reference = load_reference()
-        ref_source = (f"the full study of {reference['date']}, field_reference.json"
-                      if reference else "this run's finest levels (no stored full study)")
-        reference = reference or make_reference(study)
-    peer_rows, peer_error = [], None
-    for inactive in ("insulating", "floating"):
-        for contact_h, max_h in PEER_LEVELS:
-            if peer_error:
-                break
-            row, peer_error = peer_case(contact_h, max_h, inactive, 1)
-            if row:
-                peer_rows.append(row)
-    if peer_error:
-        print(f"bench: OSS-DBS failed: {peer_error}", flush=True)
 
     p1 = [r for r in sphere_rows if r["order"] == 1]
     p2 = [r for r in sphere_rows if r["order"] == 2]
@@ -519,8 +593,10 @@ def main():
     load = os.getloadavg()
     doc = [
         "# Benchmark: field solver", "",
-        f"Generated by `./dbsplan bench field` ({os.cpu_count()} cores, shared: load average "
-        f"{load[0]:.1f} / {load[1]:.1f} / {load[2]:.1f} at the end; "
+        f"Generated by `./dbsplan bench field` ({os.cpu_count()} cores, shared with other "
+        f"engineers: load average (1 / 5 / 15 min) {load_start[0]:.1f} / {load_start[1]:.1f} / "
+        f"{load_start[2]:.1f} at the start, {load[0]:.1f} / {load[1]:.1f} / {load[2]:.1f} at "
+        f"the end; "
         f"{time.monotonic() - started:.0f} s; {'full study' if FULL else 'default run'}: "
         "`DBSPLAN_BENCH_FIELD_FULL=1 ./dbsplan bench field` adds the levels past 1 M unknowns "
         "and OSS-DBS's finest, and stores the reference). Analytic cases: structured Kuhn tetrahedra "
@@ -544,7 +620,15 @@ def main():
         f"- impedance_3389_floating_ohm {head['shown']['floating'].value:.1f}",
         f"- impedance_error_estimate {head['error']:.4f} (relative, the larger of the two modes)",
         f"- time_ratio_vs_peer {head['ratio']:.3f} (ours / OSS-DBS to 1 % of one reference, "
-        "the larger of the two modes)", ""]
+        "the larger of the two modes)",
+        f"- impedance_3389_reference_ohm {reference['insulating']['impedance']:.1f} ± "
+        f"{reference['insulating']['impedance_error']:.1f} insulating, "
+        f"{reference['floating']['impedance']:.1f} ± {reference['floating']['impedance_error']:.1f}"
+        " floating (not a headline of the issue)",
+        f"- vta_3389_reference_mm3 {reference['insulating']['vta']:.2f} ± "
+        f"{reference['insulating']['vta_error']:.2f} insulating, "
+        f"{reference['floating']['vta']:.2f} ± {reference['floating']['vta_error']:.2f} floating",
+        ""]
     (OUT / "field.md").write_text("\n".join(doc))
     print(f"bench field p1_l2_order {p1_order:.3f}")
     print(f"bench field p2_l2_error_spheres {p2_error:.3e}")
