@@ -231,31 +231,50 @@ def log_row(row):
         f.write(json.dumps(row) + "\n")
 
 
+#: Levels below this many cells are run REPEATS times (median seconds).
+REPEAT_BELOW, REPEATS = 2e5, 3
+
+
 def lead_level(scale, criteria=None, label="", order=2, inactive=("insulating", "floating"),
                extra=False):
     """One of our levels in its own process (clean timing and peak memory):
-    rows for the insulating and floating neighbours."""
+    rows for the insulating and floating neighbours; levels below
+    REPEAT_BELOW cells run REPEATS times (median seconds; the mesher is
+    deterministic, so the values must agree)."""
     args = dict(scale=scale, criteria=criteria or {}, order=order, inactive=list(inactive))
-    result = subprocess.run([sys.executable, __file__, "--level", json.dumps(args)],
-                            capture_output=True, text=True)
-    if result.returncode:
-        # (e.g. out of memory on the shared machine): reported, not fatal.
-        print(f"bench: our level {scale} failed (exit {result.returncode}): "
-              f"{result.stderr.strip()[-400:]}", flush=True)
-        FAILED.append(f"scale {scale}{' ' + label if label else ''}: exit {result.returncode}")
-        return []
+    runs = []
+    while True:
+        result = subprocess.run([sys.executable, __file__, "--level", json.dumps(args)],
+                                capture_output=True, text=True)
+        if result.returncode:
+            # (e.g. out of memory on the shared machine): reported, not fatal.
+            print(f"bench: our level {scale} failed (exit {result.returncode}): "
+                  f"{result.stderr.strip()[-400:]}", flush=True)
+            FAILED.append(f"scale {scale}{' ' + label if label else ''}: exit "
+                          f"{result.returncode}")
+            return []
+        runs.append([json.loads(line) for line in result.stdout.strip().splitlines()])
+        if len(runs) >= REPEATS or runs[0][0]["cells"] >= REPEAT_BELOW:
+            break
     rows = []
-    for line in result.stdout.strip().splitlines():
-        r = json.loads(line)
+    for k, r in enumerate(runs[-1]):
+        repeats = [run[k] for run in runs]
+        if len({(x["cells"], round(x["impedance"], 9)) for x in repeats}) > 1:
+            print(f"bench: scale {scale}: the repeated runs differ "
+                  f"({[x['impedance'] for x in repeats]})", flush=True)
+        r["mesh_s"] = statistics.median(x["mesh_s"] for x in repeats)
+        r["solve_s"] = statistics.median(x["solve_s"] for x in repeats)
+        r["rss_mb"] = max(x["rss_mb"] for x in repeats)
+        r["load"] = statistics.mean(x["load"] for x in repeats)
         r.update(code="DBSPlan", level=scale, variant=label, seconds=r["mesh_s"] + r["solve_s"],
-                 extra=extra)
+                 extra=extra, repeats=len(repeats))
         rows.append(r)
         log_row(r)
         print(f"bench: 3389 ours scale {scale}{' ' + label if label else ''} {r['inactive']} "
               f"P{order}: {r['cells']} cells, {r['unknowns']} unknowns, mesh {r['mesh_s']:.1f} s "
-              f"+ solve {r['solve_s']:.1f} s, {r['iterations']} CG its, "
-              f"Z {r['impedance']:.2f} ohm, VTA {r['vta']:.3f} mm^3, peak {r['rss_mb']:.0f} MB",
-              flush=True)
+              f"+ solve {r['solve_s']:.1f} s (median of {len(repeats)}), {r['iterations']} CG "
+              f"its, Z {r['impedance']:.2f} ohm, VTA {r['vta']:.3f} mm^3, peak "
+              f"{r['rss_mb']:.0f} MB", flush=True)
     return rows
 
 
@@ -303,10 +322,17 @@ def estimate(rows, key="impedance"):
     return richardson([r[key] for r in rows], math.sqrt(2.0))
 
 
-def first_within(rows, reference, tolerance=0.01):
-    """The cheapest row within `tolerance` of the reference impedance, or
-    None."""
-    ok = [r for r in rows if abs(r["impedance"] / reference - 1) <= tolerance]
+def within(value, reference, tolerance=0.01, bar=0.0):
+    """Whether `value` is within `tolerance` of the reference, and with `bar`
+    > 0 of every reference value in [reference - bar, reference + bar]."""
+    return max(abs(value / (reference - bar) - 1),
+               abs(value / (reference + bar) - 1)) <= tolerance
+
+
+def first_within(rows, reference, tolerance=0.01, bar=0.0):
+    """The cheapest row within `tolerance` of the reference impedance (of
+    every value inside its error bar `bar`), or None."""
+    ok = [r for r in rows if within(r["impedance"], reference, tolerance, bar)]
     return min(ok, key=lambda r: r["seconds"]) if ok else None
 
 
@@ -352,7 +378,8 @@ def lead_tables(study, optimisers, peers, peer_error, reference, ref_source):
              "with. One mesh per level serves both neighbour conditions; P2; linear solver "
              f"`{LINEAR_SOLVER}` (field.linear_solver; CG tolerance the solver's default). Each "
              "level runs in its own process (peak resident memory of that process: mesh + "
-             "solve). Seconds: mesh + assembly + solve + VTA, single runs on the shared machine; "
+             "solve). Seconds: mesh + assembly + solve + VTA on the shared machine, medians of "
+             f"{REPEATS} runs below {REPEAT_BELOW:.0e} cells, single runs above; "
              "load: the 1-minute load average during the level. VTA: the volume where the P2 "
              "|E| ≥ 0.2 V/mm, integrated inside the cells (vtkDBSFieldSolver VTASubdivision 4). "
              "Scale 1.19 (marked *) lies between the √2 levels and serves only the time to 1 %.",
@@ -417,12 +444,14 @@ def lead_tables(study, optimisers, peers, peer_error, reference, ref_source):
                   "The same graded mesh (scale 2) with each optimiser (each limited to 60 s of "
                   "CGAL time); change of the impedance and VTA against no optimiser, and the "
                   "error against the reference, P2 insulating.", "",
-                  "| optimisers | cells | mesh s | load | impedance (Ω) | change | vs reference | "
-                  "VTA (mm³) | change |", "|---|---|---|---|---|---|---|---|---|"]
+                  "| optimisers | cells | mesh s | solve s | CG its | load | impedance (Ω) | "
+                  "change | vs reference | VTA (mm³) | change |",
+                  "|---|---|---|---|---|---|---|---|---|---|---|"]
         base = next((r for r in optimisers if r["variant"] == "none"), None)
         z = reference["insulating"]["impedance"]
         for r in optimisers:
             lines.append(f"| {r['variant']} | {r['cells']} | {r['mesh_s']:.1f} | "
+                         f"{r['solve_s']:.1f} | {r['iterations']} | "
                          f"{r.get('load', float('nan')):.1f} | {r['impedance']:.2f} | "
                          f"{pct(r['impedance'], base['impedance']) if base else '—'} | "
                          f"{pct(r['impedance'], z)} | {r['vta']:.3f} | "
@@ -434,7 +463,8 @@ def lead_tables(study, optimisers, peers, peer_error, reference, ref_source):
               "active at 0 V, a constant 0.2 S/m for every material), curved order-2 elements, "
               "its default FEM order 2, h = MaxMeshSize on the contact faces (edges h/2), global "
               "maxh 4 mm; CG with BDDC (insulating) or its `local` preconditioner (floating). "
-              "Seconds: its whole `main_run` in its own process, without the imports. Run right "
+              "Seconds: its whole `main_run` in its own process, without the imports (median of 3 "
+              "runs for h ≥ 0.25 mm, single runs below). Run right "
               "after our study; each mode is refined (h halved) until it is within 1 % of our "
               "reference.", ""]
     if peer_error:
@@ -452,38 +482,45 @@ def lead_tables(study, optimisers, peers, peer_error, reference, ref_source):
               "For each code the cheapest single level whose impedance is within 1 % of the one "
               "reference above (ours: one mesh + solve, without the error estimate's extra "
               "levels). Where a code has no such level its most accurate one is used and the "
-              "ratio is a bound (≤: OSS-DBS would need more time; ≥: we would).", "",
-              "| other contacts | ours | OSS-DBS | ratio |", "|---|---|---|---|"]
-    ratios = []
-    for inactive in ("insulating", "floating"):
-        z = reference[inactive]["impedance"]
-        mine = [r for r in study if r["inactive"] == inactive]
-        theirs = [r for r in peers if r["inactive"] == inactive]
-        a, b = first_within(mine, z), first_within(theirs, z)
-        bound = ""
-        if a is None and mine:
-            a, bound = min(mine, key=lambda r: abs(r["impedance"] / z - 1)), "≥ "
-        if b is None and theirs:
-            b, bound = min(theirs, key=lambda r: abs(r["impedance"] / z - 1)), "≤ "
-        if a is None or b is None:
-            lines.append(f"| {inactive} | — | — | nan |")
-            ratios.append(float("nan"))
-            continue
-        ratio = a["seconds"] / b["seconds"]
-        ratios.append(ratio)
-        lines.append(f"| {inactive} | scale {a['level']}, {a['unknowns']} unknowns, "
-                     f"{a['seconds']:.1f} s ({a['mesh_s']:.1f} mesh + {a['solve_s']:.1f} solve), "
-                     f"{a['impedance']:.1f} Ω ({pct(a['impedance'], z)}), load "
-                     f"{a.get('load', float('nan')):.1f} | h {b['level']}, {b['unknowns']} DOF, "
-                     f"{b['seconds']:.1f} s, {b['impedance']:.1f} Ω ({pct(b['impedance'], z)}), "
-                     f"load {b.get('load', float('nan')):.1f} | {bound}{ratio:.3f} |")
+              "ratio is a bound (≤: OSS-DBS would need more time; ≥: we would). The second "
+              "criterion asks for 1 % of every value inside the reference's error bar (a level "
+              "that is within 1 % only by less than the bar does not count).", "",
+              "| criterion | other contacts | ours | OSS-DBS | ratio |", "|---|---|---|---|---|"]
+    ratios, robust = [], []
+    for name, use_bar, out in (("1 % of the reference", False, ratios),
+                               ("1 % of the whole error bar", True, robust)):
+        for inactive in ("insulating", "floating"):
+            z = reference[inactive]["impedance"]
+            bar = reference[inactive]["impedance_error"] if use_bar else 0.0
+            mine = [r for r in study if r["inactive"] == inactive]
+            theirs = [r for r in peers if r["inactive"] == inactive]
+            a, b = first_within(mine, z, 0.01, bar), first_within(theirs, z, 0.01, bar)
+            bound = ""
+            if a is None and mine:
+                a, bound = min(mine, key=lambda r: abs(r["impedance"] / z - 1)), "≥ "
+            if b is None and theirs:
+                b, bound = min(theirs, key=lambda r: abs(r["impedance"] / z - 1)), "≤ "
+            if a is None or b is None:
+                lines.append(f"| {name} | {inactive} | — | — | nan |")
+                out.append(float("nan"))
+                continue
+            ratio = a["seconds"] / b["seconds"]
+            out.append(ratio)
+            lines.append(f"| {name} | {inactive} | scale {a['level']}, {a['unknowns']} unknowns, "
+                         f"{a['seconds']:.1f} s ({a['mesh_s']:.1f} mesh + {a['solve_s']:.1f} "
+                         f"solve), {a['impedance']:.1f} Ω ({pct(a['impedance'], z)}), load "
+                         f"{a.get('load', float('nan')):.1f} | h {b['level']}, {b['unknowns']} "
+                         f"DOF, {b['seconds']:.1f} s, {b['impedance']:.1f} Ω "
+                         f"({pct(b['impedance'], z)}), load {b.get('load', float('nan')):.1f} | "
+                         f"{bound}{ratio:.3f} |")
     lines.append("")
     if FAILED:
         lines += ["Levels that did not run: " + "; ".join(FAILED) + ".", ""]
     lines += ["The heterogeneous comparison (patient tissue, OSS-DBS on the same label map) is "
               "in [tissue.md](tissue.md).", ""]
-    ratio = max(ratios) if ratios and all(math.isfinite(x) for x in ratios) else float("nan")
-    return lines, dict(shown=shown, error=max(errors), ratio=ratio)
+    finite = lambda xs: max(xs) if xs and all(math.isfinite(x) for x in xs) else float("nan")  # noqa: E731
+    return lines, dict(shown=shown, error=max(errors), ratio=finite(ratios),
+                       robust_ratio=finite(robust))
 
 
 def main():
@@ -509,15 +546,15 @@ def main():
         reference = reference or make_reference(sequence)
     peer_rows, peer_error = [], None
     for inactive in ("insulating", "floating"):
-        z = reference[inactive]["impedance"]
+        z, bar = reference[inactive]["impedance"], reference[inactive]["impedance_error"]
         for contact_h, max_h in PEER_LEVELS:
             if peer_error:
                 break
-            row, peer_error = peer_case(contact_h, max_h, inactive, 1)
+            row, peer_error = peer_case(contact_h, max_h, inactive, 3 if contact_h >= 0.25 else 1)
             if row:
                 peer_rows.append(row)
-                if abs(row["impedance"] / z - 1) <= 0.01:
-                    break  # within 1 % of the reference: no finer level needed
+                if within(row["impedance"], z, 0.01, bar):
+                    break  # within 1 % of the whole reference interval: no finer level needed
     if peer_error:
         print(f"bench: OSS-DBS failed: {peer_error}", flush=True)
     optimisers = []
@@ -562,7 +599,8 @@ def main():
     for code, rows, colour in (("DBSPlan P2 (graded)", study, "tab:red"),
                                ("OSS-DBS P2", peer_rows, "tab:green")):
         for inactive, style in (("insulating", "-"), ("floating", "--")):
-            rs = [r for r in rows if r["inactive"] == inactive]
+            rs = sorted((r for r in rows if r["inactive"] == inactive),
+                        key=lambda r: -r["level"])
             if rs:
                 z = reference[inactive]["impedance"]
                 bx.loglog([r["seconds"] for r in rs],
@@ -620,7 +658,8 @@ def main():
         f"- impedance_3389_floating_ohm {head['shown']['floating'].value:.1f}",
         f"- impedance_error_estimate {head['error']:.4f} (relative, the larger of the two modes)",
         f"- time_ratio_vs_peer {head['ratio']:.3f} (ours / OSS-DBS to 1 % of one reference, "
-        "the larger of the two modes)",
+        "the larger of the two modes; within 1 % of the whole error bar: "
+        f"{head['robust_ratio']:.3f})",
         f"- impedance_3389_reference_ohm {reference['insulating']['impedance']:.1f} ± "
         f"{reference['insulating']['impedance_error']:.1f} insulating, "
         f"{reference['floating']['impedance']:.1f} ± {reference['floating']['impedance_error']:.1f}"
