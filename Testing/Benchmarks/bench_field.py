@@ -236,7 +236,7 @@ REPEAT_BELOW, REPEATS = 2e5, 3
 
 
 def lead_level(scale, criteria=None, label="", order=2, inactive=("insulating", "floating"),
-               extra=False):
+               extra=False, repeats=REPEATS):
     """One of our levels in its own process (clean timing and peak memory):
     rows for the insulating and floating neighbours; levels below
     REPEAT_BELOW cells run REPEATS times (median seconds; the mesher is
@@ -254,7 +254,7 @@ def lead_level(scale, criteria=None, label="", order=2, inactive=("insulating", 
                           f"{result.returncode}")
             return []
         runs.append([json.loads(line) for line in result.stdout.strip().splitlines()])
-        if len(runs) >= REPEATS or runs[0][0]["cells"] >= REPEAT_BELOW:
+        if len(runs) >= repeats or runs[0][0]["cells"] >= REPEAT_BELOW:
             break
     rows = []
     for k, r in enumerate(runs[-1]):
@@ -441,16 +441,18 @@ def lead_tables(study, optimisers, peers, peer_error, reference, ref_source):
     lines.append("")
     if optimisers:
         lines += ["## What CGAL's optimisers buy in field accuracy", "",
-                  "The same graded mesh (scale 2) with each optimiser (each limited to 60 s of "
-                  "CGAL time); change of the impedance and VTA against no optimiser, and the "
-                  "error against the reference, P2 insulating.", "",
-                  "| optimisers | cells | mesh s | solve s | CG its | load | impedance (Ω) | "
-                  "change | vs reference | VTA (mm³) | change |",
-                  "|---|---|---|---|---|---|---|---|---|---|---|"]
-        base = next((r for r in optimisers if r["variant"] == "none"), None)
+                  "The same graded mesh (scale 2, and the standard scale 1) with each "
+                  "optimiser (each limited to 60 s of CGAL time); change of the impedance and "
+                  "VTA against no optimiser at the same scale, and the error against the "
+                  "reference, P2 insulating, single runs.", "",
+                  "| scale | optimisers | cells | mesh s | solve s | CG its | load | impedance (Ω) "
+                  "| change | vs reference | VTA (mm³) | change |",
+                  "|---|---|---|---|---|---|---|---|---|---|---|---|"]
         z = reference["insulating"]["impedance"]
         for r in optimisers:
-            lines.append(f"| {r['variant']} | {r['cells']} | {r['mesh_s']:.1f} | "
+            base = next((b for b in optimisers if b["variant"] == "none"
+                         and b["level"] == r["level"]), None)
+            lines.append(f"| {r['level']} | {r['variant']} | {r['cells']} | {r['mesh_s']:.1f} | "
                          f"{r['solve_s']:.1f} | {r['iterations']} | "
                          f"{r.get('load', float('nan')):.1f} | {r['impedance']:.2f} | "
                          f"{pct(r['impedance'], base['impedance']) if base else '—'} | "
@@ -558,12 +560,15 @@ def main():
     if peer_error:
         print(f"bench: OSS-DBS failed: {peer_error}", flush=True)
     optimisers = []
-    for label, criteria in (("none", {}), ("perturb", {"Perturb": True}),
-                            ("exude", {"Exude": True}),
-                            ("perturb + exude", {"Perturb": True, "Exude": True}),
-                            ("odt", {"Odt": True}), ("lloyd", {"Lloyd": True})):
-        optimisers += lead_level(2.0, {**criteria, "OptimiserTimeLimit": 60.0}, label,
-                                 inactive=("insulating",))
+    for scale, variants in ((2.0, ("none", "perturb", "exude", "perturb + exude", "odt",
+                                   "lloyd")),
+                            (1.0, ("none", "perturb", "exude"))):
+        for label in variants:
+            criteria = {"none": {}, "perturb": {"Perturb": True}, "exude": {"Exude": True},
+                        "perturb + exude": {"Perturb": True, "Exude": True},
+                        "odt": {"Odt": True}, "lloyd": {"Lloyd": True}}[label]
+            optimisers += lead_level(scale, {**criteria, "OptimiserTimeLimit": 60.0}, label,
+                                     inactive=("insulating",), repeats=1)
     spheres = vtkDBSAnalyticPotential()
     spheres.SetInnerRadius(0.5)
     spheres.SetOuterRadius(4.0)
