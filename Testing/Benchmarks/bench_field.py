@@ -394,6 +394,10 @@ def lead_tables(study, optimisers, peers, peer_error, reference, ref_source):
                      f"{r['iterations']} | {r['rss_mb']:.0f} | {r.get('load', float('nan')):.1f} | "
                      f"{r['impedance']:.2f} | {pct(r['impedance'], ref['impedance'])} | "
                      f"{r['vta']:.3f} | {pct(r['vta'], ref['vta'])} |")
+    lines += ["", "The values do not depend on the linear solver beyond its tolerance: the "
+              "previous study of the same meshes with incomplete Cholesky gave the same "
+              "impedances and VTAs to the printed digits at scales 2.83 … 0.71 (the case's "
+              "default `linear_solver` is still `ic`)."]
     lines += ["", f"**Reference** ({ref_source}): Richardson extrapolation with the rate observed "
               "on our three finest levels (capped at dbsplan.field.MAX_RATE = 2 per √2 step); "
               "the error bar is Roache's GCI (1.25 × the extrapolated correction).", "",

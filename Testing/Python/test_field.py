@@ -93,15 +93,15 @@ def test_voltage_and_current_controlled_agree(mesh):
 
 def test_impedance_against_the_benchmark_and_a_far_ground(mesh):
     """P2 on the 6 mm sphere against the benchmark's reference on the 20 mm
-    sphere (552.9 +- 1.4 ohm, insulating neighbours: Richardson over graded
-    meshes up to 394 k unknowns, Documentation/Benchmarks/field.md) less the
+    sphere (552.7 +- 0.6 ohm, insulating neighbours: Richardson over graded
+    meshes up to 1.06 M unknowns, Documentation/Benchmarks/field.md) less the
     resistance of the shell between 6 and 20 mm, (1/6 - 1/20) / (4 pi sigma):
     far from a small contact its field is a point source's. (The 540 ohm
     pinned here before was the false plateau of the ungraded meshes.)"""
     p2 = fieldmodel.solve_lead(lead(), FieldOptions(**SMALL, order=2,
                                                     inactive="insulating"), mesh=mesh)
     shell = (1 / 6.0 - 1 / 20.0) / (4 * np.pi * 0.2e-3)
-    assert p2.contacts[0].impedance_ohm == pytest.approx(552.9 - shell, rel=0.02)
+    assert p2.contacts[0].impedance_ohm == pytest.approx(552.7 - shell, rel=0.02)
 
 
 def test_floating_neighbours_lower_the_impedance(mesh):
