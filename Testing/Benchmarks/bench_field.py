@@ -12,18 +12,22 @@
      the surface of a 20 mm sphere around it, the other contacts insulating
      and, separately, floating: the conforming CGAL mesh graded to the
      contact edges (dbsplan.field's defaults) with every size scaled
-     together, scales 2.83 ... 0.71 (DBSPLAN_BENCH_FIELD_FULL=1: on to 0.35,
-     past 1 M unknowns), P2, each level in its own process (seconds, peak
-     memory): impedance and VTA under refinement; the reference (Richardson
-     with the observed rate over the three finest levels of the full study,
-     stored in field_reference.json); the standard level and its error
-     estimate (what a case shows); what each CGAL optimiser buys.
+     together, scales 2.83 ... 0.71 (DBSPLAN_BENCH_FIELD_FULL=1: on to 0.5,
+     1.06 M unknowns, about 3.5 GB) and 1.19 (for the time to 1 % only), P2,
+     AMG-preconditioned CG, each level in its own process (seconds, peak
+     memory, load): impedance and VTA under refinement; the reference
+     (Richardson with the observed rate over the three finest levels of the
+     full study, stored in field_reference.json); the standard level and its
+     error estimate (what a case shows) and whether it contains the
+     reference; what each CGAL optimiser buys (scales 2 and 1).
   5. Peer: OSS-DBS v2 (PyPI ossdbs, ~1.7 GB with NGSolve/netgen, pip-installed
      into the benchmark venv) on the same case with its own mesh, one process
-     per run (field_ossdbs_worker.py). time_ratio_vs_peer: our time to reach
+     per run (field_ossdbs_worker.py), right after our study, h halved until
+     it is within 1 % of the reference. time_ratio_vs_peer: our time to reach
      1 % of the one reference over OSS-DBS's time to reach 1 % of it (the
-     cheapest single level of each within 1 %). If it cannot be installed or
-     run, the error is in field.md and the ratio is nan.
+     cheapest single level of each within 1 %; also with 1 % of the whole
+     error bar). If it cannot be installed or run, the error is in field.md
+     and the ratio is nan.
 
 Writes Documentation/Benchmarks/field.md and field.png (error against run
 time) and ends with `bench field <metric> <value>` lines.
