@@ -262,21 +262,21 @@ def lead_level(scale, criteria=None, label="", order=2, inactive=("insulating", 
             break
     rows = []
     for k, r in enumerate(runs[-1]):
-        repeats = [run[k] for run in runs]
-        if len({(x["cells"], round(x["impedance"], 9)) for x in repeats}) > 1:
+        same = [run[k] for run in runs]
+        if len({(x["cells"], round(x["impedance"], 9)) for x in same}) > 1:
             print(f"bench: scale {scale}: the repeated runs differ "
-                  f"({[x['impedance'] for x in repeats]})", flush=True)
-        r["mesh_s"] = statistics.median(x["mesh_s"] for x in repeats)
-        r["solve_s"] = statistics.median(x["solve_s"] for x in repeats)
-        r["rss_mb"] = max(x["rss_mb"] for x in repeats)
-        r["load"] = statistics.mean(x["load"] for x in repeats)
+                  f"({[x['impedance'] for x in same]})", flush=True)
+        r["mesh_s"] = statistics.median(x["mesh_s"] for x in same)
+        r["solve_s"] = statistics.median(x["solve_s"] for x in same)
+        r["rss_mb"] = max(x["rss_mb"] for x in same)
+        r["load"] = statistics.mean(x["load"] for x in same)
         r.update(code="DBSPlan", level=scale, variant=label, seconds=r["mesh_s"] + r["solve_s"],
-                 extra=extra, repeats=len(repeats))
+                 extra=extra, repeats=len(same))
         rows.append(r)
         log_row(r)
         print(f"bench: 3389 ours scale {scale}{' ' + label if label else ''} {r['inactive']} "
               f"P{order}: {r['cells']} cells, {r['unknowns']} unknowns, mesh {r['mesh_s']:.1f} s "
-              f"+ solve {r['solve_s']:.1f} s (median of {len(repeats)}), {r['iterations']} CG "
+              f"+ solve {r['solve_s']:.1f} s (median of {len(same)}), {r['iterations']} CG "
               f"its, Z {r['impedance']:.2f} ohm, VTA {r['vta']:.3f} mm^3, peak "
               f"{r['rss_mb']:.0f} MB", flush=True)
     return rows
