@@ -13,6 +13,8 @@
 #include "vtkPointData.h"
 #include "vtkStreamingDemandDrivenPipeline.h"
 
+#include "itkBinaryBallStructuringElement.h"
+#include "itkBinaryDilateImageFilter.h"
 #include "itkBinaryThresholdImageFilter.h"
 #include "itkCenteredTransformInitializer.h"
 #include "itkCommand.h"
@@ -261,6 +263,56 @@ public:
     this->Fixed = crop->GetOutput();
   }
 
+  // Step 2 for the MRI samples: the head grown by `margin` mm (a ball), so that
+  // the metric samples the head and the skin/air edge, not the air of the box.
+  MaskImage::Pointer FixedSampleMask(double margin)
+  {
+    using Ball = itk::BinaryBallStructuringElement<unsigned char, 3>;
+    Ball ball;
+    Ball::SizeType radius;
+    for (int a = 0; a < 3; ++a)
+    {
+      radius[a] = static_cast<itk::SizeValueType>(std::ceil(margin / this->FixedHead->GetSpacing()[a]));
+    }
+    ball.SetRadius(radius);
+    ball.CreateStructuringElement();
+    auto dilate = itk::BinaryDilateImageFilter<MaskImage, MaskImage, Ball>::New();
+    dilate->SetInput(this->FixedHead);
+    dilate->SetKernel(ball);
+    dilate->SetForegroundValue(1);
+    dilate->Update();
+    return dilate->GetOutput();
+  }
+
+  // Step 4's parameter scales: about `count` MRI head voxel centres, evenly
+  // spread, where the physical-shift estimator probes the transform (instead
+  // of the corners of the cropped box, which lie outside the head and give
+  // rotations too large a scale against translations).
+  ScalesType::VirtualPointSetType::Pointer HeadPoints(size_t count) const
+  {
+    using PointSetType = ScalesType::VirtualPointSetType;
+    const size_t n = this->FixedHead->GetLargestPossibleRegion().GetNumberOfPixels();
+    const unsigned char* h = this->FixedHead->GetBufferPointer();
+    const size_t total = static_cast<size_t>(std::count(h, h + n, static_cast<unsigned char>(1)));
+    const size_t stride = std::max<size_t>(1, total / std::max<size_t>(1, count));
+    auto container = PointSetType::PointsContainer::New();
+    itk::ImageRegionConstIteratorWithIndex<MaskImage> it(
+      this->FixedHead, this->FixedHead->GetLargestPossibleRegion());
+    size_t seen = 0, id = 0;
+    for (; !it.IsAtEnd(); ++it)
+    {
+      if (it.Get() && seen++ % stride == 0)
+      {
+        FloatImage::PointType p;
+        this->FixedHead->TransformIndexToPhysicalPoint(it.GetIndex(), p);
+        container->InsertElement(id++, p);
+      }
+    }
+    auto points = PointSetType::New();
+    points->SetPoints(container);
+    return points;
+  }
+
   // Step 3: centres of mass of the two heads, then the overlap check.
   bool Initialise(double minimumOverlap)
   {
@@ -327,6 +379,8 @@ vtkDBSRigidRegistration::vtkDBSRigidRegistration()
   , MaximumIterations(500)
   , InitialStepLength(2.0)
   , MinimumStepLength(0.001)
+  , RelaxationFactor(0.7)
+  , FixedMaskMargin(5.0)
   , MovingMaskThreshold(-300.0)
   , MinimumOverlap(0.1)
   , MovingBackground(-1000.0)
@@ -366,6 +420,8 @@ DBS_RANGE_SETTER(NumberOfHistogramBins, int, 8, 256, false, "[8, 256]")
 DBS_RANGE_SETTER(SamplingFraction, double, 0.0, 1.0, true, "(0, 1]")
 DBS_RANGE_SETTER(MaximumIterations, int, 1, 100000, false, "[1, 100000]")
 DBS_RANGE_SETTER(InitialStepLength, double, 0.0, 100.0, true, "(0, 100]")
+DBS_RANGE_SETTER(RelaxationFactor, double, 0.0, 0.95, true, "(0, 0.95]")
+DBS_RANGE_SETTER(FixedMaskMargin, double, 0.0, 50.0, false, "[0, 50] mm")
 DBS_RANGE_SETTER(MovingMaskThreshold, double, -1000.0, 1000.0, false, "[-1000, 1000] HU")
 DBS_RANGE_SETTER(MinimumOverlap, double, 0.0, 1.0, false, "[0, 1]")
 DBS_RANGE_SETTER(Seed, int, 0, 2147483647, false, "[0, 2^31 - 1]")
@@ -590,25 +646,22 @@ int vtkDBSRigidRegistration::RequestData(
     movingMaskObject->SetImage(steps.MovingMask);
     movingMaskObject->Update();
     metric->SetMovingImageMask(movingMaskObject);
-    MaskObjectType::Pointer fixedMaskObject;
-    if (givenFixed)
-    {
-      fixedMaskObject = MaskObjectType::New();
-      fixedMaskObject->SetImage(givenFixed);
-      fixedMaskObject->Update();
-      metric->SetFixedImageMask(fixedMaskObject);
-    }
+    MaskObjectType::Pointer fixedMaskObject = MaskObjectType::New();
+    fixedMaskObject->SetImage(givenFixed ? givenFixed : steps.FixedSampleMask(this->FixedMaskMargin));
+    fixedMaskObject->Update();
+    metric->SetFixedImageMask(fixedMaskObject);
 
     auto optimizer = OptimizerType::New();
     optimizer->SetLearningRate(this->InitialStepLength);
     optimizer->SetMinimumStepLength(this->MinimumStepLength);
-    optimizer->SetRelaxationFactor(0.5);
+    optimizer->SetRelaxationFactor(this->RelaxationFactor);
     optimizer->SetNumberOfIterations(this->MaximumIterations);
     optimizer->SetGradientMagnitudeTolerance(1e-8);
     optimizer->SetReturnBestParametersAndValue(true);
     auto scales = ScalesType::New();
     scales->SetMetric(metric);
     scales->SetSmallParameterVariation(1e-3); // 1 µm-scale probe shifts
+    scales->SetVirtualDomainPointSet(steps.HeadPoints(2000));
     optimizer->SetScalesEstimator(scales);
     optimizer->SetDoEstimateLearningRateOnce(false);
     optimizer->SetDoEstimateLearningRateAtEachIteration(false);
@@ -707,6 +760,8 @@ void vtkDBSRigidRegistration::PrintSelf(ostream& os, vtkIndent indent)
   os << indent << "MaximumIterations: " << this->MaximumIterations << "\n";
   os << indent << "InitialStepLength: " << this->InitialStepLength << "\n";
   os << indent << "MinimumStepLength: " << this->MinimumStepLength << "\n";
+  os << indent << "RelaxationFactor: " << this->RelaxationFactor << "\n";
+  os << indent << "FixedMaskMargin: " << this->FixedMaskMargin << " mm\n";
   os << indent << "MovingMaskThreshold: " << this->MovingMaskThreshold << " HU\n";
   os << indent << "MinimumOverlap: " << this->MinimumOverlap << "\n";
   os << indent << "MovingBackground: " << this->MovingBackground << "\n";

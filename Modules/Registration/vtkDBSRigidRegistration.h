@@ -144,6 +144,23 @@ public:
   ///@}
 
   ///@{
+  /// Factor by which the optimiser's step shrinks when the gradient reverses,
+  /// (0, 0.95]. Default 0.7: 0.5 (ITK's usual) ends a level after about a
+  /// dozen reversals, while the weakly determined rotation is still moving
+  /// (Documentation/Registration.md, "Convergence").
+  void SetRelaxationFactor(double factor);
+  vtkGetMacro(RelaxationFactor, double);
+  ///@}
+
+  ///@{
+  /// The automatic MRI sample mask: the head (above Otsu) grown by this many
+  /// mm, [0, 50]. Default 5 (the skin/air edge is sampled, the box's air is
+  /// not). Not used when a fixed mask is given.
+  void SetFixedMaskMargin(double mm);
+  vtkGetMacro(FixedMaskMargin, double);
+  ///@}
+
+  ///@{
   /// CT head mask threshold in HU, [-1000, 1000]. Default -300 (soft tissue, not air).
   void SetMovingMaskThreshold(double hu);
   vtkGetMacro(MovingMaskThreshold, double);
@@ -211,6 +228,8 @@ protected:
   int MaximumIterations;
   double InitialStepLength;
   double MinimumStepLength;
+  double RelaxationFactor;
+  double FixedMaskMargin;
   double MovingMaskThreshold;
   double MinimumOverlap;
   double MovingBackground;

@@ -72,9 +72,10 @@ def test_recovers_known_rigid_motion_on_small_phantom(small):
     result = register_images(small["mri"], small["ct"])
     mean, worst = tre(result.ct_to_mri, small["truth"], brain_points(small["labels"]))
     start_mean, _ = tre(result.initial_ct_to_mri, small["truth"], brain_points(small["labels"]))
-    # 2.8 mm voxels: a sixth of a voxel on average (measured 0.46 mm, max
-    # 0.83); the start is several mm off.
-    assert mean < 1.0 and worst < 2.0, (mean, worst)
+    # 2.8 mm voxels: a fortieth of a voxel on average (measured 0.062 mm,
+    # max 0.11; 0.46 mm with ITK's relaxation 0.5 and box-corner scales,
+    # 0.17 with the head-point scales alone); the start is several mm off.
+    assert mean < 0.15 and worst < 0.3, (mean, worst)
     assert start_mean > 5.0
     assert result.iterations > 0 and result.seconds > 0 and result.metric < 0
     r = result.ct_to_mri[:3, :3]

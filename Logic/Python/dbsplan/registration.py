@@ -49,6 +49,8 @@ OPTIONS = {
     "iterations": "MaximumIterations",
     "initial_step": "InitialStepLength",
     "minimum_step": "MinimumStepLength",
+    "relaxation": "RelaxationFactor",
+    "mri_mask_margin": "FixedMaskMargin",
     "ct_mask_threshold": "MovingMaskThreshold",
     "minimum_overlap": "MinimumOverlap",
     "seed": "Seed",
