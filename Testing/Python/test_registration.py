@@ -18,6 +18,7 @@ from dbsplan.registration import (RegistrationError, apply, detect_rods, fiducia
                                   fit_affine, fit_rigid, register_frame, register_images)
 from dbsplan.vtkDBSFilters import vtkDBSHeadPhantomSource
 from dbsplan.vtkDBSRegistration import vtkDBSRigidRegistration
+from localiser_rods import draw_rods
 from vtkmodules.vtkCommonMath import vtkMatrix4x4
 
 
@@ -277,6 +278,62 @@ def test_frame_registration_recovers_a_moved_ct(framed_ct):
     probes = apply(g, centre + 60 * np.vstack([np.zeros(3), np.eye(3), -np.eye(3)]))
     error = np.linalg.norm(apply(moved.ct_to_frame, probes) - apply(truth, probes), axis=1)
     assert error.max() < 1.0, error
+
+
+@pytest.fixture(scope="module")
+def drawn_rods_ct():
+    # The phantom's posts redrawn with partial volume (localiser_rods.py),
+    # the frame 0.9 mm up and 0.6 mm right of its usual place: the rod ends
+    # fall 0.35 and 0.9 of a 2.5 mm slice past the voxel centres below them.
+    p = vtkDBSHeadPhantomSource()
+    p.SetDimensions(84, 100, 80)
+    p.SetSpacing(2.5, 2.7, 2.5)
+    p.SetSuperSampling(1)
+    p.FrameOff()
+    p.Update(1)
+    ct = vtkImageData()
+    ct.DeepCopy(p.GetOutput(1))
+    frame_to_world = np.eye(4)
+    frame_to_world[:3, 3] = [0.6, -12.0, 0.9]
+    draw_rods(ct, frame.load_geometry("phantom_posts"), frame_to_world, supersample=6)
+    return ct, frame_to_world
+
+
+def test_rod_ends_and_axes_are_sub_voxel(drawn_rods_ct):
+    ct, frame_to_world = drawn_rods_ct
+    rods = detect_rods(ct)
+    assert len(rods) == 4
+    for rod in rods:
+        # Measured: lengths 139.9-140.1 mm, axes within 0.05 mm of x =
+        # 0.6 +- 88. From whole voxels (the extreme voxel centres +- half a
+        # slice, unweighted centroids) the axes were 0.15 mm off and the
+        # frame centre 0.98 mm (0.065 now).
+        assert rod.length == pytest.approx(140, abs=0.3), rod.length
+        assert abs(abs(rod.centre[0] - 0.6) - 88) < 0.1, rod.centre
+    fr = register_frame(ct, frame.load_geometry("phantom_posts"))
+    probes = apply(frame_to_world, 60 * np.vstack([np.zeros(3), np.eye(3), -np.eye(3)]))
+    error = np.linalg.norm(apply(fr.ct_to_frame, probes) - apply(np.linalg.inv(frame_to_world), probes), axis=1)
+    assert error.max() < 0.15 and fr.fre_rms_mm < 0.2, (error, fr.fre_rms_mm)
+
+
+def test_rods_do_not_depend_on_the_ct_world_orientation(drawn_rods_ct):
+    # The same voxels under a rotated direction matrix: the same rods, moved.
+    ct, _ = drawn_rods_ct
+    g = random_rigid(np.random.default_rng(5), degrees=10, shift=12)
+    moved = vtkImageData()
+    moved.DeepCopy(ct)
+    v2w = g @ imageio.voxel_to_world(ct)
+    moved.SetDirectionMatrix(*(v2w[:3, :3] / np.array(ct.GetSpacing())).ravel())
+    moved.SetOrigin(*v2w[:3, 3])
+    before = sorted(detect_rods(ct), key=lambda r: tuple(np.round(r.centre)))
+    after = [min(detect_rods(moved), key=lambda r: np.linalg.norm(r.centre - apply(g, [b.centre])[0]))
+             for b in before]
+    for b, a in zip(before, after):
+        # (Half a voxel along the rod was once taken with the world
+        # direction against the index spacing: the lengths changed with g.)
+        assert a.length == pytest.approx(b.length, abs=1e-6)
+        assert np.allclose(apply(g, [b.start, b.end]), [a.start, a.end], atol=1e-6) or \
+            np.allclose(apply(g, [b.start, b.end]), [a.end, a.start], atol=1e-6)
 
 
 def test_two_of_four_posts_in_view():

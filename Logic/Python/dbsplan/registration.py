@@ -24,6 +24,7 @@ from pathlib import Path
 from typing import Dict, List, Optional, Sequence
 
 import numpy as np
+from scipy.ndimage import binary_dilation
 from vtkmodules.vtkCommonDataModel import vtkImageData
 from vtkmodules.vtkCommonMath import vtkMatrix4x4
 from vtkmodules.vtkImagingMorphological import vtkImageConnectivityFilter
@@ -168,7 +169,7 @@ def fiducial_errors(m: np.ndarray, moving, fixed) -> np.ndarray:
 
 @dataclass
 class DetectedRod:
-    centre: np.ndarray     #: world mm, on the axis
+    centre: np.ndarray     #: world mm, on the axis (the excess-HU-weighted centroid)
     direction: np.ndarray  #: unit vector along the axis
     start: np.ndarray      #: axis end with the smaller projection on `direction`
     end: np.ndarray
@@ -180,9 +181,11 @@ class DetectedRod:
 def detect_rods(ct: vtkImageData, threshold_hu: float = 300.0, minimum_length_mm: float = 40.0,
                 maximum_radius_mm: float = 10.0) -> List[DetectedRod]:
     """Straight bright rods in a CT: connected components of HU >= threshold
-    that are long (principal axis >= minimum_length_mm), thin (RMS radius <=
+    that are long (axis >= minimum_length_mm), thin (RMS radius <=
     maximum_radius_mm) and do not touch the image border (a clipped rod has
-    wrong ends). The skull, a large round shell, is no rod."""
+    wrong ends). The skull, a large round shell, is no rod. Each rod is then
+    located to a fraction of a voxel from the CT's values around it
+    (:func:`_refine_rod`)."""
     connectivity = vtkImageConnectivityFilter()
     plain, _ = imageio.axis_aligned_copy(ct)
     connectivity.SetInputData(plain)
@@ -194,10 +197,10 @@ def detect_rods(ct: vtkImageData, threshold_hu: float = 300.0, minimum_length_mm
     labels = imageio.scalars(connectivity.GetOutput()).ravel()
     dims = ct.GetDimensions()
     voxel_to_world = imageio.voxel_to_world(ct)
-    spacing = np.array(ct.GetSpacing())
     in_label = np.nonzero(labels)[0]
     if len(in_label) == 0:
         return []
+    hu = imageio.scalars(plain).reshape(dims[2], dims[1], dims[0]).astype(np.float64)
     order = in_label[np.argsort(labels[in_label], kind="stable")]
     sorted_labels = labels[order]
     bounds = np.flatnonzero(np.diff(sorted_labels)) + 1
@@ -211,26 +214,73 @@ def detect_rods(ct: vtkImageData, threshold_hu: float = 300.0, minimum_length_mm
         if (ijk.min(axis=0) == 0).any() or (ijk.max(axis=0) == np.array(dims) - 1).any():
             continue
         xyz = ijk @ voxel_to_world[:3, :3].T + voxel_to_world[:3, 3]
-        centre = xyz.mean(axis=0)
-        centred = xyz - centre
-        _, s, vt = np.linalg.svd(centred, full_matrices=False)
-        direction = vt[0] / np.linalg.norm(vt[0])
-        if direction[np.argmax(np.abs(direction))] < 0:
-            direction = -direction
-        along = centred @ direction
-        across = centred - np.outer(along, direction)
+        centred = xyz - xyz.mean(axis=0)
+        _, _, vt = np.linalg.svd(centred, full_matrices=False)
+        along = centred @ vt[0]
+        across = centred - np.outer(along, vt[0])
         radius = float(np.sqrt(2.0 * np.mean(np.sum(across ** 2, axis=1))))
-        # A voxel centre stands for a slab one voxel deep along the axis.
-        half_voxel = 0.5 * float(np.abs(direction) @ spacing)
-        low, high = along.min() - half_voxel, along.max() + half_voxel
-        length = high - low
-        if length < minimum_length_mm or radius > maximum_radius_mm:
-            continue
-        mid = 0.5 * (low + high)
-        axis_centre = centre + mid * direction
-        rods.append(DetectedRod(axis_centre, direction, centre + low * direction,
-                                centre + high * direction, float(length), radius, len(group)))
+        if along.max() - along.min() < 0.5 * minimum_length_mm or radius > maximum_radius_mm:
+            continue  # not elongated or too thick: no rod (the refinement needs a rod)
+        rod = _refine_rod(hu, ijk, voxel_to_world, np.array(ct.GetSpacing()), radius, len(group))
+        if rod is not None and rod.length >= minimum_length_mm:
+            rods.append(rod)
     return rods
+
+
+def _refine_rod(hu: np.ndarray, ijk: np.ndarray, voxel_to_world: np.ndarray, spacing: np.ndarray,
+                radius: float, voxels: int) -> Optional[DetectedRod]:
+    """Sub-voxel axis and ends of one thresholded rod.
+
+    The rod's excess over its background, w = HU - b (b: the median of a
+    one-voxel shell around the rod's voxels grown by two), is summed over
+    the grown voxels. The axis passes through the w-weighted centroid along
+    the principal axis of the w-weighted voxel positions (so the partial
+    volume of the rod's rim places it between voxel centres). For the
+    length, the index axis a most aligned with the rod cuts it into slices;
+    a slice through the middle holds w_s = A dz / |cos t| (A: excess per mm
+    of rod, dz: the slice spacing, t: the angle to axis a), so the length is
+    sum(w) / median(w_s over the middle half) x dz / |cos t|, and the ends
+    lie half of it either side of the centroid: partial-volume end slices
+    count by their fraction. A rod drawn without partial volume (in or out
+    by the voxel centre) keeps the one-slice uncertainty of its ends."""
+    dims = np.array(hu.shape[::-1])
+    lo = np.maximum(ijk.min(axis=0) - 3, 0)
+    hi = np.minimum(ijk.max(axis=0) + 3, dims - 1)
+    crop = hu[lo[2]:hi[2] + 1, lo[1]:hi[1] + 1, lo[0]:hi[0] + 1]
+    inside = np.zeros(crop.shape, bool)
+    inside[ijk[:, 2] - lo[2], ijk[:, 1] - lo[1], ijk[:, 0] - lo[0]] = True
+    cube = np.ones((3, 3, 3), bool)
+    near = binary_dilation(inside, cube, iterations=2)
+    shell = binary_dilation(near, cube) & ~near
+    background = float(np.median(crop[shell])) if shell.any() else float(crop[~inside].min(initial=0.0))
+    kk, jj, ii = np.nonzero(near)
+    w = crop[kk, jj, ii] - background
+    index = np.stack([ii + lo[0], jj + lo[1], kk + lo[2]], axis=1)
+    xyz = index @ voxel_to_world[:3, :3].T + voxel_to_world[:3, 3]
+    total = w.sum()
+    if not total > 0:
+        return None
+    centre = (w[:, None] * xyz).sum(axis=0) / total
+    positive = np.clip(w, 0.0, None)
+    d = xyz - centre
+    _, vectors = np.linalg.eigh((positive[:, None] * d).T @ d)
+    direction = vectors[:, -1]
+    if direction[np.argmax(np.abs(direction))] < 0:
+        direction = -direction
+    axes = voxel_to_world[:3, :3] / spacing          # world direction of each index axis
+    cosines = np.abs(axes.T @ direction)
+    a = int(np.argmax(cosines))
+    slices = index[:, a] - lo[a]
+    per_slice = np.bincount(slices, weights=w, minlength=hi[a] - lo[a] + 1)
+    first, last = ijk[:, a].min() - lo[a], ijk[:, a].max() - lo[a]
+    quarter = (last - first) / 4.0
+    middle = per_slice[int(np.ceil(first + quarter)):int(np.floor(last - quarter)) + 1]
+    plateau = float(np.median(middle)) if len(middle) else 0.0
+    if not plateau > 0:
+        return None
+    length = float(total / plateau * spacing[a] / cosines[a])
+    return DetectedRod(centre, direction, centre - 0.5 * length * direction,
+                       centre + 0.5 * length * direction, length, radius, voxels)
 
 
 @dataclass
