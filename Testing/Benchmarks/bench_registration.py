@@ -61,6 +61,9 @@ from dbsplan.pipeline import resample_onto  # noqa: E402
 from dbsplan.registration import apply, register_frame, register_images  # noqa: E402
 from dbsplan.vtkDBSFilters import vtkDBSHeadPhantomSource  # noqa: E402
 
+sys.path.insert(0, str(ROOT / "Testing" / "Python"))
+from localiser_rods import draw_rods  # noqa: E402  (test helper: rods with partial volume)
+
 LOAD = os.getloadavg()
 DATA = Path("/usr/share/doc/insighttoolkit5-examples/examples/Data")
 FLIP = np.diag([-1.0, -1.0, 1.0])  # RAS <-> LPS
@@ -319,34 +322,65 @@ def run_case(case):
     return row
 
 
-def frame_runs(rng, count):
-    """The localiser rods of the phantom CT (all four posts in the field of
-    view) under rigid motions of the CT's world; FRE and the error at the
-    frame centre and 60 mm around it."""
+def _frame_errors(fr, frame_to_world):
+    """Error of a frame fit at the frame centre and at 60 mm from it along
+    each axis: |fit(p) - truth(p)| for those points p of the CT world."""
+    probes = apply(frame_to_world, 60 * np.vstack([np.zeros(3), np.eye(3), -np.eye(3)]))
+    truth = np.linalg.inv(frame_to_world)
+    err = np.linalg.norm(apply(fr.ct_to_frame, probes) - apply(truth, probes), axis=1)
+    return float(err[0]), float(err.max())
+
+
+def _moved_world(image, g):
+    """The same voxels with the world moved by g (direction matrix and origin)."""
+    moved = vtkImageData()
+    moved.DeepCopy(image)
+    v2w = g @ imageio.voxel_to_world(image)
+    moved.SetDirectionMatrix(*(v2w[:3, :3] / np.array(image.GetSpacing())).ravel())
+    moved.SetOrigin(*v2w[:3, 3])
+    return moved
+
+
+def frame_runs(rng, count, drawn):
+    """The localiser rods of a phantom CT (all four posts in the field of
+    view), fitted to the phantom_posts geometry.
+
+    * The phantom's own posts (drawn without partial volume) under rigid
+      motions of the CT's world: the voxels are the same in every run, so
+      every run repeats one quantisation of the post ends.
+    * `drawn` runs: the posts redrawn with partial volume (8^3 sub-points per
+      voxel, Testing/Python/localiser_rods.py) at a random pose of the frame
+      on the grid (up to 3 deg and 3 mm: the rod ends fall anywhere between
+      voxel centres), then the CT world moved as above."""
+    geometry = frame.load_geometry("phantom_posts")
+    centre = np.eye(4)
+    centre[:3, 3] = [0, -12, 0]  # the phantom's frame centre in CT mm
+    rows = []
     p = vtkDBSHeadPhantomSource()
-    p.SetDimensions(112, 134, 88)
+    p.SetDimensions(112, 134, 104)
     p.SetSpacing(1.9, 2.0, 1.9)
     p.Update(1)
-    base = vtkImageData()
-    base.DeepCopy(p.GetOutput(1))
-    geometry = frame.load_geometry("phantom_posts")
-    expected = np.eye(4)
-    expected[:3, 3] = [0, 12, 0]
-    rows = []
-    for n in range(count):
-        g = np.eye(4) if n == 0 else random_motion(rng, 10.0, 15.0)
-        ct = vtkImageData()
-        ct.DeepCopy(base)
-        v2w = g @ imageio.voxel_to_world(base)
-        ct.SetDirectionMatrix(*(v2w[:3, :3] / np.array(ct.GetSpacing())).ravel())
-        ct.SetOrigin(*v2w[:3, 3])
+    posts = vtkImageData()
+    posts.DeepCopy(p.GetOutput(1))
+    p.SetFrame(False)
+    p.Update(1)
+    head = vtkImageData()
+    head.DeepCopy(p.GetOutput(1))
+    for n in range(count + drawn):
+        g = np.eye(4) if n in (0, count) else random_motion(rng, 10.0, 15.0)
+        if n < count:
+            kind, pose, ct = "phantom posts", centre, _moved_world(posts, g)
+        else:
+            kind, pose = "drawn rods", centre @ random_motion(rng, 3.0, 3.0)
+            ct = vtkImageData()
+            ct.DeepCopy(head)
+            draw_rods(ct, geometry, pose, supersample=8)
+            ct = _moved_world(ct, g)
         start = time.perf_counter()
         fr = register_frame(ct, geometry)
         seconds = time.perf_counter() - start
-        truth = expected @ np.linalg.inv(g)
-        probes = apply(g, np.array([0, -12.0, 0]) + 60 * np.vstack([np.zeros(3), np.eye(3), -np.eye(3)]))
-        err = np.linalg.norm(apply(fr.ct_to_frame, probes) - apply(truth, probes), axis=1)
-        rows.append({"fre": fr.fre_rms_mm, "centre": float(err[0]), "max60": float(err.max()),
+        at_centre, max60 = _frame_errors(fr, g @ pose)
+        rows.append({"kind": kind, "fre": fr.fre_rms_mm, "centre": at_centre, "max60": max60,
                      "rods": len(fr.rods), "seconds": seconds})
     return rows
 
@@ -367,7 +401,7 @@ def main():
     phantom = phantom_inputs([((4, -3, 6), (3, -5, 8)), ((-10, 7, 3), (-12, 9, -6)), ((2, 12, -8), (15, 4, 10))])
     rows_p = [run_case(c) for c in phantom]
     rows_r = [run_case(c) for c in real_inputs(rng, MOTIONS)]
-    frames = frame_runs(rng, 6)
+    frames = frame_runs(rng, 4, 12)
 
     def med(rows, key):
         return statistics.median(r[key] for r in rows)
@@ -384,9 +418,10 @@ def main():
         "reading the files included for the peers (a small part), excluded for ours.",
         "",
         "Settings. Ours: defaults (3 levels, shrink 4/2/1, smoothing 2/1/0.5 voxels, Mattes 32 bins, "
-        "10 % random samples of the cropped MRI head box, RegularStepGradientDescent from 2 to 0.001, at most 500 iterations "
-        "per level, physical-shift scales, CT head mask without the frame, centre-of-mass start of the head masks). "
-        "SimpleITK: the same method, metric, optimiser, levels and sampling on the whole images, with its usual "
+        "10 % random samples of the MRI head grown by 5 mm, RegularStepGradientDescent from 2 to 0.001 with relaxation 0.7, "
+        "at most 500 iterations per level, physical-shift scales probed at 2000 MRI head points, CT head mask without "
+        "the frame, centre-of-mass start of the head masks). "
+        "SimpleITK: the same metric, optimiser (with relaxation 0.5, as in its examples), levels and sampling on the whole images, with its usual "
         "GEOMETRY (image centre) start. elastix: EulerTransform, AdvancedMattesMutualInformation 32 bins, 3 "
         "resolutions, AdaptiveStochasticGradientDescent 250 iterations with 4000 random samples, geometrical-centre start.",
         "",
@@ -414,14 +449,24 @@ def main():
                        f"{np.mean([v for v in values if v < 1.0]) if ok else float('nan'):.3f} | {text} |")
     lines += ["", "### Capture range (recovered: mean TRE < 1 mm)", "",
               "| tool | recovered | median TRE mm | mean TRE of the recovered mm | capture |", "|---|---|---|---|---|"] + summary
-    lines += ["", "## Frame localiser (phantom CT, 4 posts in view, CT world moved by random rigid motions up to 10 deg and 15 mm)", "",
-              "| run | rods | FRE RMS mm | error at frame centre mm | max error within 60 mm mm | s |", "|---|---|---|---|---|---|"]
-    lines += [f"| {n} | {f['rods']} | {f['fre']:.3f} | {f['centre']:.3f} | {f['max60']:.3f} | {f['seconds']:.2f} |"
+    lines += ["", "## Frame localiser (phantom CT 112x134x104 at 1.9x2.0x1.9 mm, 4 posts in view, CT world moved by random rigid motions up to 10 deg and 15 mm)", "",
+              "Phantom posts: vtkDBSHeadPhantomSource's own posts, drawn without partial volume, so their ends are "
+              "known only to a slice, and the voxels are the same in every run (one quantisation, repeated). Drawn rods: "
+              "the same posts drawn with partial volume (8^3 sub-points per voxel) at a random pose of the frame on the "
+              "grid (up to 3 deg, 3 mm), so the ends fall anywhere between voxel centres. Errors: at the frame centre "
+              "and the largest at 60 mm from it along the axes. Headline fre_mm_frame: median over the drawn rods.", "",
+              "| run | rods drawn | rods found | FRE RMS mm | error at frame centre mm | max error within 60 mm mm | s |",
+              "|---|---|---|---|---|---|---|"]
+    lines += [f"| {n} | {f['kind']} | {f['rods']} | {f['fre']:.3f} | {f['centre']:.3f} | {f['max60']:.3f} | {f['seconds']:.2f} |"
               for n, f in enumerate(frames)]
     tre_p = med(rows_p, "ours_tre")
     tre_r = med(rows_r, "ours_tre")
     ratio = med(rows_p + rows_r, "ours_s") / med(rows_p + rows_r, "sitk_s")
-    fre = med(frames, "fre")
+    drawn = [f for f in frames if f["kind"] == "drawn rods"]
+    fre = med(drawn, "fre")
+    lines += ["", f"Drawn rods, medians: FRE {fre:.3f} mm, error at the frame centre {med(drawn, 'centre'):.3f} mm, "
+              f"within 60 mm {med(drawn, 'max60'):.3f} mm. Phantom posts: FRE {med([f for f in frames if f not in drawn], 'fre'):.3f} mm, "
+              f"at the frame centre {med([f for f in frames if f not in drawn], 'centre'):.3f} mm."]
     lines += ["", "Headlines: medians over the runs above (time ratio: median of our seconds over the median of "
               "SimpleITK's, phantom and real together).", "", "```",
               f"bench registration tre_mm_phantom {tre_p:.3f}",
