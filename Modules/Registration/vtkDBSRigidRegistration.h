@@ -21,14 +21,17 @@
  *     frame's posts and localiser rods, separate from the head in the CT,
  *     drop out of the metric. For the MRI, every component above Otsu with
  *     at least 5 % of the largest one's voxels (the dark skull parts scalp
- *     from brain); the fixed image is cropped to their bounding box + 10 mm.
+ *     from brain); the fixed image is cropped to their bounding box + 10 mm,
+ *     and the metric samples that head grown by FixedMaskMargin mm.
  *  3. Initialise: the centres of mass of the two masks (itk::
  *     CenteredTransformInitializer with moments), no rotation. Refused when,
  *     after it, less than MinimumOverlap of the MRI mask's voxels fall inside
  *     the CT's head mask ("do not overlap").
  *  4. Register: itk::ImageRegistrationMethodv4 with a VersorRigid3DTransform,
- *     RegularStepGradientDescentOptimizerv4 with physical-shift parameter
- *     scales (one unit of each parameter moves the image by about 1 mm),
+ *     RegularStepGradientDescentOptimizerv4 (the step shrinks by
+ *     RelaxationFactor at each gradient reversal) with physical-shift
+ *     parameter scales probed at 2000 MRI head voxels (one unit of each
+ *     parameter moves the head by about 1 mm),
  *     NumberOfLevels levels with shrink factors 2^(levels-1-l) and Gaussian
  *     smoothing of sigma shrink/2 voxels (0.5 voxel at full resolution: it
  *     damps the interpolation artefacts of mutual information between
