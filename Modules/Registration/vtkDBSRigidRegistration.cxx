@@ -176,7 +176,7 @@ class vtkDBSRigidRegistrationSteps
 {
 public:
   vtkDBSRigidRegistration* Self;
-  FloatImage::Pointer Fixed, Moving;
+  FloatImage::Pointer Fixed, Moving, MetricMoving;
   MaskImage::Pointer FixedMask, MovingMask;
   MaskImage::Pointer FixedHead, MovingHead; // for the overlap check
   TransformType::Pointer Transform = TransformType::New();
@@ -184,7 +184,9 @@ public:
 
   // Step 2 for the CT: every voxel except the bright components other than the
   // largest (the head): the frame posts and rods are left out, air is kept.
-  void MovingHeadMask(double threshold)
+  // MetricMoving is the CT with those components painted `background`: what
+  // the metric sees, without a mask test per sample (10-20 % of the time).
+  void MovingHeadMask(double threshold, double background)
   {
     this->MovingHead = Threshold(this->Moving, threshold);
     LabelImage::Pointer labels = SortedComponents(this->MovingHead);
@@ -196,10 +198,17 @@ public:
     unsigned char* m = this->MovingMask->GetBufferPointer();
     unsigned char* h = this->MovingHead->GetBufferPointer();
     const size_t n = this->Moving->GetLargestPossibleRegion().GetNumberOfPixels();
+    this->MetricMoving = FloatImage::New();
+    this->MetricMoving->CopyInformation(this->Moving);
+    this->MetricMoving->SetRegions(this->Moving->GetLargestPossibleRegion());
+    this->MetricMoving->Allocate();
+    const float* v = this->Moving->GetBufferPointer();
+    float* painted = this->MetricMoving->GetBufferPointer();
     for (size_t i = 0; i < n; ++i)
     {
       m[i] = (l[i] <= 1) ? 1 : 0; // background or the head
       h[i] = (l[i] == 1) ? 1 : 0;
+      painted[i] = m[i] ? v[i] : static_cast<float>(background);
     }
   }
 
@@ -556,7 +565,7 @@ int vtkDBSRigidRegistration::RequestData(
 
     // Step 2: masks.
     steps.FixedHeadBox(10.0);
-    steps.MovingHeadMask(this->MovingMaskThreshold);
+    steps.MovingHeadMask(this->MovingMaskThreshold, this->MovingBackground);
     auto userMask = [&](vtkImageData* mask, FloatImage* grid, const char* name) -> MaskImage::Pointer {
       if (!mask)
       {
@@ -597,6 +606,7 @@ int vtkDBSRigidRegistration::RequestData(
     if (givenMoving)
     {
       steps.MovingMask = givenMoving;
+      steps.MetricMoving = steps.Moving;
     }
     {
       size_t head = 0;
@@ -642,10 +652,14 @@ int vtkDBSRigidRegistration::RequestData(
     // Gradient images (recursive Gaussian) or central differences at the samples.
     metric->SetUseMovingImageGradientFilter(this->GradientImages);
     metric->SetUseFixedImageGradientFilter(this->GradientImages);
-    MaskObjectType::Pointer movingMaskObject = MaskObjectType::New();
-    movingMaskObject->SetImage(steps.MovingMask);
-    movingMaskObject->Update();
-    metric->SetMovingImageMask(movingMaskObject);
+    MaskObjectType::Pointer movingMaskObject;
+    if (givenMoving)
+    {
+      movingMaskObject = MaskObjectType::New();
+      movingMaskObject->SetImage(steps.MovingMask);
+      movingMaskObject->Update();
+      metric->SetMovingImageMask(movingMaskObject);
+    }
     MaskObjectType::Pointer fixedMaskObject = MaskObjectType::New();
     fixedMaskObject->SetImage(givenFixed ? givenFixed : steps.FixedSampleMask(this->FixedMaskMargin));
     fixedMaskObject->Update();
@@ -668,7 +682,7 @@ int vtkDBSRigidRegistration::RequestData(
 
     auto registration = RegistrationType::New();
     registration->SetFixedImage(steps.Fixed);
-    registration->SetMovingImage(steps.Moving);
+    registration->SetMovingImage(steps.MetricMoving);
     registration->SetMetric(metric);
     registration->SetOptimizer(optimizer);
     registration->SetInitialTransform(steps.Transform);

@@ -18,8 +18,9 @@
  *  2. Masks: unless given on ports 2 and 3, the head of each image: the CT
  *     voxels at or above MovingMaskThreshold HU, its largest connected
  *     component being the head. The other bright components (the
- *     frame's posts and localiser rods, separate from the head in the CT,
- *     drop out of the metric. For the MRI, every component above Otsu with
+ *     frame's posts and localiser rods, separate from the head in the CT)
+ *     are painted MovingBackground in the copy the metric reads (a given CT
+ *     mask is used as a mask instead). For the MRI, every component above Otsu with
  *     at least 5 % of the largest one's voxels (the dark skull parts scalp
  *     from brain); the fixed image is cropped to their bounding box + 10 mm,
  *     and the metric samples that head grown by FixedMaskMargin mm.

@@ -81,8 +81,10 @@ def test_recovers_known_rigid_motion_on_small_phantom(small):
     assert result.iterations > 0 and result.seconds > 0 and result.metric < 0
     r = result.ct_to_mri[:3, :3]
     assert np.allclose(r @ r.T, np.eye(3), atol=1e-9)
-    # The output is the CT on the MRI grid: bone where the MRI's skull is.
+    # The output is the CT on the MRI grid: bone where the MRI's skull is,
+    # and the frame's posts (1500 HU), which the metric reads as air.
     assert result.ct_in_mri.GetDimensions() == small["mri"].GetDimensions()
+    assert imageio.scalars(result.ct_in_mri).max() > 1400
 
 
 def test_oblique_direction_matrices_are_honoured(small):
