@@ -18,17 +18,21 @@
  *  2. Masks: unless given on ports 2 and 3, the head of each image: the CT
  *     voxels at or above MovingMaskThreshold HU, its largest connected
  *     component being the head. The other bright components (the
- *     frame's posts and localiser rods, separate from the head in the CT,
- *     drop out of the metric. For the MRI, every component above Otsu with
+ *     frame's posts and localiser rods, separate from the head in the CT)
+ *     are painted MovingBackground in the copy the metric reads (a given CT
+ *     mask is used as a mask instead). For the MRI, every component above Otsu with
  *     at least 5 % of the largest one's voxels (the dark skull parts scalp
- *     from brain); the fixed image is cropped to their bounding box + 10 mm.
+ *     from brain); the fixed image is cropped to their bounding box + 10 mm,
+ *     and the metric samples that head grown by FixedMaskMargin mm.
  *  3. Initialise: the centres of mass of the two masks (itk::
  *     CenteredTransformInitializer with moments), no rotation. Refused when,
  *     after it, less than MinimumOverlap of the MRI mask's voxels fall inside
  *     the CT's head mask ("do not overlap").
  *  4. Register: itk::ImageRegistrationMethodv4 with a VersorRigid3DTransform,
- *     RegularStepGradientDescentOptimizerv4 with physical-shift parameter
- *     scales (one unit of each parameter moves the image by about 1 mm),
+ *     RegularStepGradientDescentOptimizerv4 (the step shrinks by
+ *     RelaxationFactor at each gradient reversal) with physical-shift
+ *     parameter scales probed at 2000 MRI head voxels (one unit of each
+ *     parameter moves the head by about 1 mm),
  *     NumberOfLevels levels with shrink factors 2^(levels-1-l) and Gaussian
  *     smoothing of sigma shrink/2 voxels (0.5 voxel at full resolution: it
  *     damps the interpolation artefacts of mutual information between
@@ -144,6 +148,23 @@ public:
   ///@}
 
   ///@{
+  /// Factor by which the optimiser's step shrinks when the gradient reverses,
+  /// (0, 0.95]. Default 0.7: 0.5 (ITK's usual) ends a level after about a
+  /// dozen reversals, while the weakly determined rotation is still moving
+  /// (Documentation/Registration.md, "Convergence").
+  void SetRelaxationFactor(double factor);
+  vtkGetMacro(RelaxationFactor, double);
+  ///@}
+
+  ///@{
+  /// The automatic MRI sample mask: the head (above Otsu) grown by this many
+  /// mm, [0, 50]. Default 5 (the skin/air edge is sampled, the box's air is
+  /// not). Not used when a fixed mask is given.
+  void SetFixedMaskMargin(double mm);
+  vtkGetMacro(FixedMaskMargin, double);
+  ///@}
+
+  ///@{
   /// CT head mask threshold in HU, [-1000, 1000]. Default -300 (soft tissue, not air).
   void SetMovingMaskThreshold(double hu);
   vtkGetMacro(MovingMaskThreshold, double);
@@ -211,6 +232,8 @@ protected:
   int MaximumIterations;
   double InitialStepLength;
   double MinimumStepLength;
+  double RelaxationFactor;
+  double FixedMaskMargin;
   double MovingMaskThreshold;
   double MinimumOverlap;
   double MovingBackground;
