@@ -37,9 +37,18 @@ print(reader.GetOutput().GetNumberOfCells(), reader.GetOutput().GetNumberOfPoint
 """
 
 
+#: Under `./dbsplan test --sanitize` the children run with AddressSanitizer
+#: preloaded, which reserves terabytes of address space for its shadow memory
+#: at start: no RLIMIT_AS can be set. The allocator's own limit stands in
+#: (ASAN_OPTIONS max_allocation_size_mb=4096 with allocator_may_return_null,
+#: so an allocation above it is a std::bad_alloc as under the limit).
+SANITIZED = bool(os.environ.get("DBSPLAN_SANITIZE"))
+
+
 def _limit(bytes_=LIMIT):
     def apply():
-        resource.setrlimit(resource.RLIMIT_AS, (bytes_, bytes_))
+        if not SANITIZED:
+            resource.setrlimit(resource.RLIMIT_AS, (bytes_, bytes_))
         resource.setrlimit(resource.RLIMIT_CORE, (0, 0))
     return apply
 
@@ -223,6 +232,8 @@ def test_nifti_truncated_header(tmp_path):
     assert_refused(info(path), "short.nii")
 
 
+@pytest.mark.skipif(SANITIZED, reason="AddressSanitizer's shadow memory rules out an RLIMIT_AS; "
+                    "without the limit this would read 6 GiB (tested in the normal suite)")
 def test_resource_guard_memory_limit(tmp_path):
     """(c): a file that does hold its 6 GiB (sparse) under a 3 GiB address-space
     limit is refused before allocation, with both numbers in the message."""

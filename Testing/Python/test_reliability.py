@@ -227,10 +227,78 @@ class _Result:
 def test_contacts_without_return_path_or_current():
     check_contacts(_Result(_Contact(1100.0, -2.7e-3)))  # an ordinary contact passes
     for contact, text in ((_Contact(2.6e11, -1.1e-11), "no return path"),
-                          (_Contact(float("nan"), 0.0), "no defined stimulation"),
-                          (_Contact(float("inf"), 0.0), "no defined stimulation")):
+                          (_Contact(float("nan"), 0.0), "no current flows.*no return path"),
+                          (_Contact(float("inf"), 0.0), "no current flows.*no return path"),
+                          (_Contact(float("nan"), float("nan")), "no defined stimulation"),
+                          (_Contact(1100.0, float("inf")), "no defined stimulation")):
         with pytest.raises(FieldError, match=text):
             check_contacts(_Result(contact))
+
+
+def _grid_mri(path, size, spacing):
+    """A size^3 float image of `spacing` mm voxels centred on the origin."""
+    from vtkmodules.util.numpy_support import numpy_to_vtk
+    image = imageio.vtkImageData()
+    image.SetDimensions(size, size, size)
+    image.SetSpacing(spacing, spacing, spacing)
+    image.SetOrigin(*([-(size // 2) * spacing] * 3))
+    values = np.linspace(1.0, 2.0, size ** 3).astype(np.float32)
+    image.GetPointData().SetScalars(numpy_to_vtk(values, deep=True))
+    imageio.write_image(image, path)
+
+
+def _field_case(small_case, mri, target):
+    small_case["inputs"] = {"mri": mri}
+    small_case["outputs"] = ["field"]
+    small_case["field"] = {"ground_radius": 8.0, "brain_cell_size": 2.0, "error_estimate": False,
+                           "accuracy": "draft"}
+    small_case["leads"][0].update(target=target, entry=[target[0], target[1], target[2] + 70])
+    return small_case
+
+
+def test_a_field_that_reaches_no_voxel_of_the_mri(tmp_path, small_case):
+    """Item 13: the lead's target inside the MRI's box, but no voxel centre
+    within the 8 mm grounded sphere (3^3 voxels of 100 mm): the field written
+    on the MRI grid would be all zero while the report gave a VTA and an
+    impedance (exit 0). Now refused; the manifest says the run did not complete."""
+    _grid_mri(tmp_path / "coarse.nii.gz", 3, 100.0)
+    case = write_case(tmp_path, _field_case(small_case, "coarse.nii.gz", [50, 50, 50]))
+    out = tmp_path / "out"
+    assert_one_line(run_cli("run", case, "-o", out, "-q"), "lead(s) right",
+                    "reaches no voxel of the MRI")
+    assert sorted(p.name for p in out.iterdir()) == [runfolder.MANIFEST]
+    assert runfolder.read_manifest(out)["complete"] is False
+
+
+def test_a_vta_smaller_than_the_voxels_is_reported(tmp_path, small_case):
+    """Item 13, the defined treatment when |E| reaches voxels but the VTA
+    holds no voxel centre (10 mm voxels): the run completes, the VTA figure
+    comes from the field mesh and the report says that vta.nii.gz is empty."""
+    _grid_mri(tmp_path / "mri10.nii.gz", 5, 10.0)
+    case = write_case(tmp_path, _field_case(small_case, "mri10.nii.gz", [3, 3, 3]))
+    out = tmp_path / "out"
+    result = run_cli("run", case, "-o", out, "-q")
+    assert result.returncode == 0, result.stderr
+    assert imageio.scalars(imageio.read_image(out / "field_magnitude.nii.gz")).max() > 0
+    assert imageio.scalars(imageio.read_image(out / "vta.nii.gz")).max() == 0
+    report = (out / "report.md").read_text()
+    assert "contains no voxel centre of the MRI grid (10 x 10 x 10 mm): vta.nii.gz is all zero" in report
+
+
+def test_a_voltage_contact_without_return_path_is_refused(tmp_path, small_case):
+    """Item 13: the active contact sealed in non-conducting encapsulation
+    (inactive contacts insulating, so nothing else conducts either) carries no
+    current; the impedance was reported as 2.6e11 ohm (or nan) with exit 0."""
+    table = json.loads((Path(os.environ.get("DBSPLAN_SOURCE_DIR", Path(__file__).parents[2]))
+                        / "Resources" / "Conductivity" / "default.json").read_text())
+    table["tissues"]["encapsulation"] = 0.0
+    (tmp_path / "sealed.json").write_text(json.dumps(table))
+    small_case["outputs"] = ["field"]
+    small_case["field"] = {"ground_radius": 8.0, "brain_cell_size": 2.0, "error_estimate": False,
+                           "accuracy": "draft", "conductivity": "sealed.json",
+                           "encapsulation_thickness": 0.5, "inactive_contacts": "insulating"}
+    assert_one_line(run_cli("solve", write_case(tmp_path, small_case), "-o", tmp_path / "out", "-q"),
+                    "lead 'right', contact 2 (cathode)", "no return path")
 
 
 # -- item 14: an all-NaN MRI ------------------------------------------------------

@@ -138,10 +138,15 @@ def check_contacts(result) -> None:
     impedance above MAXIMUM_IMPEDANCE_OHM (no return path)."""
     for c in result.contacts:
         where = f"lead '{result.lead}', contact {c.index} ({c.state})"
+        if c.current_a == 0:
+            # A voltage contact sealed off (e.g. by non-conducting
+            # encapsulation) carries no current: its impedance is V / 0.
+            raise FieldError(f"{where}: no current flows (impedance {c.impedance_ohm:g} ohm): "
+                             "the contact has no return path through conducting tissue")
         if not (np.isfinite(c.impedance_ohm) and np.isfinite(c.current_a)):
             raise FieldError(f"{where}: the solve gave impedance {c.impedance_ohm:g} ohm, "
                              f"current {c.current_a:g} A: no defined stimulation")
-        if c.current_a == 0 or abs(c.impedance_ohm) > MAXIMUM_IMPEDANCE_OHM:
+        if abs(c.impedance_ohm) > MAXIMUM_IMPEDANCE_OHM:
             raise FieldError(f"{where}: impedance {c.impedance_ohm:.3g} ohm (current "
                              f"{1e3 * c.current_a:.3g} mA): above {MAXIMUM_IMPEDANCE_OHM:g} ohm, "
                              "the contact has no return path through conducting tissue")
@@ -551,6 +556,14 @@ class Plan:
             raise FieldError(f"the field of lead(s) {names} reaches no voxel of the MRI "
                              "(|E| is 0 on its whole grid): the active contacts lie outside "
                              "the image")
+        if not np.any(imageio.scalars(images[2]) > 0):
+            # The VTA is measured on the field's mesh; it may be smaller than
+            # the MRI's voxels, so that no voxel centre lies inside it.
+            spacing = " x ".join(f"{s:g}" for s in images[2].GetSpacing())
+            vta = ", ".join(f"{f.lead} {f.vta_mm3:.3g} mm³" for f in self.values["solve_field"])
+            self.summary.notes.append(
+                f"field: the VTA ({vta}, measured on the field mesh) contains no voxel centre of "
+                f"the MRI grid ({spacing} mm): vta.{self.case.output_format} is all zero")
         for image, name in zip(images, ("field_potential", "field_magnitude", "vta")):
             path = self.outdir / f"{name}.{self.case.output_format}"
             imageio.write_image(image, path)
