@@ -31,7 +31,9 @@ foreach (test IN LISTS dbs_cxx_tests)
   target_include_directories(${test} PRIVATE "${CMAKE_CURRENT_SOURCE_DIR}/Cxx")
   add_test(NAME ${test} COMMAND ${test} "${dbs_test_temp}")
   set_tests_properties(${test} PROPERTIES LABELS unit)
-  if (DBSPLAN_SANITIZE)
+  if (DBSPLAN_SANITIZE AND test IN_LIST DBSPLAN_SANITIZER_SLOW_UNWIND_TESTS)
+    set_tests_properties(${test} PROPERTIES ENVIRONMENT "${DBSPLAN_SANITIZER_SLOW_UNWIND_ENV}")
+  elseif (DBSPLAN_SANITIZE)
     set_tests_properties(${test} PROPERTIES ENVIRONMENT "${DBSPLAN_SANITIZER_ENV}")
   endif ()
 endforeach ()
@@ -43,6 +45,9 @@ target_link_libraries(TestDICOMSeriesReader PRIVATE DBS::IO VTK::DICOM VTK::Comm
 target_include_directories(TestDICOMSeriesReader PRIVATE "${CMAKE_CURRENT_SOURCE_DIR}/Cxx")
 add_test(NAME TestDICOMSeriesReader COMMAND TestDICOMSeriesReader "${dbs_test_temp}")
 set_tests_properties(TestDICOMSeriesReader PROPERTIES LABELS unit)
+if (DBSPLAN_SANITIZE)
+  set_tests_properties(TestDICOMSeriesReader PROPERTIES ENVIRONMENT "${DBSPLAN_SANITIZER_ENV}")
+endif ()
 
 # The PETSc linear solver on 2 MPI ranks (the test's "petsc" part only).
 find_program(DBS_MPIEXEC NAMES mpiexec mpirun)
@@ -51,6 +56,9 @@ if (DBS_MPIEXEC)
     COMMAND "${DBS_MPIEXEC}" -n 2 $<TARGET_FILE:TestFieldLinearSolvers> "${dbs_test_temp}" petsc)
   set_tests_properties(TestFieldLinearSolvers.mpi2 PROPERTIES LABELS unit
     ENVIRONMENT "OMPI_ALLOW_RUN_AS_ROOT=1;OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1;OMPI_MCA_rmaps_base_oversubscribe=1;OMPI_MCA_hwloc_base_binding_policy=none")
+  if (DBSPLAN_SANITIZE)
+    set_property(TEST TestFieldLinearSolvers.mpi2 APPEND PROPERTY ENVIRONMENT ${DBSPLAN_SANITIZER_ENV})
+  endif ()
 endif ()
 
 # --- Python tests (pytest through the interpreter VTK was wrapped for) -----
@@ -60,9 +68,11 @@ set(dbs_python_env
   "DBSPLAN_SOURCE_DIR=${CMAKE_SOURCE_DIR}"
   "DBSPLAN_BASELINE_DIR=${CMAKE_CURRENT_SOURCE_DIR}/Baseline"
   "DBSPLAN_TEMP_DIR=${dbs_test_temp}")
+set(dbs_python_timeout 600)
 if (DBSPLAN_SANITIZE)
   # The uninstrumented interpreter gets the sanitizer runtimes preloaded.
   list(APPEND dbs_python_env ${DBSPLAN_SANITIZER_PYTHON_ENV} "DBSPLAN_SANITIZE=1")
+  set(dbs_python_timeout 1200)  # instrumented meshing and solves run slower
 endif ()
 
 file(GLOB dbs_python_tests CONFIGURE_DEPENDS
@@ -86,7 +96,7 @@ foreach (file IN LISTS dbs_python_tests)
     LABELS ${label}
     RUN_SERIAL ${serial}
     ENVIRONMENT "${dbs_python_env}"
-    TIMEOUT 600)
+    TIMEOUT ${dbs_python_timeout})
 endforeach ()
 
 # --- Benchmarks: registered, never run by `./dbsplan test` ----------------

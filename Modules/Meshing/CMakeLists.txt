@@ -26,6 +26,16 @@ if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
   set_source_files_properties(${sources} PROPERTIES
     COMPILE_OPTIONS "--param=ggc-min-expand=5;--param=ggc-min-heapsize=65536")
 endif()
+# Sanitizer build: these two files are CGAL's Mesh_3 instantiated (third-party
+# templates). They keep AddressSanitizer but not UBSan, whose checks on every
+# arithmetic operation of those templates made them the longest compiles of
+# the build and slowed the meshing tests; UBSan stays on everywhere else,
+# vtkDBSTetraMesher.cxx (the callbacks CGAL calls) included.
+# (Testing/Sanitizers/README.md, Documentation/Reliability.md.)
+if(DBSPLAN_SANITIZE)
+  set_property(SOURCE ${sources} APPEND PROPERTY
+    COMPILE_OPTIONS "-fno-sanitize=undefined;-fno-sanitize=float-cast-overflow")
+endif()
 
 vtk_module_add_module(DBS::Meshing
   CLASSES ${classes}

@@ -18,6 +18,7 @@
 #include <atomic>
 #include <chrono>
 #include <cmath>
+#include <cstdlib>
 #include <thread>
 
 namespace
@@ -89,10 +90,16 @@ int TestTetraMesherAbort(int, char*[])
   messages->Watch(mesher);
   mesher->SetInputData(ball);
   // Fine enough that the refinement takes a while; no optimisers (they run
-  // to their end once started, see the class documentation).
-  mesher->SetCellSize(0.8);
-  mesher->SetFacetSize(0.8);
-  mesher->SetFacetDistance(0.05);
+  // to their end once started, see the class documentation). Under the
+  // sanitizer build (DBSPLAN_SANITIZE set, Documentation/Reliability.md) the
+  // instrumented CGAL runs several times slower: cells twice as large (about
+  // 8 x fewer), still seconds of refinement to interrupt.
+  const bool sanitized = std::getenv("DBSPLAN_SANITIZE") != nullptr;
+  const double size = sanitized ? 1.6 : 0.8;
+  const vtkIdType minimumCells = sanitized ? 1500 : 10000;
+  mesher->SetCellSize(size);
+  mesher->SetFacetSize(size);
+  mesher->SetFacetDistance(sanitized ? 0.1 : 0.05);
   mesher->SetPerturb(false);
   mesher->SetExude(false);
 
@@ -101,7 +108,7 @@ int TestTetraMesherAbort(int, char*[])
   const double full = Seconds(start);
   const vtkIdType cells = mesher->GetOutput()->GetNumberOfCells();
   const double refinement = mesher->GetRefinementTime();
-  DBS_CHECK(cells > 10000, "a fine mesh (" << cells << " cells)");
+  DBS_CHECK(cells > minimumCells, "a fine mesh (" << cells << " cells)");
   std::cout << "full mesh: " << cells << " cells in " << full << " s (refinement " << refinement
             << " s)" << std::endl;
 

@@ -28,14 +28,32 @@ execute_process(COMMAND "${CMAKE_CXX_COMPILER}" -print-file-name=libubsan.so
 get_filename_component(dbs_libasan "${dbs_libasan}" REALPATH)
 get_filename_component(dbs_libubsan "${dbs_libubsan}" REALPATH)
 set(dbs_sanitizer_dir "${CMAKE_CURRENT_LIST_DIR}")
+# ASan options common to every process: allocations above 4 GiB fail as
+# std::bad_alloc (as under the 4 GiB RLIMIT_AS of the issue's probes, which
+# ASan's shadow memory rules out), exit code 86 on a report.
+set(dbs_asan_common "allocator_may_return_null=1:max_allocation_size_mb=4096:abort_on_error=0:exitcode=86:detect_stack_use_after_return=0:suppressions=${dbs_sanitizer_dir}/asan.supp")
+set(dbs_ubsan "UBSAN_OPTIONS=halt_on_error=1:print_stacktrace=1:exitcode=87:suppressions=${dbs_sanitizer_dir}/ubsan.supp")
+set(dbs_lsan "LSAN_OPTIONS=suppressions=${dbs_sanitizer_dir}/lsan.supp:print_suppressions=0")
+# C++ tests: leak checking on. Stacks of allocations are taken by the fast
+# (frame-pointer) unwinder: the slow one (fast_unwind_on_malloc=0) unwinds
+# through DWARF on every malloc and made the CGAL and solver tests several
+# times slower. DBSPLAN_SANITIZE=1 lets a slow test choose a smaller input
+# (Documentation/Reliability.md lists which).
 set(DBSPLAN_SANITIZER_ENV
-  "ASAN_OPTIONS=detect_leaks=1:fast_unwind_on_malloc=0:allocator_may_return_null=1:max_allocation_size_mb=4096:abort_on_error=0:exitcode=86:strict_string_checks=1:detect_stack_use_after_return=0:check_initialization_order=1:suppressions=${dbs_sanitizer_dir}/asan.supp"
-  "LSAN_OPTIONS=suppressions=${dbs_sanitizer_dir}/lsan.supp:print_suppressions=0"
-  "UBSAN_OPTIONS=halt_on_error=1:print_stacktrace=1:exitcode=87:suppressions=${dbs_sanitizer_dir}/ubsan.supp")
-# CPython frees little at exit by design: leak checking is off in Python
-# processes (README.md here says so); every other check stays on.
+  "ASAN_OPTIONS=detect_leaks=1:strict_string_checks=1:check_initialization_order=1:${dbs_asan_common}"
+  "${dbs_lsan}" "${dbs_ubsan}" "DBSPLAN_SANITIZE=1")
+# The tests that read VTK XML files, where VTK 9.1 leaks (lsan.supp): VTK
+# is built without frame pointers, so the suppression's VTK frame is only
+# in the stack with the slow unwinder.
+set(DBSPLAN_SANITIZER_SLOW_UNWIND_TESTS TestImageIO TestMalformedInputs)
+set(DBSPLAN_SANITIZER_SLOW_UNWIND_ENV
+  "ASAN_OPTIONS=detect_leaks=1:fast_unwind_on_malloc=0:strict_string_checks=1:check_initialization_order=1:${dbs_asan_common}"
+  "${dbs_lsan}" "${dbs_ubsan}" "DBSPLAN_SANITIZE=1")
+# Python processes (an uninstrumented interpreter loading the instrumented
+# extension modules): the runtimes preloaded. Leak checking: see
+# DBSPLAN_SANITIZER_PYTHON_LEAKS below and README.md here.
 set(DBSPLAN_SANITIZER_PYTHON_ENV
   "LD_PRELOAD=${dbs_libasan}:${dbs_libubsan}"
-  "ASAN_OPTIONS=detect_leaks=0:abort_on_error=0:exitcode=86:detect_stack_use_after_return=0:suppressions=${dbs_sanitizer_dir}/asan.supp"
-  "UBSAN_OPTIONS=halt_on_error=1:print_stacktrace=1:exitcode=87:suppressions=${dbs_sanitizer_dir}/ubsan.supp")
+  "ASAN_OPTIONS=detect_leaks=0:${dbs_asan_common}"
+  "${dbs_ubsan}")
 message(STATUS "DBSPlan: AddressSanitizer + UndefinedBehaviorSanitizer (${dbs_libasan})")
