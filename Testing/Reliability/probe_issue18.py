@@ -150,8 +150,11 @@ def refused(outcome: Outcome, *words, note="") -> Verdict:
 
 
 def succeeded(outcome: Outcome, *words, note="") -> Verdict:
-    ok = outcome.rc == 0 and all(str(w) in outcome.stdout + outcome.stderr for w in words)
-    return Verdict(ok, outcome, note)
+    """Exit 0 with every word in the output; the note shows the lines holding them."""
+    text = outcome.stdout + outcome.stderr
+    ok = outcome.rc == 0 and all(str(w) in text for w in words)
+    shown = [line.strip() for line in text.splitlines() if any(str(w) in line for w in words)]
+    return Verdict(ok, outcome, note or "read: " + "; ".join(dict.fromkeys(shown)))
 
 
 # -- inputs -------------------------------------------------------------------
@@ -226,7 +229,8 @@ def medit_case(item, what, text, *words, reads=None):
         path.write_bytes(text.encode())
         outcome = child([PYTHON, "-c", MEDIT, path], d)
         if reads is not None:
-            return Verdict(outcome.rc == 0 and outcome.stdout.split() == reads, outcome)
+            return Verdict(outcome.rc == 0 and outcome.stdout.split() == reads, outcome,
+                           f"read: {outcome.stdout.strip()} (cells, points)")
         return refused(outcome, "probe.mesh", *words)
     case(item, what)(run)
 
@@ -588,13 +592,13 @@ def table(results) -> str:
     rows = ["| item | case | rc | s | result | stderr (first line) / note |", "|---|---|---|---|---|---|"]
     for c, v in results:
         o = v.outcome
-        first = (o.lines[0] if o.lines else o.stdout.strip().splitlines()[-1] if o.stdout.strip() else "")
+        first = "" if o.rc == 0 else (o.lines[0] if o.lines else "")
         # the case's temporary folder and the launcher's prefix say nothing
         first = re.sub(re.escape(tempfile.gettempdir()) + r"/probe18-[^/]+/", "", first)
         first = first.replace("dbsplan: error: ", "").replace("|", "\\|")
         if len(first) > 200:
             first = first[:197] + "..."
-        text = first + (f" — {v.note}" if v.note else "")
+        text = first + (f" — {v.note}" if first and v.note else v.note)
         rc = "timeout" if o.rc is None else str(o.rc)
         rows.append(f"| {c.item} | {c.what} | {rc} | {o.seconds:.1f} | {'pass' if v.ok else '**FAIL**'} | {text} |")
     return "\n".join(rows)
