@@ -7,6 +7,7 @@ facets) or a field that is no stimulation is refused. Each test names the
 item of the issue it covers."""
 import json
 import os
+import re
 import struct
 import subprocess
 import sys
@@ -363,6 +364,29 @@ def test_a_fifo_or_folder_input_is_named(tmp_path, small_case):
     for name, what in (("pipe.nii", "FIFO"), ("dir.nii", "folder")):
         case = write_case(tmp_path, file_case(dict(small_case), mri=name))
         assert_one_line(run_cli("validate", case), "inputs.mri", what)
+
+
+@pytest.mark.skipif(bool(os.environ.get("DBSPLAN_SANITIZE")),
+                    reason="AddressSanitizer's shadow memory rules out an RLIMIT_AS")
+def test_the_mesher_memory_check_uses_the_process_limit(tmp_path, small_case):
+    """Item 17: under a 4 GiB RLIMIT_AS, a mesh estimated at about 8.5 GB (cell
+    size 0.85 mm over the phantom; less than the machine's free memory, which
+    the check used before) is refused before CGAL starts, naming the limit."""
+    import resource
+
+    def limit():
+        resource.setrlimit(resource.RLIMIT_AS, (4 << 30, 4 << 30))
+        resource.setrlimit(resource.RLIMIT_CORE, (0, 0))
+
+    small_case["meshing"] = {"cell_size": 0.85}
+    small_case["outputs"] = ["mesh"]
+    result = subprocess.run([sys.executable, "-m", "dbsplan", "mesh", str(write_case(tmp_path, small_case)),
+                             "-o", str(tmp_path / "out"), "-q"], capture_output=True, text=True,
+                            timeout=120, preexec_fn=limit)
+    line = assert_one_line(result, "the mesh would need about", "MiB are available (limit: RLIMIT_AS)")
+    needed, available = (float(v) for v in
+                         re.search(r"about ([0-9.e+]+) MiB .* but ([0-9.e+]+) MiB", line).groups())
+    assert 4096 < needed < 16384 and available < 4096, line
 
 
 # -- fuzz findings, kept as regression inputs --------------------------------------
