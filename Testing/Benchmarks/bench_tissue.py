@@ -15,11 +15,35 @@ tissue.png (the real T1, its classes and ITK's), and ends with the headline
 lines `bench tissue dice_phantom` and `bench field tissue_dice_phantom` (the
 same value: the mean Dice of the three classes on the default phantom).
 
+Then the heterogeneous field against OSS-DBS v2 on the same label map: our
+classes of the default phantom (CSF / grey / white, the `tissues` output)
+written as OSS-DBS's MaterialDistribution NIfTI (its MRIMapping: 1 grey, 2
+white, 3 CSF; outside the brain "Unknown"), a Medtronic 3389 whose contact 1
+lies 2 mm beside a ventricle (CSF within 4 mm of its centre), contact 1 at
+-1 V, the others insulating, ground on a 20 mm sphere around the contact,
+the 130 Hz table (Resources/Conductivity/gabriel1996_130hz.json: grey
+0.0915, white 0.059, CSF 2.0 S/m; outside the brain CSF), an encapsulation
+layer of ENCAPSULATION mm at 0.05 S/m around the lead (ours: the thin-layer
+rule per cell; OSS-DBS: its own meshed layer). Both at several refinement
+levels (ours: every mesh size scaled together, P2; OSS-DBS: contact and
+global netgen sizes scaled together, P2, curved), each converged by
+Richardson with the observed rate (dbsplan.field.richardson); impedance and
+VTA (|E| >= 0.2 V/mm) side by side. OSS-DBS runs in the field benchmark's
+venv (build/bench-venv-field, or $DBSPLAN_BENCH_VENV_FIELD; created with pip
+when absent, as bench_field.py does), one process per level
+(tissue_ossdbs_worker.py). Headline `bench field
+heterogeneous_impedance_vs_peer`: our converged impedance over OSS-DBS's.
+`--classes-only` skips the comparison.
+
 `measure()` returns the rows and the headline so that bench_field.py can
 call it."""
+import json
+import math
 import os
 import statistics
+import subprocess
 import sys
+import tempfile
 import time
 from pathlib import Path
 
@@ -27,7 +51,11 @@ import numpy as np
 from vtkmodules.util.numpy_support import numpy_to_vtk, vtk_to_numpy
 from vtkmodules.vtkCommonDataModel import vtkImageData
 
-from dbsplan import files, imageio, tissuemap
+from dbsplan import field, files, imageio, tissuemap
+from dbsplan.case import FieldOptions
+from dbsplan.resources import resource
+from dbsplan.tissues import conductivities
+from dbsplan.vtkDBSCore import vtkDBSLead
 from dbsplan.errors import FieldError
 from dbsplan.skullstrip import strip
 from dbsplan.views.offscreen import rgb_image, write_png
@@ -36,6 +64,10 @@ from dbsplan.vtkDBSFilters import vtkDBSHeadPhantomSource
 
 ROOT = Path(os.environ.get("DBSPLAN_SOURCE_DIR", Path(__file__).resolve().parents[2]))
 DOCS = ROOT / "Documentation" / "Benchmarks"
+BUILD = Path(os.environ.get("DBSPLAN_BUILD_DIR", ROOT / "build"))
+#: The field benchmark's venv with OSS-DBS (bench_field.py makes the same one).
+VENV = Path(os.environ.get("DBSPLAN_BENCH_VENV_FIELD", BUILD / "bench-venv-field"))
+WORKER = Path(__file__).resolve().parent / "tissue_ossdbs_worker.py"
 DATA = Path("/usr/share/doc/insighttoolkit5-examples/examples/Data")
 TRUTH = {3: 1, 6: 1, 4: 2, 7: 2, 8: 2, 5: 3}  # phantom label -> class (others: none)
 REPEATS = 3
@@ -208,15 +240,271 @@ def table(result):
     return "\n".join(lines)
 
 
+# -- the heterogeneous field against OSS-DBS ------------------------------------
+
+TABLE = "gabriel1996_130hz.json"
+ENCAPSULATION = 0.2       # mm, at the table's encapsulation conductivity
+GROUND_RADIUS = 20.0      # mm, the grounded sphere around contact 1
+CONTACT_CENTRE = (-14.0, -3.5, 14.5)  # contact 1's centre: CSF 3.9 mm away on the default phantom
+DIRECTION = (-23.0, 28.0, 66.0)       # towards the entry (the demo case's left lead)
+#: Our levels: the scale of every mesh size (dbsplan.field.mesh_criteria), ratio sqrt 2.
+OUR_SCALES = (2.0, 1.41, 1.0)
+#: OSS-DBS levels: (MaxMeshSize on the contacts, netgen's global maxh), ratio sqrt 2.
+PEER_LEVELS = ((0.5, 3.0), (0.354, 2.12), (0.25, 1.5))
+#: OSS-DBS's MRIMapping of its MaterialDistribution (ossdbs.utils.materials.MATERIALS).
+PEER_LABELS = {"csf": 3, "grey_matter": 1, "white_matter": 2}
+PEER_NAMES = {"Gray matter": "grey_matter", "White matter": "white_matter", "CSF": "csf",
+              "Blood": "blood", "Unknown": "csf"}
+
+
+def peer_python():
+    """The venv's python with ossdbs, created (venv + pip) when absent; or
+    (None, why)."""
+    python = VENV / "bin" / "python"
+    if not python.exists():
+        say(f"creating {VENV} with ossdbs (about 1.7 GB)")
+        made = subprocess.run(["/usr/bin/python3", "-m", "venv", "--system-site-packages",
+                               str(VENV)])
+        if made.returncode:
+            return None, f"python3 -m venv {VENV} failed (exit {made.returncode})"
+    if subprocess.run([str(python), "-c", "import ossdbs"], capture_output=True).returncode:
+        installed = subprocess.run([str(python), "-m", "pip", "install", "-q", "ossdbs"])
+        if installed.returncode:
+            return None, f"pip install ossdbs into {VENV} failed (exit {installed.returncode})"
+    version = subprocess.run([str(python), "-m", "pip", "show", "ossdbs"], capture_output=True,
+                             text=True).stdout
+    version = next((line.split()[1] for line in version.splitlines()
+                    if line.startswith("Version:")), "?")
+    return python, version
+
+
+def heterogeneous_case():
+    """Our tissue image of the default phantom (skull strip, classifier) and
+    the lead beside its ventricle."""
+    name, n, spacing, noise = PHANTOMS[0]
+    mri, _ = phantom(n, spacing, noise)
+    classes = tissuemap.classify(mri, strip(mri).mask)
+    axis = np.asarray(DIRECTION, float) / np.linalg.norm(DIRECTION)
+    tip = np.asarray(CONTACT_CENTRE) - 4.25 * axis  # 3389 contact 1: 3.5 ... 5.0 mm from the tip
+    lead = vtkDBSLead()
+    lead.SetName("beside the ventricle")
+    lead.SetModelName("Medtronic 3389")
+    lead.SetTarget(*tip)
+    lead.SetEntry(*(tip + 60.0 * axis))
+    lead.SetContact(1, vtkDBSLead.Cathode, -1.0, vtkDBSLead.Volt)
+    if not lead.Validate():
+        raise RuntimeError(lead.GetValidationMessage())
+    return mri, classes, lead, tip, axis
+
+
+def material_nifti(labels, folder):
+    """Our labels (1 CSF, 2 grey, 3 white) as OSS-DBS's MaterialDistribution.
+    OSS-DBS's VoxelCoefficient puts voxel i on [i, i+1] of the affine's voxel
+    coordinates (ossdbs/fem/volume_conductor/conductivity.py with
+    utils/nifti1image.py: the cropped box starts at an integer index), i.e.
+    reads the affine as the voxel's corner where NIfTI means its centre; the
+    affine is shifted by half a voxel so that both codes see each voxel at
+    the same place (`shift=False` in peer_rows measures what that is worth)."""
+    import nibabel
+    values = vtk_to_numpy(labels.GetPointData().GetScalars())
+    dims = labels.GetDimensions()
+    peer = np.zeros(values.shape, np.uint8)
+    for k, name in enumerate(tissuemap.CLASSES):
+        peer[values == k + 1] = PEER_LABELS[name]
+    volume = peer.reshape(dims[2], dims[1], dims[0]).transpose(2, 1, 0)
+    written = {}
+    for shift in (True, False):
+        affine = imageio.voxel_to_world(labels).copy()
+        if shift:
+            affine[:3, 3] -= affine[:3, :3] @ np.full(3, 0.5)
+        image = nibabel.Nifti1Image(volume, affine)
+        image.header.set_xyzt_units("mm")
+        target = folder / ("materials.nii.gz" if shift else "materials_unshifted.nii.gz")
+        nibabel.save(image, str(target))
+        written[shift] = target
+    return written
+
+
+def field_options(**extra):
+    return FieldOptions(conductivity=resource("Conductivity", TABLE), tissues="patient",
+                        encapsulation_thickness=ENCAPSULATION, ground_radius=GROUND_RADIUS,
+                        inactive="insulating", outside_tissue="csf", error_estimate=False,
+                        linear_solver="amg", **extra)
+
+
+def our_rows(lead, label_map, fractions):
+    """Our levels on the label map (nearest voxel, as OSS-DBS reads it), and
+    one level on the classifier's partial-volume fractions (what a case with
+    field.tissues 'patient' solves)."""
+    options = field_options()
+    rows = []
+    for scale, tissue, what in ([(s, label_map, "label map") for s in OUR_SCALES]
+                                + [(OUR_SCALES[-1], fractions, "fractions")]):
+        say(f"ours, {what}, scale {scale}")
+        started = time.monotonic()
+        mesh, _ = field.mesh_lead(lead, options, scale=scale)
+        mesh_seconds = time.monotonic() - started
+        result = field.solve_lead(lead, options, mesh=mesh, tissue=tissue)
+        rows.append({"what": what, "scale": scale, "cells": result.cells,
+                     "unknowns": result.unknowns, "iterations": result.iterations,
+                     "impedance": result.contacts[0].impedance_ohm, "vta": result.vta_mm3,
+                     "seconds": mesh_seconds + result.solve_seconds,
+                     "mesh_seconds": mesh_seconds})
+    return rows
+
+
+def peer_rows(python, nifti, tip, axis, workdir):
+    """OSS-DBS at PEER_LEVELS on the shifted map, and its coarsest level on
+    the unshifted one; rows with an `error` when a run fails."""
+    table = conductivities(resource("Conductivity", TABLE))
+    sigma = {peer: table[ours] for peer, ours in PEER_NAMES.items()}
+    runs = [(h, maxh, True) for h, maxh in PEER_LEVELS] + [(*PEER_LEVELS[0], False)]
+    rows = []
+    for h, maxh, shift in runs:
+        say(f"OSS-DBS h {h} maxh {maxh}{'' if shift else ' (unshifted map)'}")
+        args = {"labels": str(nifti[shift]), "tip": [float(v) for v in tip],
+                "direction": [float(v) for v in axis], "active": 1, "voltage": -1.0,
+                "centre": list(CONTACT_CENTRE), "radius": GROUND_RADIUS, "sigma": sigma,
+                "encapsulation": [ENCAPSULATION, table["encapsulation"]], "contact_h": h,
+                "max_h": maxh, "workdir": str(workdir / f"h{h}_{maxh}_{int(shift)}")}
+        run = subprocess.run([str(python), str(WORKER), json.dumps(args)], capture_output=True,
+                             text=True)
+        log = BUILD / f"bench_tissue_ossdbs_h{h}{'' if shift else '_unshifted'}.log"
+        log.write_text(run.stderr)
+        row = {"h": h, "maxh": maxh, "shift": shift}
+        if run.returncode:
+            row["error"] = f"exit {run.returncode} ({log.name})"
+        else:
+            row.update(json.loads(run.stdout.strip().splitlines()[-1]))
+        rows.append(row)
+    return rows
+
+
+def converged(values):
+    """Richardson (sqrt 2 levels, observed rate): (limit or the finest value, error, rate)."""
+    estimate = field.richardson(values, ratio=math.sqrt(2.0))
+    limit = estimate.limit if math.isfinite(estimate.limit) else estimate.value
+    return limit, estimate.error, estimate.rate
+
+
+def heterogeneous():
+    """The comparison: both codes' levels, limits, the ratio; None parts when
+    the peer cannot run."""
+    load = os.getloadavg()
+    mri, classes, lead, tip, axis = heterogeneous_case()
+    label_map = tissuemap.from_label_map(classes.labels, {k + 1: name for k, name in
+                                                          enumerate(tissuemap.CLASSES)})
+    composition = {}
+    values = vtk_to_numpy(classes.labels.GetPointData().GetScalars())
+    dims = np.array(mri.GetDimensions())
+    k, j, i = np.meshgrid(*[np.arange(d) for d in dims[::-1]], indexing="ij")
+    points = (np.c_[i.ravel(), j.ravel(), k.ravel(), np.ones(i.size)]
+              @ imageio.voxel_to_world(mri).T)[:, :3]
+    distance = np.linalg.norm(points - np.asarray(CONTACT_CENTRE), axis=1)
+    for radius in (5.0, 10.0, GROUND_RADIUS):
+        inside = values[distance < radius]
+        composition[radius] = [float(np.mean(inside == c)) for c in (1, 2, 3, 0)]
+    csf_distance = float(distance[values == 1].min())
+    ours = our_rows(lead, label_map, classes)
+    python, version = peer_python()
+    peer, error = [], None
+    if python is None:
+        error = version
+    else:
+        with tempfile.TemporaryDirectory(prefix="bench_tissue_ossdbs_") as work:
+            nifti = material_nifti(classes.labels, Path(work))
+            peer = peer_rows(python, nifti, tip, axis, Path(work))
+    result = {"ours": ours, "peer": peer, "error": error, "version": version,
+              "composition": composition, "csf_distance": csf_distance,
+              "load": (load, os.getloadavg())}
+    levels = [r for r in ours if r["what"] == "label map"]
+    result["ours_z"] = converged([r["impedance"] for r in levels])
+    result["ours_vta"] = converged([r["vta"] for r in levels])
+    good = [r for r in peer if r.get("shift") and "error" not in r]
+    if len(good) == len(PEER_LEVELS):
+        result["peer_z"] = converged([r["impedance"] for r in good])
+        result["peer_vta"] = converged([r["vta"] for r in good])
+        result["ratio"] = result["ours_z"][0] / result["peer_z"][0]
+        result["finest_ratio"] = levels[-1]["impedance"] / good[-1]["impedance"]
+    else:
+        result["ratio"] = result["finest_ratio"] = float("nan")
+        error = error or "; ".join(r["error"] for r in peer if "error" in r)
+        result["error"] = error
+    return result
+
+
+def heterogeneous_table(h):
+    def est(triple, unit, digits):
+        value, err, rate = triple
+        return (f"{value:.{digits}f} ± {err:.{digits}f} {unit} (rate {rate:.2f})"
+                if math.isfinite(err) else f"{value:.{digits}f} {unit}")
+    c = h["composition"]
+    lines = ["", "## Heterogeneous field against OSS-DBS on the same label map", "",
+             f"Our tissue image of the default phantom (the classes above, skull-strip mask, Beta "
+             f"0.3) is OSS-DBS's MaterialDistribution. Medtronic 3389, contact 1 (centre "
+             f"{CONTACT_CENTRE} mm, the nearest CSF voxel centre {h['csf_distance']:.1f} mm away) at "
+             "−1 V, the other contacts insulating, ground on the sphere of "
+             f"{GROUND_RADIUS:g} mm around the contact; {TABLE} (grey 0.0915, white 0.059, CSF "
+             f"2.0 S/m; outside the brain CSF); encapsulation {ENCAPSULATION:g} mm at 0.05 S/m "
+             "around the lead (ours: the thin-layer series rule per cell, Tissues.md; OSS-DBS: "
+             "its meshed layer). Tissue within 5 / 10 / 20 mm of the contact centre (CSF, grey, "
+             "white, outside): " + "; ".join(
+                 " / ".join(f"{100 * v:.0f} %" for v in c[r]) for r in sorted(c)) + ".", "",
+             "Both codes read the same piecewise-constant voxels: ours samples the label map at "
+             "the nearest voxel (a label map's `interpolation`, Tissues.md) at each cell's "
+             "four quadrature points; OSS-DBS's VoxelCoefficient puts voxel i on [i, i+1] in the "
+             "affine's voxel coordinates (the affine read as the voxel's corner, where NIfTI "
+             "means its centre), so its NIfTI has the affine shifted by half a voxel; the last "
+             "OSS-DBS row is the coarsest level on the unshifted file (what a user who writes "
+             "the map as-is gets).", "",
+             "| code | level | cells | unknowns | CG iterations | s | impedance (Ω) | VTA (mm³) |",
+             "|---|---|---|---|---|---|---|---|"]
+    for r in h["ours"]:
+        what = "label map" if r["what"] == "label map" else "classifier fractions (partial volume)"
+        lines.append(f"| ours, {what} | scale {r['scale']} | {r['cells']} | {r['unknowns']} | "
+                     f"{r['iterations']} | {r['seconds']:.1f} ({r['mesh_seconds']:.1f} mesh) | "
+                     f"{r['impedance']:.1f} | {r['vta']:.2f} |")
+    for r in h["peer"]:
+        level = f"h {r['h']}, maxh {r['maxh']}" + ("" if r["shift"] else ", unshifted map")
+        if "error" in r:
+            lines.append(f"| OSS-DBS | {level} | failed: {r['error']} | | | | | |")
+            continue
+        lines.append(f"| OSS-DBS {h['version']} | {level} | {r['elements']} | {r['dof']} | | "
+                     f"{r['seconds']:.1f} | {r['impedance']:.1f} | {r['vta']:.2f} |")
+    lines += ["", "Converged (Richardson over the three levels, ratio √2, observed rate; the "
+              "error is Roache's GCI with safety 1.25, dbsplan.field.richardson):", "",
+              "| code | impedance | VTA |", "|---|---|---|",
+              f"| ours | {est(h['ours_z'], 'Ω', 1)} | {est(h['ours_vta'], 'mm³', 2)} |"]
+    if "peer_z" in h:
+        lines.append(f"| OSS-DBS | {est(h['peer_z'], 'Ω', 1)} | {est(h['peer_vta'], 'mm³', 2)} |")
+        lines += ["", f"Ratio of the converged impedances (ours / OSS-DBS): **{h['ratio']:.4f}**; "
+                  f"finest levels {h['finest_ratio']:.4f}; converged VTA ours / OSS-DBS "
+                  f"{h['ours_vta'][0] / h['peer_vta'][0]:.4f}."]
+    else:
+        lines += ["", f"OSS-DBS did not run: {h['error']}. The ratio is nan."]
+    (a1, a5, a15), (b1, b5, b15) = h["load"]
+    lines += ["", f"Machine load (1, 5, 15 min) before: {a1:.1f}, {a5:.1f}, {a15:.1f}; after: "
+              f"{b1:.1f}, {b5:.1f}, {b15:.1f} on 2 cores shared with other engineers' builds "
+              "(seconds are high and noisy; OSS-DBS runs several threads).", "",
+              f"Headline: `bench field heterogeneous_impedance_vs_peer {h['ratio']:.4f}`.", ""]
+    return "\n".join(lines)
+
+
 def main():
     result = measure()
     DOCS.mkdir(parents=True, exist_ok=True)
     mri, itk, ours = result["real"]
     figure(mri, itk, ours, DOCS / "tissue.png")
-    files.write_text(table(result), DOCS / "tissue.md")
-    print(table(result))
+    text = table(result)
+    compared = None if "--classes-only" in sys.argv[1:] else heterogeneous()
+    if compared is not None:
+        text += heterogeneous_table(compared)
+    files.write_text(text, DOCS / "tissue.md")
+    print(text)
     print(f"bench tissue dice_phantom {result['headline']:.4f}")
     print(f"bench field tissue_dice_phantom {result['headline']:.4f}")
+    if compared is not None:
+        print(f"bench field heterogeneous_impedance_vs_peer {compared['ratio']:.4f}")
 
 
 if __name__ == "__main__":

@@ -30,6 +30,8 @@ from .vtkDBSFilters import vtkDBSTissueClassifier
 #: The classes in the order of the fraction components, and their names in
 #: the conductivity tables (Resources/Conductivity/*.json).
 CLASSES = ("csf", "grey_matter", "white_matter")
+#: TissueMap.interpolation values (sample_fractions).
+INTERPOLATIONS = ("linear", "nearest")
 
 
 @dataclass
@@ -40,6 +42,10 @@ class TissueMap:
     statistics: Dict[str, float]
     iterations: int = 0
     source: str = "classified"
+    #: how the fractions are sampled between voxel centres: "linear"
+    #: (trilinear: partial-volume fractions) or "nearest" (the voxel that
+    #: holds the point: a label map's piecewise-constant tissue)
+    interpolation: str = "linear"
 
 
 def classify(mri: vtkImageData, mask: vtkImageData, beta: float = 0.3,
@@ -68,9 +74,16 @@ def classify(mri: vtkImageData, mask: vtkImageData, beta: float = 0.3,
     return TissueMap(labels, fractions, list(CLASSES), stats, f.GetIterationsRun())
 
 
-def from_label_map(labels: vtkImageData, mapping: Dict[int, str]) -> TissueMap:
+def from_label_map(labels: vtkImageData, mapping: Dict[int, str],
+                   interpolation: str = "nearest") -> TissueMap:
     """Fractions (indicator per tissue) from a label map and its label ->
-    tissue-name mapping; labels not in the mapping are outside."""
+    tissue-name mapping; labels not in the mapping are outside. A label map
+    holds no partial volume, so it is sampled at the nearest voxel by default
+    (each voxel a box of one tissue, as OSS-DBS reads its MaterialDistribution);
+    `interpolation` "linear" blends the indicators between voxel centres."""
+    if interpolation not in INTERPOLATIONS:
+        raise FieldError(f"tissue map interpolation must be one of {', '.join(INTERPOLATIONS)}, "
+                         f"not {interpolation!r}")
     values = vtk_to_numpy(labels.GetPointData().GetScalars()).astype(np.int64).ravel()
     names = sorted(set(mapping.values()))
     frac = np.zeros((values.size, len(names)), np.float32)
@@ -87,7 +100,7 @@ def from_label_map(labels: vtkImageData, mapping: Dict[int, str]) -> TissueMap:
     lab = vtkImageData()
     lab.CopyStructure(labels)
     lab.GetPointData().SetScalars(numpy_to_vtk(out, deep=True))
-    return TissueMap(lab, image, names, {}, 0, "label map")
+    return TissueMap(lab, image, names, {}, 0, "label map", interpolation)
 
 
 def dice(a: np.ndarray, b: np.ndarray) -> float:
@@ -97,13 +110,22 @@ def dice(a: np.ndarray, b: np.ndarray) -> float:
 
 
 def sample_fractions(tissue: TissueMap, points: np.ndarray) -> np.ndarray:
-    """Trilinear fractions at world points (n x 3); zero outside the grid."""
+    """Fractions at world points (n x 3): trilinear, or the nearest voxel's
+    with tissue.interpolation "nearest"; zero outside the grid (beyond the
+    voxel centres for trilinear, beyond the voxels' half-width for nearest)."""
     image = tissue.fractions
     dims = np.array(image.GetDimensions())
     ncomp = image.GetNumberOfScalarComponents()
     data = vtk_to_numpy(image.GetPointData().GetScalars()).reshape(dims[2], dims[1], dims[0], ncomp)
     to_ijk = np.linalg.inv(voxel_to_world(image))
     ijk = (np.c_[points, np.ones(len(points))] @ to_ijk.T)[:, :3]
+    if tissue.interpolation == "nearest":
+        idx = np.floor(ijk + 0.5).astype(np.int64)
+        inside = np.all((idx >= 0) & (idx < dims), axis=1)
+        result = np.zeros((len(points), ncomp))
+        i, j, k = idx[inside].T
+        result[inside] = data[k, j, i]
+        return result
     base = np.floor(ijk).astype(np.int64)
     t = ijk - base
     result = np.zeros((len(points), ncomp))
