@@ -44,6 +44,7 @@ LAYERS = {
     "dbsplan.livefield": 3,            # live field: unit fields, superposition, cache
     "dbsplan.registration": 3,         # CT->MRI (mutual information), fiducial fits, frame rods
     "dbsplan.superposition": 3,        # unit solutions of a lead, combined per setting
+    "dbsplan.patientfield": 3,         # one patient mesh: brain surface ground, all leads in one solve
     "dbsplan.sweepfile": 3,            # sweep files expanded into validated runs
     # 4: everything that draws.
     "dbsplan.views": 4,

@@ -81,7 +81,8 @@ FIELD_NUMBERS = {
 FIELD_CHOICES = {"inactive_contacts": ("inactive", ("floating", "insulating")),
                  "tissues": ("tissues", ("homogeneous", "patient")),
                  "linear_solver": ("linear_solver", ("ic", "amg", "petsc")),
-                 "accuracy": ("accuracy", ("draft", "standard", "fine", "reference"))}
+                 "accuracy": ("accuracy", ("draft", "standard", "fine", "reference")),
+                 "ground": ("ground", ("sphere", "brain_surface"))}
 FIELD_BOOLEANS = {"error_estimate": "error_estimate", "optimise_mesh": "optimise"}
 IMAGE_FORMATS = ("nii.gz", "nii", "vti")
 INPUT_SUFFIXES = (".nii", ".nii.gz", ".nrrd", ".nhdr", ".vti")
@@ -154,6 +155,9 @@ class FieldOptions:
     accuracy: str = "standard"     #: draft / standard / fine / reference: scale of every size (dbsplan.field.ACCURACY_SCALES)
     error_estimate: bool = True    #: also solve two coarser levels: impedance and VTA ± error
     optimise: bool = False         #: CGAL's perturbation and exudation on the field mesh
+    #: "sphere": each lead meshed in its sphere of ground_radius, grounded; "brain_surface":
+    #: one patient mesh of brain and leads (shared with the `mesh` output), its surface grounded
+    ground: str = "sphere"
 
 
 @dataclass
@@ -721,6 +725,18 @@ def _field(value: Any, case: Case, base: Path) -> None:
         raise CaseError("field.lead_cell_size", "must not exceed field.brain_cell_size")
     if options.near_radius >= options.ground_radius:
         raise CaseError("field.near_radius", "must be smaller than field.ground_radius")
+    if options.ground == "brain_surface":
+        if not case.has_labels:
+            raise CaseError("field.ground", "'brain_surface' needs inputs.reference_labels or "
+                            "inputs.phantom (the brain of the patient mesh)")
+        if section.get("error_estimate") is True:
+            raise CaseError("field.error_estimate", "true needs two coarser meshes; with "
+                            "field.ground 'brain_surface' the one patient mesh is solved (set "
+                            "it false, or ground a sphere)")
+        if options.near_radius > 0:
+            raise CaseError("field.near_radius", "is a zone of the sphere meshes; with "
+                            "field.ground 'brain_surface' set the patient mesh's sizes instead")
+        case.field_options["error_estimate"] = False
 
 
 def _outputs(value: Any, case: Case) -> None:

@@ -392,7 +392,9 @@ def resample(fields: List[LeadField], grid: vtkImageData, threshold: float = 0.2
     """Potential, |E| and VTA volumes of the solved leads on `grid`."""
     out = []
     total = None
-    for f in fields:
+    for i, f in enumerate(fields):
+        if any(f.mesh is g.mesh for g in fields[:i]):
+            continue  # leads solved together on one mesh (dbsplan.patientfield): one solution
         resampler = vtkDBSFieldResampler()
         resampler.SetInputData(grid)
         resampler.SetSourceData(f.mesh)

@@ -23,7 +23,7 @@ from vtkmodules.vtkCommonTransforms import vtkTransform
 from vtkmodules.vtkImagingCore import vtkImageReslice
 
 from . import field as fieldmodel
-from . import dicom, imageio, leads, meshing, runfolder, tissuemap
+from . import dicom, imageio, leads, meshing, patientfield, runfolder, tissuemap
 from .case import MESHING_KEYS, Case
 from .errors import (CaseError, DBSPlanError, ErrorCatcher, FieldError, ImageIOError,
                      MeshingError, PipelineError, last_line)
@@ -156,10 +156,16 @@ class Plan:
         self.summary = RunSummary(case=case, outdir=self.outdir)
         self.progress = None
         self._brain = None  # the brain mask (see _brain_mask), once computed
+        self._mesh_seconds = 0.0  # CGAL's time on the mesh stage
         self.phantom = self._make_phantom() if case.phantom else None
         self.stages = {s.name: s for s in self._stages()}
 
     # -- the stage table -----------------------------------------------------
+
+    @property
+    def _patient_mesh(self) -> bool:
+        """One mesh of brain and leads for the field and mesh outputs (field.ground)."""
+        return self.case.field_settings().ground == "brain_surface"
 
     def _stages(self) -> List[Stage]:
         c = self.case
@@ -189,8 +195,9 @@ class Plan:
             Stage("write_tissues", "write the tissue map and its picture", [mri, "tissues"],
                   self._write_tissues),
             Stage("solve_field", "solve the electric field",
-                  ["tissues"] if c.field_settings().tissues == "patient" else [],
-                  self._solve_field),
+                  (["tissues"] if c.field_settings().tissues == "patient" else [])
+                  # ground on the brain surface: the field of the one patient mesh
+                  + (["mesh"] if self._patient_mesh else []), self._solve_field),
             Stage("write_field", "write potential, |E| and VTA", [mri, "solve_field"],
                   self._write_field),
         ]
@@ -324,7 +331,10 @@ class Plan:
         if "mesh" in names and "reference_labels" in headers:
             keys = {prop: key for key, (prop, *_rest) in MESHING_KEYS.items()}
             try:
-                meshing.check_criteria(self.case.meshing, headers["reference_labels"])
+                meshing.check_criteria(patientfield.criteria(self.case.field_settings(),
+                                                             self.case.meshing)
+                                       if self._patient_mesh else self.case.meshing,
+                                       headers["reference_labels"])
             except MeshingError as error:
                 prop = getattr(error, "property", None)
                 raise CaseError(f"meshing.{keys.get(prop, prop)}" if prop else "meshing",
@@ -485,7 +495,19 @@ class Plan:
         return result
 
     def _solve_field(self):
-        """vtkDBSFieldSolver per lead with an active contact (see dbsplan.field)."""
+        """vtkDBSFieldSolver per lead with an active contact (see dbsplan.field),
+        or once on the patient mesh (dbsplan.patientfield)."""
+        if self._patient_mesh:
+            grid, _ = self.values["mesh"]
+            results = patientfield.solve(
+                [leads.vtk_lead(lead) for lead in self.case.leads], grid,
+                self.case.field_settings(), tissue=self.values.get("tissues"),
+                lead_labels=self.values["lead_labels"], progress=self.progress,
+                mesh_seconds=self._mesh_seconds)
+            for result in results:
+                check_contacts(result)
+            self.summary.fields = results
+            return results
         results = []
         for lead in self.case.leads:
             if all(c.state == "off" for c in lead.contacts):
@@ -575,8 +597,13 @@ class Plan:
         """vtkDBSTetraMesher over the lead labels with the case's leads as
         exact geometry (default criteria unless the case sets them)."""
         vtk_leads = [leads.vtk_lead(lead) for lead in self.case.leads]
-        m = meshing.mesher(self.values["lead_labels"], vtk_leads, self.case.meshing)
-        return meshing.run_mesher(m, self.progress)
+        criteria = (patientfield.criteria(self.case.field_settings(), self.case.meshing)
+                    if self._patient_mesh else self.case.meshing)
+        started = time.monotonic()
+        m = meshing.mesher(self.values["lead_labels"], vtk_leads, criteria)
+        result = meshing.run_mesher(m, self.progress)
+        self._mesh_seconds = time.monotonic() - started
+        return result
 
     def _write_mesh(self):
         """mesh.mesh, mesh.vtu, mesh_quality.md/.json and mesh.png (cut

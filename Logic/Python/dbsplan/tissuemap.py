@@ -222,7 +222,7 @@ def lead_surface_distance(points: np.ndarray, tip, direction, radius: float) -> 
 CELL_ARRAY = "tissue_conductivity"
 
 
-def _contact_outside_fraction(lead, k: int, tissue: TissueMap) -> float:
+def contact_outside_fraction(lead, k: int, tissue: TissueMap) -> float:
     """The part of active contact k's surface (sampled 0.05 mm outside it)
     where the tissue map holds less than half a tissue."""
     model = lead.GetModel()
@@ -243,6 +243,35 @@ def _contact_outside_fraction(lead, k: int, tissue: TissueMap) -> float:
     return float(np.mean(f.sum(axis=1) < 0.5))
 
 
+def check_contacts_in_tissue(lead, tissue: TissueMap) -> None:
+    """FieldError for an active contact of `lead` whose surface lies partly
+    outside the map's brain (the tissue there is unknown)."""
+    for k in range(lead.GetNumberOfContacts()):
+        if lead.GetContactState(k) == vtkDBSLead.Off:
+            continue
+        outside = contact_outside_fraction(lead, k, tissue)
+        if outside > 0:
+            raise FieldError(
+                f"lead '{lead.GetName()}' contact {k}: {100 * outside:.0f} % of its surface "
+                "lies outside the brain of the tissue map, where the tissue is unknown "
+                "(move the lead, or set field.tissues to 'homogeneous')")
+
+
+def encapsulated(mesh, lead, options, table: Dict[str, float], sigma: np.ndarray) -> np.ndarray:
+    """`sigma` per cell with the encapsulation layer of
+    options.encapsulation_thickness (the table's `encapsulation`) around
+    `lead` (thin_layer_conductivity); unchanged without a layer."""
+    if options.encapsulation_thickness <= 0:
+        return sigma
+    axis = [0.0, 0.0, 0.0]
+    lead.GetAxis(axis)
+    distance = lead_surface_distance(cell_points(mesh), lead.GetTarget(), axis,
+                                     lead.GetModel().GetRadius())
+    return thin_layer_conductivity(distance, options.encapsulation_thickness,
+                                   table["encapsulation"], sigma,
+                                   lead.GetModel().GetRadius(), curvature=1)
+
+
 def lead_conductivity(mesh, lead, options, table: Dict[str, float],
                       tissue: TissueMap = None) -> np.ndarray:
     """σ (S/m) per cell of a lead's field mesh for the solver's cell array:
@@ -252,27 +281,11 @@ def lead_conductivity(mesh, lead, options, table: Dict[str, float],
     (thin_layer_conductivity). An active contact whose surface lies partly
     outside the map's brain is an error (the tissue there is unknown)."""
     if tissue is not None:
-        for k in range(lead.GetNumberOfContacts()):
-            if lead.GetContactState(k) == vtkDBSLead.Off:
-                continue
-            outside = _contact_outside_fraction(lead, k, tissue)
-            if outside > 0:
-                raise FieldError(
-                    f"lead '{lead.GetName()}' contact {k}: {100 * outside:.0f} % of its surface "
-                    "lies outside the brain of the tissue map, where the tissue is unknown "
-                    "(move the lead, or set field.tissues to 'homogeneous')")
+        check_contacts_in_tissue(lead, tissue)
         sigma = cell_conductivity(mesh, tissue, table, table[options.outside_tissue])
     else:
         sigma = np.full(mesh.GetNumberOfCells(), table[options.tissue])
-    if options.encapsulation_thickness > 0:
-        axis = [0.0, 0.0, 0.0]
-        lead.GetAxis(axis)
-        distance = lead_surface_distance(cell_points(mesh), lead.GetTarget(), axis,
-                                         lead.GetModel().GetRadius())
-        sigma = thin_layer_conductivity(distance, options.encapsulation_thickness,
-                                        table["encapsulation"], sigma,
-                                        lead.GetModel().GetRadius(), curvature=1)
-    return sigma
+    return encapsulated(mesh, lead, options, table, sigma)
 
 
 def with_cell_conductivity(mesh, sigma: np.ndarray):
