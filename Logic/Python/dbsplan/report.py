@@ -137,6 +137,7 @@ def field_section(summary: RunSummary) -> List[str]:
     potential, current and impedance ± error, per lead the VTA ± error and
     the cost; the levels of the error estimate."""
     o = summary.case.field_settings()
+    patient = o.ground == "brain_surface"  # one patient mesh (dbsplan.patientfield)
     table = conductivities(o.conductivity)
     scale = ACCURACY_SCALES.get(o.accuracy, 1.0)
     grading = (f"graded to the contact edges: {scale * o.edge_cell_size:g} mm at the edges, "
@@ -144,12 +145,17 @@ def field_section(summary: RunSummary) -> List[str]:
                if o.edge_cell_size > 0 else "")
     out = ["## Field", "",
            f"Finite-element solution of div(σ∇V) = 0 (vtkDBSFieldSolver, P{o.order}) on a "
-           "conforming CGAL mesh of each lead in a sphere of tissue (vtkDBSTetraMesher, accuracy "
+           + ("single conforming CGAL mesh of the brain and every lead, shared with the mesh "
+              "output, all leads solved together (vtkDBSTetraMesher, accuracy "
+              if patient else "conforming CGAL mesh of each lead in a sphere of tissue "
+              "(vtkDBSTetraMesher, accuracy ") +
            f"`{o.accuracy}`; cell sizes {grading}lead cells {scale * o.lead_cell_size:g} mm, "
            f"tissue cells up to {scale * o.brain_cell_size:g} mm): "
            f"{medium_text(o, table)}, insulation non-conducting, inactive contacts "
-           f"{o.inactive}, the sphere of radius {o.ground_radius:g} mm around the active "
-           f"contacts at 0 V. VTA: the volume where |E| ≥ {o.vta_threshold:g} V/mm (integrated "
+           f"{o.inactive}, "
+           + ("the brain surface at 0 V" if patient else f"the sphere of radius "
+              f"{o.ground_radius:g} mm around the active contacts at 0 V")
+           + f". VTA: the volume where |E| ≥ {o.vta_threshold:g} V/mm (integrated "
            "inside the cells; one volume per lead: the field of all its active contacts "
            "together).", ""]
     if o.error_estimate:

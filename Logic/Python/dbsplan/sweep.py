@@ -55,6 +55,13 @@ RESULT = "result.json"
 # What a worker does (module-level functions: Dask pickles them by name)
 
 
+def _through_pipeline(case) -> bool:
+    """Whether a run's field needs pipeline stages (the tissue map, the one
+    patient mesh of field.ground 'brain_surface'), not per-lead solves."""
+    options = case.field_settings()
+    return options.tissues == "patient" or options.ground == "brain_surface"
+
+
 def _structure_lookup(path: Optional[Path]) -> Optional[Callable]:
     """world points -> inside the target structure (nonzero voxel, nearest)."""
     if path is None:
@@ -147,8 +154,8 @@ def run_task(run: Run, store: str, bases: Dict[int, dict], write_outputs: bool,
         inside = _structure_lookup(run.target_structure)
         plan = Plan(run.case, outdir, show_progress=False)
         threshold = run.case.field_settings().vta_threshold
-        # The patient's tissue map is a stage of the pipeline: such runs go through it.
-        if write_outputs or run.case.field_settings().tissues == "patient":
+        # The patient's tissue map and the patient mesh are pipeline stages: such runs go through it.
+        if write_outputs or _through_pipeline(run.case):
             summary = plan.run()
             write_report(summary)
             for lead_field in summary.fields:
@@ -261,7 +268,7 @@ def run_job(run: Run, store: str, bases: Dict[int, dict], write_outputs: bool,
     milliseconds) runs in the worker itself; anything that meshes or solves
     runs in a child process. The row is in store/RUN_ID/result.json; the
     task returns its status only (the client reads the row from the store)."""
-    needs_solver = write_outputs or run.case.field_settings().tissues == "patient" or any(
+    needs_solver = write_outputs or _through_pipeline(run.case) or any(
         index not in bases for index, lead in enumerate(run.case.leads)
         if any(c.state != "off" for c in lead.contacts))
     try:
@@ -342,8 +349,8 @@ def plan_bases(sweep: Sweep, todo: List[Run]) -> Dict[str, tuple]:
     uses: Counter = Counter()
     first: Dict[str, tuple] = {}
     for run in todo:
-        if run.case.field_settings().tissues == "patient":
-            continue  # the tissue map is a pipeline stage: these runs solve directly
+        if _through_pipeline(run.case):
+            continue  # the tissue map / patient mesh are pipeline stages: these runs solve directly
         for index, lead in enumerate(run.case.leads):
             if any(c.state != "off" for c in lead.contacts):
                 key = basis_key(lead, run.case.field_settings())
