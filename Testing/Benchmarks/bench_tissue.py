@@ -249,6 +249,10 @@ CONTACT_CENTRE = (-14.0, -3.5, 14.5)  # contact 1's centre: CSF 3.9 mm away on t
 DIRECTION = (-23.0, 28.0, 66.0)       # towards the entry (the demo case's left lead)
 #: Our levels: the scale of every mesh size (dbsplan.field.mesh_criteria), ratio sqrt 2.
 OUR_SCALES = (2.0, 1.41, 1.0)
+#: The size grading (mm per mm) of the converged family: the tissue cells grow
+#: more slowly away from the lead than at the default 0.25, so that the far
+#: voxels of the map (the ventricle's CSF a few mm off) are resolved.
+FINE_GRADING = 0.1
 #: OSS-DBS levels: (MaxMeshSize on the contacts, netgen's global maxh), ratio sqrt 2.
 PEER_LEVELS = ((0.5, 3.0), (0.354, 2.12), (0.25, 1.5))
 #: OSS-DBS's MRIMapping of its MaterialDistribution (ossdbs.utils.materials.MATERIALS).
@@ -333,20 +337,25 @@ def field_options(**extra):
 
 
 def our_rows(lead, label_map, fractions):
-    """Our levels on the label map (nearest voxel, as OSS-DBS reads it), and
-    one level on the classifier's partial-volume fractions (what a case with
-    field.tissues 'patient' solves)."""
-    options = field_options()
+    """Our levels on the label map (nearest voxel, as OSS-DBS reads it) with
+    the default size grading (what a case gets) and with FINE_GRADING (the
+    converged family), and one level on the classifier's partial-volume
+    fractions (what a case with field.tissues 'patient' solves)."""
+    default = field_options()
+    fine = field_options(size_grading=FINE_GRADING)
+    runs = ([(s, label_map, "label map", default) for s in OUR_SCALES]
+            + [(s, label_map, "label map, fine grading", fine) for s in OUR_SCALES]
+            + [(OUR_SCALES[-1], fractions, "fractions", default)])
     rows = []
-    for scale, tissue, what in ([(s, label_map, "label map") for s in OUR_SCALES]
-                                + [(OUR_SCALES[-1], fractions, "fractions")]):
+    for scale, tissue, what, options in runs:
         say(f"ours, {what}, scale {scale}")
         started = time.monotonic()
         mesh, _ = field.mesh_lead(lead, options, scale=scale)
         mesh_seconds = time.monotonic() - started
         result = field.solve_lead(lead, options, mesh=mesh, tissue=tissue)
-        rows.append({"what": what, "scale": scale, "cells": result.cells,
-                     "unknowns": result.unknowns, "iterations": result.iterations,
+        rows.append({"what": what, "scale": scale, "grading": options.size_grading,
+                     "cells": result.cells, "unknowns": result.unknowns,
+                     "iterations": result.iterations,
                      "impedance": result.contacts[0].impedance_ohm, "vta": result.vta_mm3,
                      "seconds": mesh_seconds + result.solve_seconds,
                      "mesh_seconds": mesh_seconds})
@@ -417,9 +426,11 @@ def heterogeneous():
     result = {"ours": ours, "peer": peer, "error": error, "version": version,
               "composition": composition, "csf_distance": csf_distance,
               "load": (load, os.getloadavg())}
-    levels = [r for r in ours if r["what"] == "label map"]
+    default = [r for r in ours if r["what"] == "label map"]
+    levels = [r for r in ours if r["what"] == "label map, fine grading"]
     result["ours_z"] = converged([r["impedance"] for r in levels])
     result["ours_vta"] = converged([r["vta"] for r in levels])
+    result["ours_default_z"] = converged([r["impedance"] for r in default])
     good = [r for r in peer if r.get("shift") and "error" not in r]
     if len(good) == len(PEER_LEVELS):
         result["peer_z"] = converged([r["impedance"] for r in good])
@@ -460,8 +471,8 @@ def heterogeneous_table(h):
              "| code | level | cells | unknowns | CG iterations | s | impedance (Ω) | VTA (mm³) |",
              "|---|---|---|---|---|---|---|---|"]
     for r in h["ours"]:
-        what = "label map" if r["what"] == "label map" else "classifier fractions (partial volume)"
-        lines.append(f"| ours, {what} | scale {r['scale']} | {r['cells']} | {r['unknowns']} | "
+        what = r["what"] if r["what"] != "fractions" else "classifier fractions (partial volume)"
+        lines.append(f"| ours, {what} | scale {r['scale']}, grading {r['grading']:g} | {r['cells']} | {r['unknowns']} | "
                      f"{r['iterations']} | {r['seconds']:.1f} ({r['mesh_seconds']:.1f} mesh) | "
                      f"{r['impedance']:.1f} | {r['vta']:.2f} |")
     for r in h["peer"]:
@@ -474,7 +485,8 @@ def heterogeneous_table(h):
     lines += ["", "Converged (Richardson over the three levels, ratio √2, observed rate; the "
               "error is Roache's GCI with safety 1.25, dbsplan.field.richardson):", "",
               "| code | impedance | VTA |", "|---|---|---|",
-              f"| ours | {est(h['ours_z'], 'Ω', 1)} | {est(h['ours_vta'], 'mm³', 2)} |"]
+              f"| ours (fine grading) | {est(h['ours_z'], 'Ω', 1)} | {est(h['ours_vta'], 'mm³', 2)} |",
+              f"| ours (default grading) | {est(h['ours_default_z'], 'Ω', 1)} | |"]
     if "peer_z" in h:
         lines.append(f"| OSS-DBS | {est(h['peer_z'], 'Ω', 1)} | {est(h['peer_vta'], 'mm³', 2)} |")
         lines += ["", f"Ratio of the converged impedances (ours / OSS-DBS): **{h['ratio']:.4f}**; "

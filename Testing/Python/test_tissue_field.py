@@ -233,3 +233,20 @@ def test_tissues_output_of_the_phantom(tmp_path, small_case):
     grey = vtk_to_numpy(imageio.read_image(out / "tissue_grey.nii.gz").GetPointData().GetScalars())
     assert 0.0 <= grey.min() and grey.max() <= 1.0 and np.any((grey > 0.05) & (grey < 0.95))
     assert any("tissues: 3-class mixture" in note for note in summary.notes)
+
+
+def test_label_map_is_sampled_at_the_nearest_voxel():
+    """A label map holds no partial volume: each voxel is a box of one
+    tissue (as OSS-DBS reads its MaterialDistribution); trilinear blending
+    only on request. Voxels of 1 mm at integer x, grey for x <= 0, CSF above."""
+    image = label_map(lambda x, y, z: np.where(x <= 0.0, 1, 2), spacing=1.0, half=3.0)
+    points = np.array([[0.4, 0.0, 0.0], [0.6, 0.0, 0.0], [-3.4, 0.0, 0.0], [-3.6, 0.0, 0.0]])
+    nearest = tissuemap.from_label_map(image, MAPPING)
+    f = tissuemap.sample_fractions(nearest, points)
+    csf, grey = nearest.tissues.index("csf"), nearest.tissues.index("grey_matter")
+    assert f[0, grey] == 1.0 and f[1, csf] == 1.0  # the voxel boxes end halfway
+    assert f[2, grey] == 1.0 and f[3].sum() == 0.0  # half a voxel beyond the grid: outside
+    linear = tissuemap.from_label_map(image, MAPPING, interpolation="linear")
+    assert tissuemap.sample_fractions(linear, points[:1])[0, csf] == pytest.approx(0.4)
+    with pytest.raises(FieldError, match="interpolation must be one of linear, nearest"):
+        tissuemap.from_label_map(image, MAPPING, interpolation="cubic")
