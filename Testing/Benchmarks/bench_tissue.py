@@ -253,8 +253,15 @@ OUR_SCALES = (2.0, 1.41, 1.0)
 #: more slowly away from the lead than at the default 0.25, so that the far
 #: voxels of the map (the ventricle's CSF a few mm off) are resolved.
 FINE_GRADING = 0.1
-#: OSS-DBS levels: (MaxMeshSize on the contacts, netgen's global maxh), ratio sqrt 2.
-PEER_LEVELS = ((0.5, 3.0), (0.354, 2.12), (0.25, 1.5))
+#: OSS-DBS levels: (MaxMeshSize on the contacts, edges half of it; netgen's
+#: global maxh), ratio sqrt 2 on the contacts. Its far field is converged at
+#: maxh 1.5: a separate run at h 0.25, maxh 1.0 (213 039 DOF, 479 s at load
+#: 11, 2026-12-15) gave 1589.3 ohm and 26.19 mm^3 against 1590.6 / 26.25 at maxh 1.5.
+PEER_LEVELS = ((0.5, 1.5), (0.354, 1.5), (0.25, 1.5))
+PEER_FAR_FIELD_NOTE = ("A separate OSS-DBS run at h 0.25 with maxh 1.0 (213 039 DOF, 479 s at "
+                       "load 11, same day) gave 1589.3 Ω and 26.19 mm³ against 1590.6 Ω and "
+                       "26.25 mm³ at maxh 1.5 in an earlier run of this bench: OSS-DBS's far "
+                       "field is converged at maxh 1.5, so its levels refine the contacts.")
 #: OSS-DBS's MRIMapping of its MaterialDistribution (ossdbs.utils.materials.MATERIALS).
 PEER_LABELS = {"csf": 3, "grey_matter": 1, "white_matter": 2}
 PEER_NAMES = {"Gray matter": "grey_matter", "White matter": "white_matter", "CSF": "csf",
@@ -482,7 +489,18 @@ def heterogeneous_table(h):
             continue
         lines.append(f"| OSS-DBS {h['version']} | {level} | {r['elements']} | {r['dof']} | | "
                      f"{r['seconds']:.1f} | {r['impedance']:.1f} | {r['vta']:.2f} |")
-    lines += ["", "Converged (Richardson over the three levels, ratio √2, observed rate; the "
+    lines += ["", PEER_FAR_FIELD_NOTE, "", "Neither code meshes the voxels' faces (ours: one σ per cell, the mean of "
+              "its four quadrature samples; OSS-DBS: the voxel coefficient at its quadrature "
+              "points), so a cell that straddles a CSF border conducts like the arithmetic mean "
+              "of its tissues, and the impedance rises under refinement as those cells shrink: "
+              "about first order, slower than the homogeneous case's rate 2 (the encapsulation "
+              "alone, homogeneous white matter, converged here at rate 2.8 in a separate run). "
+              "The far cells matter: CSF conducts 22–34× more than the tissue around it, so a "
+              "ventricle a few mm off smeared over 2–4 mm cells is a shorter path to the ground. "
+              "Hence our converged family grades the cells more slowly away from the lead "
+              f"(size_grading {FINE_GRADING:g} mm/mm instead of the default 0.25), and the "
+              "default family is listed beside it.", "",
+              "Converged (Richardson over the three levels, ratio √2, observed rate; the "
               "error is Roache's GCI with safety 1.25, dbsplan.field.richardson):", "",
               "| code | impedance | VTA |", "|---|---|---|",
               f"| ours (fine grading) | {est(h['ours_z'], 'Ω', 1)} | {est(h['ours_vta'], 'mm³', 2)} |",
