@@ -257,7 +257,7 @@ FINE_GRADING = 0.1
 #: global maxh), ratio sqrt 2 on the contacts. Its far field is converged at
 #: maxh 1.5: a separate run at h 0.25, maxh 1.0 (213 039 DOF, 479 s at load
 #: 11, 2026-12-15) gave 1589.3 ohm and 26.19 mm^3 against 1590.6 / 26.25 at maxh 1.5.
-PEER_LEVELS = ((0.354, 1.5), (0.25, 1.5), (0.177, 1.5))
+PEER_LEVELS = ((0.5, 1.5), (0.354, 1.5), (0.25, 1.5))
 PEER_FAR_FIELD_NOTE = ("A separate OSS-DBS run at h 0.25 with maxh 1.0 (213 039 DOF, 479 s at "
                        "load 11, same day) gave 1589.3 Ω and 26.19 mm³ against 1590.6 Ω and "
                        "26.25 mm³ at maxh 1.5 in an earlier run of this bench: OSS-DBS's far "
@@ -324,13 +324,6 @@ def material_nifti(labels, folder):
         peer[values == k + 1] = PEER_LABELS[name]
     volume = peer.reshape(dims[2], dims[1], dims[0]).transpose(2, 1, 0)
     written = {}
-    white = np.full_like(volume, PEER_LABELS["white_matter"])
-    affine = imageio.voxel_to_world(labels).copy()
-    affine[:3, 3] -= affine[:3, :3] @ np.full(3, 0.5)
-    image = nibabel.Nifti1Image(white, affine)
-    image.header.set_xyzt_units("mm")
-    nibabel.save(image, str(folder / "white.nii.gz"))
-    written["white"] = folder / "white.nii.gz"
     for shift in (True, False):
         affine = imageio.voxel_to_world(labels).copy()
         if shift:
@@ -350,7 +343,7 @@ def field_options(**extra):
                         linear_solver="amg", **extra)
 
 
-def our_rows(lead, label_map, fractions, white):
+def our_rows(lead, label_map, fractions):
     """Our levels on the label map (nearest voxel, as OSS-DBS reads it) with
     the default size grading (what a case gets) and with FINE_GRADING (the
     converged family), and one level on the classifier's partial-volume
@@ -359,8 +352,7 @@ def our_rows(lead, label_map, fractions, white):
     fine = field_options(size_grading=FINE_GRADING)
     runs = ([(s, label_map, "label map", default) for s in OUR_SCALES]
             + [(s, label_map, "label map, fine grading", fine) for s in OUR_SCALES]
-            + [(OUR_SCALES[-1], fractions, "fractions", default)]
-            + [(s, white, "all white matter", default) for s in OUR_SCALES])
+            + [(OUR_SCALES[-1], fractions, "fractions", default)])
     rows = []
     for scale, tissue, what, options in runs:
         say(f"ours, {what}, scale {scale}")
@@ -382,11 +374,10 @@ def peer_rows(python, nifti, tip, axis, workdir):
     the unshifted one; rows with an `error` when a run fails."""
     table = conductivities(resource("Conductivity", TABLE))
     sigma = {peer: table[ours] for peer, ours in PEER_NAMES.items()}
-    runs = ([(h, maxh, True) for h, maxh in PEER_LEVELS] + [(*PEER_LEVELS[0], False)]
-            + [(*PEER_LEVELS[1], "white")])
+    runs = [(h, maxh, True) for h, maxh in PEER_LEVELS] + [(*PEER_LEVELS[0], False)]
     rows = []
     for h, maxh, shift in runs:
-        say(f"OSS-DBS h {h} maxh {maxh}{'' if shift is True else f' ({shift})'}")
+        say(f"OSS-DBS h {h} maxh {maxh}{'' if shift else ' (unshifted map)'}")
         args = {"labels": str(nifti[shift]), "tip": [float(v) for v in tip],
                 "direction": [float(v) for v in axis], "active": 1, "voltage": -1.0,
                 "centre": list(CONTACT_CENTRE), "radius": GROUND_RADIUS, "sigma": sigma,
@@ -394,7 +385,7 @@ def peer_rows(python, nifti, tip, axis, workdir):
                 "max_h": maxh, "workdir": str(workdir / f"h{h}_{maxh}_{int(shift)}")}
         run = subprocess.run([str(python), str(WORKER), json.dumps(args)], capture_output=True,
                              text=True)
-        log = BUILD / f"bench_tissue_ossdbs_h{h}{'' if shift is True else f'_{shift}'}.log"
+        log = BUILD / f"bench_tissue_ossdbs_h{h}{'' if shift else '_unshifted'}.log"
         log.write_text(run.stderr)
         row = {"h": h, "maxh": maxh, "shift": shift}
         if run.returncode:
@@ -430,11 +421,7 @@ def heterogeneous():
         inside = values[distance < radius]
         composition[radius] = [float(np.mean(inside == c)) for c in (1, 2, 3, 0)]
     csf_distance = float(distance[values == 1].min())
-    white_labels = vtkImageData()
-    white_labels.DeepCopy(classes.labels)
-    vtk_to_numpy(white_labels.GetPointData().GetScalars())[:] = 3
-    white = tissuemap.from_label_map(white_labels, {3: "white_matter"})
-    ours = our_rows(lead, label_map, classes, white)
+    ours = our_rows(lead, label_map, classes)
     python, version = peer_python()
     peer, error = [], None
     if python is None:
@@ -451,12 +438,7 @@ def heterogeneous():
     result["ours_z"] = converged([r["impedance"] for r in levels])
     result["ours_vta"] = converged([r["vta"] for r in levels])
     result["ours_default_z"] = converged([r["impedance"] for r in default])
-    good = [r for r in peer if r.get("shift") is True and "error" not in r]
-    result["ours_white_z"] = converged([r["impedance"] for r in ours
-                                        if r["what"] == "all white matter"])
-    white_peer = [r for r in peer if r.get("shift") == "white" and "error" not in r]
-    result["white_ratio"] = (ours[-1]["impedance"] / white_peer[0]["impedance"]
-                             if white_peer else float("nan"))
+    good = [r for r in peer if r.get("shift") and "error" not in r]
     if len(good) == len(PEER_LEVELS):
         result["peer_z"] = converged([r["impedance"] for r in good])
         result["peer_vta"] = converged([r["vta"] for r in good])
@@ -501,8 +483,7 @@ def heterogeneous_table(h):
                      f"{r['iterations']} | {r['seconds']:.1f} ({r['mesh_seconds']:.1f} mesh) | "
                      f"{r['impedance']:.1f} | {r['vta']:.2f} |")
     for r in h["peer"]:
-        level = f"h {r['h']}, maxh {r['maxh']}" + {True: "", False: ", unshifted map",
-                                                    "white": ", all white matter"}[r["shift"]]
+        level = f"h {r['h']}, maxh {r['maxh']}" + ("" if r["shift"] else ", unshifted map")
         if "error" in r:
             lines.append(f"| OSS-DBS | {level} | failed: {r['error']} | | | | | |")
             continue
@@ -523,15 +504,12 @@ def heterogeneous_table(h):
               "error is Roache's GCI with safety 1.25, dbsplan.field.richardson):", "",
               "| code | impedance | VTA |", "|---|---|---|",
               f"| ours (fine grading) | {est(h['ours_z'], 'Ω', 1)} | {est(h['ours_vta'], 'mm³', 2)} |",
-              f"| ours (default grading) | {est(h['ours_default_z'], 'Ω', 1)} | |",
-              f"| ours, all white matter (encapsulation only) | {est(h['ours_white_z'], 'Ω', 1)} | |"]
+              f"| ours (default grading) | {est(h['ours_default_z'], 'Ω', 1)} | |"]
     if "peer_z" in h:
         lines.append(f"| OSS-DBS | {est(h['peer_z'], 'Ω', 1)} | {est(h['peer_vta'], 'mm³', 2)} |")
         lines += ["", f"Ratio of the converged impedances (ours / OSS-DBS): **{h['ratio']:.4f}**; "
                   f"finest levels {h['finest_ratio']:.4f}; converged VTA ours / OSS-DBS "
-                  f"{h['ours_vta'][0] / h['peer_vta'][0]:.4f}. All white matter with the "
-                  "encapsulation (the layer model alone), ours at scale 1 over OSS-DBS at h "
-                  f"{PEER_LEVELS[1][0]}: {h['white_ratio']:.4f}."]
+                  f"{h['ours_vta'][0] / h['peer_vta'][0]:.4f}."]
     else:
         lines += ["", f"OSS-DBS did not run: {h['error']}. The ratio is nan."]
     (a1, a5, a15), (b1, b5, b15) = h["load"]
