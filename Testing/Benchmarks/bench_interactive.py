@@ -409,13 +409,15 @@ def main():
         "about 200 ms | Dice about 0.9 |",
         "",
     ]
+    headlines = [f"bench interactive amplitude_update_ms {statistics.median(amp_ms):.1f}",
+                 f"bench interactive lead_move_update_ms {statistics.median(total_ms):.1f}",
+                 f"bench interactive vta_dice_live_vs_fem {dice_value:.4f}",
+                 f"bench interactive precompute_s {first:.1f}"]
+    lines += ["## Headline", "", "```", *headlines, "```", ""]
     OUT.mkdir(parents=True, exist_ok=True)
     (OUT / "interactive.md").write_text("\n".join(lines) + "\n", encoding="utf-8")
     print("\n".join(lines))
-    print(f"bench interactive amplitude_update_ms {statistics.median(amp_ms):.1f}")
-    print(f"bench interactive lead_move_update_ms {statistics.median(total_ms):.1f}")
-    print(f"bench interactive vta_dice_live_vs_fem {dice_value:.4f}")
-    print(f"bench interactive precompute_s {first:.1f}")
+    print("\n".join(headlines))
     shutil.rmtree(cache, ignore_errors=True)
 
 
