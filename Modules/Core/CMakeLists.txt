@@ -4,13 +4,14 @@ set(classes
   vtkDBSLeadGeometry
   vtkDBSResources)
 
-# The resource guard (dbs::AvailableMemory, CheckAllocation, ...): exported
-# for the other modules of this build (readers, mesher, solver), not wrapped
-# and not installed (no installed header needs it).
+# The resource guard (dbs::AvailableMemory, CheckAllocation, ...) and the
+# range-checked setter macro (DBS_CHECKED_SETTER): exported for the other
+# modules of this build (readers, filters, mesher, solver), not wrapped and
+# not installed (no installed header needs them).
 vtk_module_add_module(DBS::Core
   CLASSES ${classes}
   SOURCES dbsResourceGuard.cxx
-  PRIVATE_HEADERS dbsResourceGuard.h)
+  PRIVATE_HEADERS dbsCheckedSetter.h dbsResourceGuard.h)
 
 # No path into the source tree is compiled in: vtkDBSResources finds the
 # resources relative to this library, through the install layout that the

@@ -20,9 +20,9 @@ set(private_classes
   dbsTissueStatistics)
 
 # Private headers without a source file: counter-based noise of the
-# phantoms, the voxel-to-world frame and trilinear sampler, the range-checked setters.
+# phantoms, the voxel-to-world frame and trilinear sampler (the range-checked
+# setters, dbsCheckedSetter.h, come from DBS::Core).
 set(private_headers
-  dbsCheckedSetter.h
   dbsCounterRandom.h
   dbsImageFrame.h)
 

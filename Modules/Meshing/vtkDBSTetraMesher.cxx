@@ -1,6 +1,7 @@
 // DBSPlan — BSD 3-Clause licence, see LICENSE.
 #include "vtkDBSTetraMesher.h"
 
+#include "dbsCheckedSetter.h"
 #include "dbsMesh3.h"
 #include "dbsResourceGuard.h"
 #include "vtkDBSElectrodeModel.h"
@@ -46,6 +47,10 @@ vtkStandardNewMacro(vtkDBSTetraMesher);
 
 namespace
 {
+/// The smallest FacetSize / FacetDistance, as a fraction of the smallest voxel
+/// (dbsplan.meshing.MINIMUM_FRACTION_OF_VOXEL is the same bound).
+constexpr double MinimumFacetFractionOfVoxel = 1.0e-3;
+
 /// Local frame (Spacing * ijk) <-> world (Origin + Direction * local).
 struct Frame
 {
@@ -502,6 +507,19 @@ void vtkDBSTetraMesher::SetEdgeCellSize(double millimetres)
   }
 }
 
+// The documented ranges (vtkDBSTetraMesher.h); outside them: an error, the
+// old value kept (dbsCheckedSetter.h).
+DBS_CHECKED_SETTER(vtkDBSTetraMesher, FacetAngle, double, 0.0, 30.0)
+DBS_CHECKED_SETTER(vtkDBSTetraMesher, FacetSize, double, 0.0, 1.0e6)
+DBS_CHECKED_SETTER(vtkDBSTetraMesher, FacetDistance, double, 0.0, 1.0e6)
+DBS_CHECKED_SETTER(vtkDBSTetraMesher, CellRadiusEdgeRatio, double, 2.0, 1.0e6)
+DBS_CHECKED_SETTER(vtkDBSTetraMesher, CellSize, double, 0.0, 1.0e6)
+DBS_CHECKED_SETTER(vtkDBSTetraMesher, LeadCellSize, double, 0.0, 1.0e6)
+DBS_CHECKED_SETTER(vtkDBSTetraMesher, InsulationCellSize, double, 0.0, 1.0e6)
+DBS_CHECKED_SETTER(vtkDBSTetraMesher, ErrorBound, double, 1.0e-9, 1.0e3)
+DBS_CHECKED_SETTER(vtkDBSTetraMesher, OptimiserTimeLimit, double, 0.0, 1.0e6)
+DBS_CHECKED_SETTER(vtkDBSTetraMesher, MemoryLimit, double, 0.0, 1.0e9)
+
 void vtkDBSTetraMesher::SetSizeGrading(double millimetresPerMillimetre)
 {
   if (!(millimetresPerMillimetre > 0.0 && millimetresPerMillimetre <= 10.0))
@@ -610,7 +628,8 @@ int vtkDBSTetraMesher::RequestData(
     return 0;
   }
   Work work;
-  if (!this->CheckCriteria() || !this->ReadLabelImage(input, work) || !this->AddLeads(work))
+  if (!this->CheckCriteria() || !this->ReadLabelImage(input, work) ||
+    !this->CheckSurfaceCriteria(work) || !this->AddLeads(work))
   {
     return 0;
   }
@@ -643,7 +662,30 @@ bool vtkDBSTetraMesher::CheckCriteria()
     if (!(c.second > 0.0))
     {
       vtkErrorMacro(<< c.first << " is " << c.second
-                    << ": every meshing criterion must be > 0 (negative values clamp to 0)");
+                    << ": every meshing criterion must be > 0");
+      return false;
+    }
+  }
+  return true;
+}
+
+//------------------------------------------------------------------------------
+bool vtkDBSTetraMesher::CheckSurfaceCriteria(const Work& work)
+{
+  // Facets far below the voxel resolve nothing the labels hold (the surface
+  // is interpolated between voxel centres), and CGAL's edge protection then
+  // runs without end (issue 18): the same bound as dbsplan.meshing.
+  const double voxel = std::min({ work.Spacing[0], work.Spacing[1], work.Spacing[2] });
+  const double smallest = MinimumFacetFractionOfVoxel * voxel;
+  const std::pair<const char*, double> criteria[] = { { "FacetSize", this->FacetSize },
+    { "FacetDistance", this->FacetDistance } };
+  for (const auto& c : criteria)
+  {
+    if (c.second < smallest)
+    {
+      vtkErrorMacro(<< c.first << " " << c.second << " mm is below " << MinimumFacetFractionOfVoxel
+                    << " x the smallest voxel (" << voxel << " mm): allowed [" << smallest
+                    << ", 1e6] mm on this image");
       return false;
     }
   }

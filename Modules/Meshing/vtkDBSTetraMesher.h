@@ -122,17 +122,22 @@ public:
   };
 
   ///@{
-  /// CGAL's Mesh_criteria_3 bounds (degrees, mm, ratio). Values <= 0 are
-  /// errors at execution (negative values clamp to 0).
-  vtkSetClampMacro(FacetAngle, double, 0.0, 90.0);
+  /// CGAL's Mesh_criteria_3 bounds (degrees, mm, ratio). The setters refuse
+  /// a value outside its range with an error and keep the previous value:
+  /// FacetAngle [0, 30] degrees and CellRadiusEdgeRatio [2, 1e6] (where
+  /// CGAL's refinement is proven to terminate), the sizes [0, 1e6] mm. A
+  /// criterion of 0 is an error at execution, and so is a FacetSize or
+  /// FacetDistance below 1e-3 of the smallest voxel (it resolves nothing the
+  /// labels hold, and CGAL's edge protection would not end).
+  void SetFacetAngle(double value);
   vtkGetMacro(FacetAngle, double);
-  vtkSetClampMacro(FacetSize, double, 0.0, 1.0e6);
+  void SetFacetSize(double value);
   vtkGetMacro(FacetSize, double);
-  vtkSetClampMacro(FacetDistance, double, 0.0, 1.0e6);
+  void SetFacetDistance(double value);
   vtkGetMacro(FacetDistance, double);
-  vtkSetClampMacro(CellRadiusEdgeRatio, double, 0.0, 1.0e6);
+  void SetCellRadiusEdgeRatio(double value);
   vtkGetMacro(CellRadiusEdgeRatio, double);
-  vtkSetClampMacro(CellSize, double, 0.0, 1.0e6);
+  void SetCellSize(double value);
   vtkGetMacro(CellSize, double);
   ///@}
 
@@ -146,7 +151,7 @@ public:
 
   ///@{
   /// Size bound (mm) for every lead label (insulation and contacts); 0: none.
-  vtkSetClampMacro(LeadCellSize, double, 0.0, 1.0e6);
+  void SetLeadCellSize(double value);
   vtkGetMacro(LeadCellSize, double);
   ///@}
 
@@ -154,7 +159,7 @@ public:
   /// Size bound (mm) for the leads' insulation labels instead of
   /// LeadCellSize (0: LeadCellSize). The contacts keep LeadCellSize; a
   /// coarser insulation spares the long shaft's fine surface.
-  vtkSetClampMacro(InsulationCellSize, double, 0.0, 1.0e6);
+  void SetInsulationCellSize(double value);
   vtkGetMacro(InsulationCellSize, double);
   ///@}
 
@@ -185,7 +190,7 @@ public:
   ///@{
   /// Absolute precision (mm) of the surface points found by bisection
   /// (CGAL's relative_error_bound times the image box diagonal).
-  vtkSetClampMacro(ErrorBound, double, 1.0e-9, 1.0e3);
+  void SetErrorBound(double value);
   vtkGetMacro(ErrorBound, double);
   ///@}
 
@@ -212,7 +217,7 @@ public:
   vtkSetMacro(Exude, bool);
   vtkGetMacro(Exude, bool);
   vtkBooleanMacro(Exude, bool);
-  vtkSetClampMacro(OptimiserTimeLimit, double, 0.0, 1.0e6);
+  void SetOptimiserTimeLimit(double value);
   vtkGetMacro(OptimiserTimeLimit, double);
   ///@}
 
@@ -248,7 +253,7 @@ public:
   ///@{
   /// Memory limit (MiB) for the estimate; 0 = what this process may still
   /// allocate (dbs::AvailableMemory: RLIMIT_AS, cgroup limit), not the machine's free memory.
-  vtkSetClampMacro(MemoryLimit, double, 0.0, 1.0e9);
+  void SetMemoryLimit(double value);
   vtkGetMacro(MemoryLimit, double);
   ///@}
 
@@ -295,6 +300,7 @@ private:
   /// The steps of RequestData, in order; those returning bool report an
   /// error and return false when the execution must stop.
   bool CheckCriteria();
+  bool CheckSurfaceCriteria(const Work& work);
   bool ReadLabelImage(vtkImageData* input, Work& work);
   bool AddLeads(Work& work);
   void ReplaceLeadVoxels(Work& work);

@@ -11,6 +11,7 @@ from vtkmodules.util.numpy_support import numpy_to_vtk, vtk_to_numpy
 from vtkmodules.vtkCommonDataModel import vtkImageData
 
 from dbsplan import meshfiles, meshing, meshquality
+from dbsplan.errors import ErrorCatcher
 from dbsplan.vtkDBSCore import vtkDBSLead
 from dbsplan.vtkDBSFilters import vtkDBSLeadVoxelizer
 from dbsplan.vtkDBSIO import vtkDBSMeditReader
@@ -294,9 +295,8 @@ def test_medit_writer_leaves_no_partial_file(tmp_path):
 # -- bad input ----------------------------------------------------------------------------
 
 def _fails(image, message, leads=(), **settings):
-    m = meshing.mesher(image, leads, settings)
     with pytest.raises(meshing.MeshingError, match=message):
-        meshing.run_mesher(m)
+        meshing.run_mesher(meshing.mesher(image, leads, settings))
 
 
 def test_bad_inputs():
@@ -320,9 +320,22 @@ def test_bad_inputs():
     nan = np.zeros((10, 10, 10), np.float64)
     nan[1, 1, 1] = np.nan
     _fails(label_image(nan, dtype=np.float64), "label nan")
-    for key in ("FacetAngle", "FacetSize", "FacetDistance", "CellRadiusEdgeRatio", "CellSize"):
+    for key in ("FacetAngle", "FacetSize", "FacetDistance", "CellSize"):
         _fails(sphere, f"{key} is 0: every meshing criterion must be > 0", **{key: 0.0})
-        _fails(sphere, f"{key} is 0", **{key: -3.0})
+        # Out of range: refused by the setter (the old value kept), not clamped.
+        _fails(sphere, rf"{key} -3 is outside \[0, ", **{key: -3.0})
+    for value in (0.0, -3.0, 0.5):  # CGAL's refinement ends for a ratio >= 2
+        _fails(sphere, rf"CellRadiusEdgeRatio {value:g} is outside \[2, 1e\+06\]",
+               CellRadiusEdgeRatio=value)
+    _fails(sphere, r"FacetAngle 90 is outside \[0, 30\]", FacetAngle=90.0)
+    m = meshing.mesher(sphere)
+    catcher = ErrorCatcher(m)
+    m.SetFacetAngle(45.0)
+    assert m.GetFacetAngle() == 30.0 and "outside [0, 30]" in catcher.messages[-1]
+    # Facets far below the voxel (CGAL's edge protection would not end).
+    for key in ("FacetSize", "FacetDistance"):
+        _fails(sphere, rf"{key} 1e-06 mm is below 0.001 x the smallest voxel \(1 mm\)",
+               **{key: 1e-6})
     _fails(sphere, r"would need about .* MiB .* but 1e-06 MiB are available", MemoryLimit=1e-6)
 
 

@@ -20,8 +20,13 @@ def mesher(labels, leads=(), criteria: Optional[dict] = None):
     m.SetInputData(labels)
     for lead in leads:
         m.AddLead(lead)
+    catcher = ErrorCatcher(m)  # a setter refuses a value outside its range
     for key, value in (criteria or {}).items():
         getattr(m, f"Set{key}")(value)
+        if catcher.messages:
+            error = MeshingError(last_line(catcher.messages))
+            error.property = key
+            raise error
     return m
 
 
