@@ -344,3 +344,21 @@ def test_thin_layer_rule():
     assert abs(1 / s[0] - (phi / 0.05 + (1 - phi) / 2.0)) < 1e-12
     with pytest.raises(FieldError, match="curvature"):
         tissuemap.thin_layer_conductivity(d, 0.1, 0.05, np.full(3, 2.0), 0.0, 1)
+
+
+def test_the_tissue_picture_legend_names_every_colour():
+    # tissues.png carries a legend strip: a swatch per tissue in the colour
+    # drawn over the MRI, and its name in white text beside it (FreeType, no
+    # OpenGL); the strip is as wide as the planes.
+    from dbsplan.views.tissuepicture import COLOURS, legend_pixels
+    names = ["csf", "grey_matter", "white_matter"]
+    strip = legend_pixels(names, 600).astype(float) / 255.0
+    assert strip.shape[1] == 600 and strip.shape[0] >= 20
+    for name in names:
+        swatch = 0.35 * 0.5 + 0.65 * np.asarray(COLOURS[name])
+        assert np.any(np.all(np.abs(strip - swatch) < 2 / 255, axis=-1)), name
+    white = np.all(strip > 0.9, axis=-1)
+    columns = np.nonzero(white.any(axis=0))[0]
+    assert len(columns) > 60  # three words of text, not a swatch row
+    # A narrow strip stops at its edge instead of overflowing.
+    assert legend_pixels(names, 40).shape[1] == 40

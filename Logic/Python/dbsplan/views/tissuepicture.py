@@ -2,14 +2,18 @@
 """tissues.png: the MRI and its tissue classes side by side, in three planes
 through the focus (top row the MRI, bottom row the classes over it: CSF blue,
 grey matter orange, white matter pale yellow; partial volume blends the
-colours). Axial and coronal are radiological (patient right on screen left),
-sagittal has anterior on the right; superior / anterior up. Drawn from the
-voxels (nearest neighbour in world mm, the direction matrix honoured), no
+colours), and below them a legend naming each colour. Axial and coronal are
+radiological (patient right on screen left), sagittal has anterior on the
+right; superior / anterior up. Drawn from the voxels (nearest neighbour in
+world mm, the direction matrix honoured) and VTK's FreeType text renderer, no
 OpenGL."""
 from pathlib import Path
 
 import numpy as np
 from vtkmodules.util.numpy_support import vtk_to_numpy
+from vtkmodules.vtkCommonDataModel import vtkImageData
+from vtkmodules.vtkRenderingCore import vtkTextProperty, vtkTextRenderer
+import vtkmodules.vtkRenderingFreeType  # noqa: F401  (registers the FreeType text renderer)
 
 from ..imageio import voxel_to_world
 from .offscreen import rgb_image, write_png
@@ -18,6 +22,9 @@ from .offscreen import rgb_image, write_png
 COLOURS = {"csf": (0.15, 0.45, 1.0), "grey_matter": (1.0, 0.55, 0.15),
            "white_matter": (1.0, 0.97, 0.75), "blood": (0.85, 0.1, 0.1)}
 OTHER = (0.6, 0.3, 0.9)
+#: Legend names by table name (others: the table name).
+NAMES = {"csf": "CSF", "grey_matter": "grey matter", "white_matter": "white matter",
+         "blood": "blood"}
 #: (u, v) screen right and up per plane, world axes.
 PLANES = (((-1, 0, 0), (0, 1, 0)), ((-1, 0, 0), (0, 0, 1)), ((0, 1, 0), (0, 0, 1)))
 
@@ -43,8 +50,52 @@ def _sample(volume: np.ndarray, to_ijk: np.ndarray, centre, u, v, half: float, n
 
 
 def tissue_picture(mri, tissue, focus, size, path: Path) -> Path:
-    """Writes tissues.png (`tissue` a dbsplan.tissuemap.TissueMap on the MRI grid)."""
-    return write_png(rgb_image(tissue_pixels(mri, tissue, focus, size)), path)
+    """Writes tissues.png (`tissue` a dbsplan.tissuemap.TissueMap on the MRI
+    grid): the planes of tissue_pixels and the legend below them."""
+    pixels = tissue_pixels(mri, tissue, focus, size)
+    legend = legend_pixels(tissue.tissues, pixels.shape[1])
+    return write_png(rgb_image(np.ascontiguousarray(np.vstack([pixels, legend]))), path)
+
+
+def _text(label: str, font_size: int) -> np.ndarray:
+    """`label` in white as [rows, columns] coverage 0-1 (row 0 on top)."""
+    prop = vtkTextProperty()
+    prop.SetFontSize(font_size)
+    prop.SetColor(1.0, 1.0, 1.0)
+    prop.SetBackgroundOpacity(0.0)
+    image, extent = vtkImageData(), [0, 0]
+    if not vtkTextRenderer.GetInstance().RenderString(prop, label, image, extent, 72):
+        return np.zeros((font_size, 1))
+    dims = image.GetDimensions()
+    rgba = vtk_to_numpy(image.GetPointData().GetScalars()).reshape(dims[1], dims[0], 4)
+    return rgba[:extent[1], :extent[0], 3][::-1] / 255.0  # VTK's row 0 is the bottom
+
+
+def legend_pixels(tissues, width: int) -> np.ndarray:
+    """A strip `width` pixels wide naming the colour of each tissue (its
+    swatch as drawn over the MRI: 65 % over mid-grey), [rows, width, 3] uint8."""
+    font = int(np.clip(width // 40, 10, 28))
+    height = 2 * font
+    strip = np.zeros((height, width, 3))
+    x = font
+    for name in tissues:
+        colour = np.asarray(COLOURS.get(name, OTHER))
+        top = (height - font) // 2
+        if x + font > width:
+            break
+        strip[top:top + font, x:x + font] = 0.35 * 0.5 + 0.65 * colour
+        x += font + font // 2
+        text = _text(NAMES.get(name, name), font)
+        rows, cols = text.shape
+        cols = min(cols, width - x)
+        if cols <= 0:
+            break
+        y = max(0, (height - rows) // 2)
+        rows = min(rows, height - y)
+        strip[y:y + rows, x:x + cols] = np.maximum(strip[y:y + rows, x:x + cols],
+                                                   text[:rows, :cols, None])
+        x += cols + 2 * font
+    return (np.clip(strip, 0, 1) * 255).astype(np.uint8)
 
 
 def tissue_pixels(mri, tissue, focus, size) -> np.ndarray:
