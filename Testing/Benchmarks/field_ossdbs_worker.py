@@ -22,16 +22,14 @@ the mesh), DOF, elements, seconds (wall, whole main_run) and its own timings.
 import json
 import os
 import sys
-import time
+
+from ossdbs_common import contacts_3389, electrode_3389, run, sphere_settings
 
 
 def main():
     args = json.loads(sys.argv[1])
     import nibabel
     import numpy as np
-    import ossdbs
-    from ossdbs import set_logger
-    from ossdbs.main import main_run
     from ossdbs.utils.materials import MATERIALS
 
     workdir = args["workdir"]
@@ -48,65 +46,13 @@ def main():
     mri = os.path.join(workdir, "uniform_labels.nii.gz")
     nibabel.save(nibabel.Nifti1Image(labels, affine), mri)
 
-    h = float(args["contact_h"])
     floating = args["inactive"] == "floating"
-    contacts = []
-    for k in range(4):
-        contact = {"Contact_ID": k + 1, "MaxMeshSize": h, "MaxMeshSizeEdge": 0.5 * h}
-        if k == 1:
-            contact.update({"Active": True, "Voltage[V]": -1.0})
-        elif floating:
-            contact.update({"Floating": True})
-        contacts.append(contact)
-    sigma = 0.2
-    settings = {
-        "BrainRegion": {"Center": dict(zip(("x[mm]", "y[mm]", "z[mm]"), centre)),
-                        "Dimension": {"x[mm]": 2 * radius, "y[mm]": 2 * radius,
-                                      "z[mm]": 2 * radius},
-                        "Shape": "Sphere"},
-        "Electrodes": [{"Name": "Medtronic3389", "Rotation[Degrees]": 0.0,
-                        "Direction": {"x[mm]": 0.0, "y[mm]": 0.0, "z[mm]": 1.0},
-                        "TipPosition": {"x[mm]": 0.0, "y[mm]": 0.0, "z[mm]": 0.0},
-                        "Contacts": contacts}],
-        "Surfaces": [{"Name": "BrainSurface", "Active": True, "Voltage[V]": 0.0}],
-        "MaterialDistribution": {"MRIPath": mri, "MRIMapping": dict(MATERIALS),
-                                 "DiffusionTensorActive": False, "WMMasking": False},
-        "DielectricModel": {"Type": "Constant", "CustomParameters": {
-            name: {"permittivity": 1.0, "conductivity": sigma} for name in MATERIALS}},
-        "Mesh": {"LoadMesh": False, "SaveMesh": False,
-                 "MeshingHypothesis": {"Type": "Default", "MaxMeshSize": float(args["max_h"])}},
-        "EQSMode": False,
-        "FEMOrder": int(args.get("order", 2)),
-        "StimulationSignal": {"Type": "Multisine", "ListOfFrequencies": [130.0]},
-        "Solver": {"Type": "CG", "Preconditioner": "local" if floating else "bddc",
-                   "PreconditionerKwargs": {}, "MaximumSteps": 10000,
-                   "RelativeTolerance": float(args.get("tolerance", 1e-8))},
-        "ComputeImpedance": True,
-        "ActivationThresholdVTA[V-per-m]": 200.0,
-        "OutputPath": os.path.join(workdir, "Results"),
-        "StimulationFolder": workdir,
-        "FailFlag": "bench",
-    }
-    # Its log (meshing, assembly, CG steps) goes to stderr, which the
-    # benchmark keeps in build/ for a look when something stalls.
-    import logging
-    set_logger(level=logging.INFO)
-    started = time.monotonic()
-    main_run(settings)
-    seconds = time.monotonic() - started
-    results = settings["OutputPath"]
-    with open(os.path.join(results, "VCM_report.json")) as f:
-        report = json.load(f)
-    import csv
-    with open(os.path.join(results, "impedance.csv")) as f:
-        rows = list(csv.DictReader(f))
-    real = float(rows[0]["real"])
-    imag = float(rows[0]["imag"])
-    print(json.dumps({"impedance": float(np.hypot(real, imag)), "impedance_real": real,
-                      "vta": float(report.get("VTA_volume_mm3", float("nan"))),
-                      "dof": int(report["DOF"]), "elements": int(report["Elements"]),
-                      "seconds": seconds, "timings": report.get("Timings", {}),
-                      "version": getattr(ossdbs, "__version__", None)}))
+    contacts = contacts_3389(float(args["contact_h"]), 1, -1.0, floating)
+    electrode = electrode_3389((0.0, 0.0, 0.0), (0.0, 0.0, 1.0), contacts)
+    settings = sphere_settings({**args, "centre": centre, "radius": radius}, workdir, electrode,
+                               mri, {name: 0.2 for name in MATERIALS},
+                               "local" if floating else "bddc", 200.0)
+    print(json.dumps(run(settings)))
 
 
 if __name__ == "__main__":

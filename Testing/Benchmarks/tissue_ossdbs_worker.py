@@ -24,27 +24,17 @@ order 2 on its curved mesh; CG with BDDC. Prints one JSON line: impedance
 (ohm, its impedance.csv), VTA (mm^3, its VCM_report.json: |E| >= 200 V/m),
 DOF, elements, seconds (wall, main_run).
 """
-import csv
 import json
-import logging
 import os
 import sys
-import time
+
+from ossdbs_common import contacts_3389, electrode_3389, run, sphere_settings
 
 
 def settings_for(args: dict, workdir: str) -> dict:
-    from ossdbs.utils.materials import MATERIALS
-    h = float(args["contact_h"])
-    contacts = []
-    for k in range(4):
-        contact = {"Contact_ID": k + 1, "MaxMeshSize": h, "MaxMeshSizeEdge": 0.5 * h}
-        if k == int(args["active"]):
-            contact.update({"Active": True, "Voltage[V]": float(args["voltage"])})
-        contacts.append(contact)
-    electrode = {"Name": "Medtronic3389", "Rotation[Degrees]": 0.0,
-                 "Direction": dict(zip(("x[mm]", "y[mm]", "z[mm]"), args["direction"])),
-                 "TipPosition": dict(zip(("x[mm]", "y[mm]", "z[mm]"), args["tip"])),
-                 "Contacts": contacts}
+    contacts = contacts_3389(float(args["contact_h"]), int(args["active"]),
+                             float(args["voltage"]))
+    electrode = electrode_3389(args["tip"], args["direction"], contacts)
     thickness, layer = args.get("encapsulation", (0.0, 0.0))
     if thickness > 0:
         electrode["EncapsulationLayer"] = {
@@ -52,58 +42,15 @@ def settings_for(args: dict, workdir: str) -> dict:
             "DielectricModel": "Constant",
             "DielectricParameters": {"permittivity": 1.0, "conductivity": float(layer)},
             "MaxMeshSize": 1e6}
-    radius = float(args["radius"])
-    sigma = args["sigma"]
-    return {
-        "BrainRegion": {"Center": dict(zip(("x[mm]", "y[mm]", "z[mm]"), args["centre"])),
-                        "Dimension": {"x[mm]": 2 * radius, "y[mm]": 2 * radius,
-                                      "z[mm]": 2 * radius},
-                        "Shape": "Sphere"},
-        "Electrodes": [electrode],
-        "Surfaces": [{"Name": "BrainSurface", "Active": True, "Voltage[V]": 0.0}],
-        "MaterialDistribution": {"MRIPath": args["labels"], "MRIMapping": dict(MATERIALS),
-                                 "DiffusionTensorActive": False, "WMMasking": False},
-        "DielectricModel": {"Type": "Constant", "CustomParameters": {
-            name: {"permittivity": 1.0, "conductivity": float(sigma[name])}
-            for name in MATERIALS}},
-        "Mesh": {"LoadMesh": False, "SaveMesh": False,
-                 "MeshingHypothesis": {"Type": "Default", "MaxMeshSize": float(args["max_h"])}},
-        "EQSMode": False,
-        "FEMOrder": int(args.get("order", 2)),
-        "StimulationSignal": {"Type": "Multisine", "ListOfFrequencies": [130.0]},
-        "Solver": {"Type": "CG", "Preconditioner": "bddc", "PreconditionerKwargs": {},
-                   "MaximumSteps": 10000,
-                   "RelativeTolerance": float(args.get("tolerance", 1e-8))},
-        "ComputeImpedance": True,
-        "ActivationThresholdVTA[V-per-m]": 1000.0 * float(args.get("vta_threshold", 0.2)),
-        "OutputPath": os.path.join(workdir, "Results"),
-        "StimulationFolder": workdir,
-        "FailFlag": "bench",
-    }
+    return sphere_settings(args, workdir, electrode, args["labels"], args["sigma"], "bddc",
+                           1000.0 * float(args.get("vta_threshold", 0.2)))
 
 
 def main():
     args = json.loads(sys.argv[1])
-    from ossdbs import set_logger
-    from ossdbs.main import main_run
-
     workdir = args["workdir"]
     os.makedirs(workdir, exist_ok=True)
-    settings = settings_for(args, workdir)
-    set_logger(level=logging.INFO)  # its log goes to stderr, kept by the bench
-    started = time.monotonic()
-    main_run(settings)
-    seconds = time.monotonic() - started
-    results = settings["OutputPath"]
-    with open(os.path.join(results, "VCM_report.json")) as f:
-        report = json.load(f)
-    with open(os.path.join(results, "impedance.csv")) as f:
-        rows = list(csv.DictReader(f))
-    real, imag = float(rows[0]["real"]), float(rows[0]["imag"])
-    print(json.dumps({"impedance": (real ** 2 + imag ** 2) ** 0.5, "impedance_real": real,
-                      "vta": float(report.get("VTA_volume_mm3", float("nan"))),
-                      "dof": int(report["DOF"]), "elements": int(report["Elements"]),
-                      "seconds": seconds, "timings": report.get("Timings", {})}))
+    print(json.dumps(run(settings_for(args, workdir))))
 
 
 if __name__ == "__main__":
