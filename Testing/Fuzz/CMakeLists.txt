@@ -44,8 +44,15 @@ target_link_libraries(dbs_fuzz_readers PUBLIC
   VTK::CommonCore VTK::CommonDataModel VTK::CommonExecutionModel VTK::CommonMath
   VTK::CommonSystem VTK::IOCore VTK::IOImage VTK::IOXML VTK::vtksys VTK::zlib)
 
+# The image readers' targets are one source, built per file extension.
+add_executable(fuzz_nifti fuzz_image.cxx)
+target_compile_definitions(fuzz_nifti PRIVATE DBS_FUZZ_EXTENSION=".nii")
+add_executable(fuzz_nrrd fuzz_image.cxx)
+target_compile_definitions(fuzz_nrrd PRIVATE DBS_FUZZ_EXTENSION=".nrrd")
+add_executable(fuzz_vti fuzz_image.cxx)
+target_compile_definitions(fuzz_vti PRIVATE DBS_FUZZ_EXTENSION=".vti")
+add_executable(fuzz_medit fuzz_medit.cxx)
 foreach (target fuzz_nifti fuzz_nrrd fuzz_vti fuzz_medit)
-  add_executable(${target} "${target}.cxx")
   target_compile_options(${target} PRIVATE ${dbs_fuzz_flags})
   target_link_options(${target} PRIVATE -fsanitize=fuzzer,address,undefined)
   target_link_libraries(${target} PRIVATE dbs_fuzz_readers)
