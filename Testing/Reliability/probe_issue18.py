@@ -39,26 +39,14 @@ sys.path.insert(0, str(HERE.parent / "Python"))
 
 import numpy as np  # noqa: E402
 
-# The input writers of the malformed-input tests (one place for each format).
-from test_malformed_inputs import BASE, HEADER, IDENTITY_SFORM, TETRA, nifti1, nifti2, nrrd  # noqa: E402
+# The input writers of the malformed-input tests (one place for each format),
+# their Medit reading child and its address-space limit.
+from test_malformed_inputs import (BASE, HEADER, IDENTITY_SFORM, LIMIT, MEDIT_SCRIPT,  # noqa: E402
+                                   TETRA, nifti1, nifti2, nrrd)
 
-LIMIT = 4 << 30        # bytes of address space per case, as the issue's probes
 TIMEOUT = 180          # seconds per process; every case here takes seconds
 PYTHON = sys.executable
 
-MEDIT = r"""
-import sys
-from dbsplan.vtkDBSIO import vtkDBSMeditReader
-from dbsplan.errors import ErrorCatcher, last_line
-reader = vtkDBSMeditReader()
-catcher = ErrorCatcher(reader)
-reader.SetFileName(sys.argv[1])
-reader.Update()
-if catcher.messages:
-    print(f"error: {last_line(catcher.messages)}", file=sys.stderr)
-    sys.exit(2)
-print(reader.GetOutput().GetNumberOfCells(), reader.GetOutput().GetNumberOfPoints())
-"""
 
 # Item 16: the diffusion filter's setters and its output after a failure.
 DIFFUSION = r"""
@@ -227,7 +215,7 @@ def medit_case(item, what, text, *words, reads=None):
     def run(d):
         path = d / "probe.mesh"
         path.write_bytes(text.encode())
-        outcome = child([PYTHON, "-c", MEDIT, path], d)
+        outcome = child([PYTHON, "-c", MEDIT_SCRIPT, path], d)
         if reads is not None:
             return Verdict(outcome.rc == 0 and outcome.stdout.split() == reads, outcome,
                            f"read: {outcome.stdout.strip()} (cells, points)")
