@@ -20,6 +20,7 @@ from dbsplan import imageio, leads, meshing, patientfield
 from dbsplan.case import CaseError, Contact, Lead, load_case
 from dbsplan.errors import FieldError
 from dbsplan.pipeline import Plan
+from dbsplan.report import render_report
 
 #: Coarse far field, so that meshing the whole small phantom's brain takes seconds.
 PATIENT_MESHING = {"cell_size": 8.0, "facet_size": 8.0, "facet_distance": 3.0}
@@ -171,8 +172,6 @@ def test_patient_criteria_keep_the_cases_meshing_keys():
 
 @pytest.mark.parametrize("field, itk, match", [
     ({"ground": "skull"}, False, "field.ground"),
-    ({"ground": "brain_surface"}, True, "field.ground.*needs inputs.reference_labels"),
-    ({"ground": "brain_surface", "error_estimate": True}, False, "field.error_estimate"),
     ({"ground": "brain_surface", "near_radius": 3.0}, False, "field.near_radius"),
 ])
 def test_ground_key_is_validated(tmp_path, small_case, field, itk, match):
@@ -188,8 +187,89 @@ def test_ground_key_is_validated(tmp_path, small_case, field, itk, match):
         load_case(write_case(tmp_path, case))
 
 
-def test_brain_surface_default_turns_the_estimate_off(tmp_path, small_case):
+def test_level_criteria_scale_every_size_the_cases_too():
+    from dbsplan.case import FieldOptions
+    options = FieldOptions(accuracy="standard")
+    fine = patientfield.criteria(options, {"CellSize": 8.0, "FacetDistance": 3.0, "Seed": 7})
+    coarse = patientfield.criteria(options, {"CellSize": 8.0, "FacetDistance": 3.0, "Seed": 7},
+                                   coarsening=2.0)
+    for key in ("CellSize", "FacetDistance", "EdgeCellSize", "LeadCellSize", "SizeGrading"):
+        assert coarse[key] == pytest.approx(2.0 * fine[key]), key
+    assert coarse["Seed"] == fine["Seed"] == 7
+
+
+def test_error_estimate_on_the_patient_mesh(tmp_path, small_case):
+    """With error_estimate (the default) the brain is meshed twice more at
+    sizes x2 and x1.41: the impedance and VTA get Richardson error bars; the
+    value shown is the shared (finest) mesh's (meshed first, at the case's
+    sizes), and report.md shows value ± error and the three levels."""
+    case = patient_case(SMALL_CASE, two_leads=False)
+    del case["field"]["error_estimate"]
+    calls = []
+    original = meshing.run_mesher
+
+    def counting(m, progress=None):
+        calls.append(m.GetCellSize())
+        return original(m, progress)
+    meshing.run_mesher = counting
+    try:
+        summary = Plan(load_case(write_case(tmp_path, case)), tmp_path / "out",
+                       show_progress=False).run()
+    finally:
+        meshing.run_mesher = original
+    assert calls == pytest.approx([PATIENT_MESHING["cell_size"] * f for f in (1.0, 2.0, 2 ** 0.5)])
+    (f,) = summary.fields
+    assert [level["scale"] for level in f.levels] == pytest.approx([1.41 * 2, 1.41 * 2 ** 0.5, 1.41])
+    cells = [level["cells"] for level in f.levels]
+    assert cells[0] < cells[1] < cells[2] == f.cells
+    (c,) = f.contacts
+    assert math.isfinite(c.impedance_error_ohm) and 0 < c.impedance_error_ohm < 0.2 * c.impedance_ohm
+    assert math.isfinite(f.vta_error_mm3) and f.vta_error_mm3 >= 0
+    assert f.levels[-1]["impedance"][c.index] == c.impedance_ohm
+
+    report = render_report(summary)
+    assert f"{c.impedance_ohm:.1f} ± {c.impedance_error_ohm:.1f}" in report
+    assert "Levels of the error estimate" in report
+
+
+def test_patient_mesh_from_the_skull_strip_without_labels(tmp_path):
+    """A case with only a T1 (no reference labels): the brain of the mesh
+    and of the grounded brain surface is the skull strip's mask."""
+    from conftest import phantom_mri
+    path = tmp_path / "t1.nii.gz"
+    imageio.write_image(phantom_mri(64, 3.4), path)
+    case = patient_case(SMALL_CASE, two_leads=False)
+    case["inputs"] = {"mri": str(path)}
+    case["outputs"] = ["field", "mesh", "brain_mask"]
+    summary = Plan(load_case(write_case(tmp_path, case)), tmp_path / "out",
+                   show_progress=False).run()
+    (f,) = summary.fields
+    assert f.contacts[0].impedance_ohm > 0 and f.vta_mm3 > 0
+    mask = imageio.read_image(summary.outputs["brain_mask"])
+    brain = imageio.scalars(mask) != 0
+    volume_ml = brain.sum() * np.prod(mask.GetSpacing()) / 1e3
+    kji = np.argwhere(brain)
+    world = (imageio.voxel_to_world(mask) @ np.c_[kji[:, ::-1], np.ones(len(kji))].T).T[:, :3]
+    reader = vtkXMLUnstructuredGridReader()
+    reader.SetFileName(str(summary.outputs["mesh_vtu"]))
+    reader.Update()
+    grid = reader.GetOutput()
+    bounds = np.array(grid.GetBounds()).reshape(3, 2)
+    # The mesh is the mask's brain: its box within a voxel of the mask's, its volume close.
+    assert np.allclose(bounds[:, 0], world.min(axis=0), atol=3.4)
+    assert np.allclose(bounds[:, 1], world.max(axis=0), atol=3.4)
+    assert f.cells == grid.GetNumberOfCells()
+    assert 0.85 * volume_ml < mesh_volume_ml(grid) < 1.15 * volume_ml
+
+
+def mesh_volume_ml(grid) -> float:
+    from dbsplan.superposition import cell_volumes_and_centres
+    volumes, _ = cell_volumes_and_centres(grid)
+    return float(volumes.sum()) / 1e3
+
+
+def test_brain_surface_default_keeps_the_estimate(tmp_path, small_case):
     case = copy.deepcopy(small_case)
     case["field"] = {"ground": "brain_surface"}
     options = load_case(write_case(tmp_path, case)).field_settings()
-    assert options.ground == "brain_surface" and options.error_estimate is False
+    assert options.ground == "brain_surface" and options.error_estimate is True

@@ -726,17 +726,9 @@ def _field(value: Any, case: Case, base: Path) -> None:
     if options.near_radius >= options.ground_radius:
         raise CaseError("field.near_radius", "must be smaller than field.ground_radius")
     if options.ground == "brain_surface":
-        if not case.has_labels:
-            raise CaseError("field.ground", "'brain_surface' needs inputs.reference_labels or "
-                            "inputs.phantom (the brain of the patient mesh)")
-        if section.get("error_estimate") is True:
-            raise CaseError("field.error_estimate", "true needs two coarser meshes; with "
-                            "field.ground 'brain_surface' the one patient mesh is solved (set "
-                            "it false, or ground a sphere)")
         if options.near_radius > 0:
             raise CaseError("field.near_radius", "is a zone of the sphere meshes; with "
                             "field.ground 'brain_surface' set the patient mesh's sizes instead")
-        case.field_options["error_estimate"] = False
 
 
 def _outputs(value: Any, case: Case) -> None:
@@ -750,7 +742,7 @@ def _outputs(value: Any, case: Case) -> None:
             raise CaseError(f"outputs[{i}]", f"{_show(name)} needs a CT (inputs.ct or inputs.phantom)")
         if name == "field" and not any(c.state != "off" for lead in case.leads for c in lead.contacts):
             raise CaseError(f"outputs[{i}]", f"{_show(name)} needs a lead with an active contact")
-        if name in ("labels", "lead_labels", "mesh") and not case.has_labels:
+        if name == "labels" and not case.has_labels:
             raise CaseError(f"outputs[{i}]", f"{_show(name)} needs inputs.reference_labels or inputs.phantom")
         case.outputs.append(name)
 

@@ -74,10 +74,6 @@ def _mesh(args) -> int:
     """Only the mesh output of a case: mesh.mesh, mesh.vtu, mesh_quality.md/.json
     and mesh.png in OUTDIR (report.md is left alone)."""
     case = load_case(args.case)
-    if not case.has_labels:
-        print(f"dbsplan: error: {args.case}: meshing needs inputs.reference_labels or inputs.phantom",
-              file=sys.stderr)
-        return 2
     case.outputs = ["mesh"]
     summary = _execute(case, args)
     if not args.quiet:

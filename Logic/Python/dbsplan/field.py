@@ -273,15 +273,22 @@ def solve_lead(lead, options: FieldOptions = None, progress=None, mesh=None,
         return _solve_level(lead, options, table, scale, progress, mesh, tissue)
     levels = [_solve_level(lead, options, table, scale * RATIO ** k, progress, tissue=tissue)
               for k in (2, 1)]
-    result = _solve_level(lead, options, table, scale, progress, tissue=tissue)
-    levels.append(result)
+    return with_error_estimate(levels + [_solve_level(lead, options, table, scale, progress,
+                                                      tissue=tissue)])
+
+
+def with_error_estimate(levels: List[LeadField]) -> LeadField:
+    """The finest of one lead's `levels` (coarse to fine, sizes in the ratio
+    RATIO) with the error estimates of its impedances and VTA (richardson),
+    every level's record and the seconds of all levels: the coarser levels
+    are part of the cost of what the user is shown."""
+    result = levels[-1]
     for c in result.contacts:
         series = [next(x.impedance_ohm for x in f.contacts if x.index == c.index)
                   for f in levels]
         c.impedance_error_ohm = richardson(series).error
     result.vta_error_mm3 = richardson([f.vta_mm3 for f in levels]).error
     result.levels = [f.levels[0] for f in levels]
-    # The coarser levels are part of the cost of what the user is shown.
     result.mesh_seconds = sum(f.mesh_seconds for f in levels)
     result.solve_seconds = sum(f.solve_seconds for f in levels)
     return result

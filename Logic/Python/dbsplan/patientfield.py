@@ -17,9 +17,9 @@ from typing import Dict, List, Optional, Sequence
 import numpy as np
 from vtkmodules.util.numpy_support import vtk_to_numpy
 
-from . import field, tissuemap
+from . import field, meshing, tissuemap
 from .case import FieldOptions
-from .errors import ErrorCatcher, FieldError, last_line
+from .errors import ErrorCatcher, FieldError, MeshingError, last_line
 from .superposition import activated_volume, cell_volumes_and_centres, corner_fields
 from .tissues import conductivities
 from .vtkDBSCore import vtkDBSLead, vtkDBSLeadGeometry
@@ -29,15 +29,25 @@ from .vtkDBSField import vtkDBSFieldSolver
 BRAIN = vtkDBSLeadGeometry.BrainLabel
 
 
-def criteria(options: FieldOptions, meshing: Optional[Dict] = None) -> dict:
+#: vtkDBSTetraMesher properties that are sizes (mm): a coarser level of the
+#: error estimate multiplies them all, the case's `meshing` keys included.
+SIZE_PROPERTIES = ("CellSize", "LeadCellSize", "InsulationCellSize", "EdgeCellSize",
+                   "FacetSize", "FacetDistance")
+
+
+def criteria(options: FieldOptions, meshing: Optional[Dict] = None,
+             coarsening: float = 1.0) -> dict:
     """vtkDBSTetraMesher properties of the patient mesh: the field's sizes at
     its accuracy (graded to the contact edges, lead cells, tissue cells up to
     brain_cell_size: dbsplan.field.mesh_criteria) without the sphere's facet
     size (the brain surface takes the mesher's facet criteria), then the
-    case's `meshing` keys, which win."""
-    sizes = field.mesh_criteria(options, field.ACCURACY_SCALES[options.accuracy])
+    case's `meshing` keys, which win. `coarsening` multiplies every size
+    (the case's too): the coarser levels of the error estimate."""
+    sizes = field.mesh_criteria(options, coarsening * field.ACCURACY_SCALES[options.accuracy])
     sizes.pop("FacetSize", None)
-    return {**sizes, **(meshing or {})}
+    keys = {key: value * coarsening if key in SIZE_PROPERTIES else value
+            for key, value in (meshing or {}).items()}
+    return {**sizes, **keys}
 
 
 def geometries(leads: Sequence) -> List:
@@ -109,14 +119,16 @@ def nearest_lead(centres: np.ndarray, leads: Sequence) -> np.ndarray:
 
 
 def solve(leads: Sequence, mesh, options: FieldOptions = None, tissue=None, lead_labels=None,
-          progress=None, mesh_seconds: float = 0.0) -> List["field.LeadField"]:
+          progress=None, mesh_seconds: float = 0.0,
+          coarsening: float = 1.0) -> List["field.LeadField"]:
     """One solve of every lead's contacts on the patient mesh `mesh` (the
     mesher's output over the lead labels, leads in the same order), its
     outer surface (the brain's) at 0 V. `lead_labels` (the image that was
     meshed) checks that the active contacts lie inside the brain. Returns
     one LeadField per lead with an active contact; all hold the same
     solution (`mesh`, `solver`) and each its share of the VTA (the cells
-    nearest to its axis)."""
+    nearest to its axis). `coarsening`: the mesh's sizes over the accuracy's
+    (recorded in the level)."""
     options = options or FieldOptions()
     table = conductivities(options.conductivity)
     if options.tissues == "patient" and tissue is None:
@@ -180,7 +192,8 @@ def solve(leads: Sequence, mesh, options: FieldOptions = None, tissue=None, lead
         mine = owner == i
         vta = activated_volume(corners[mine], volumes[mine], options.vta_threshold,
                                solver.GetVTASubdivision())
-        level = dict(scale=field.ACCURACY_SCALES[options.accuracy], cells=output.GetNumberOfCells(),
+        level = dict(scale=coarsening * field.ACCURACY_SCALES[options.accuracy],
+                     cells=output.GetNumberOfCells(),
                      unknowns=solver.GetNumberOfUnknowns(), mesh_seconds=mesh_seconds,
                      solve_seconds=solve_seconds,
                      impedance={c.index: c.impedance_ohm for c in contacts}, vta_mm3=vta)
@@ -190,3 +203,29 @@ def solve(leads: Sequence, mesh, options: FieldOptions = None, tissue=None, lead
             mesh_seconds, solve_seconds, tuple(field.active_centre(lead)), output, solver,
             scale=level["scale"], levels=[level]))
     return results
+
+
+def solve_with_estimate(leads: Sequence, mesh, lead_labels, options: FieldOptions,
+                        meshing_keys: Optional[Dict] = None, tissue=None, progress=None,
+                        mesh_seconds: float = 0.0) -> List["field.LeadField"]:
+    """:func:`solve` on the patient mesh `mesh` (the `mesh` output's); with
+    options.error_estimate also on two coarser meshes of `lead_labels`
+    (every size times RATIO^2 and RATIO: :func:`criteria`), which give each
+    lead's impedances and VTA their error estimates (dbsplan.field.richardson).
+    The coarser meshes are only for the estimate: the finest is the one
+    shown and written."""
+    finest = solve(leads, mesh, options, tissue, lead_labels, progress, mesh_seconds)
+    if not options.error_estimate:
+        return finest
+    coarser = []
+    for k in (2, 1):
+        started = time.monotonic()
+        m = meshing.mesher(lead_labels, leads, criteria(options, meshing_keys, field.RATIO ** k))
+        try:
+            grid, _ = meshing.run_mesher(m, progress)
+        except MeshingError as error:
+            raise FieldError(f"patient mesh of the error estimate (sizes x "
+                             f"{field.RATIO ** k:.3g}): {error}") from None
+        coarser.append(solve(leads, grid, options, tissue, None, progress,
+                             time.monotonic() - started, coarsening=field.RATIO ** k))
+    return [field.with_error_estimate(list(levels)) for levels in zip(*coarser, finest)]

@@ -222,13 +222,18 @@ class Plan:
                 Stage("labels", f"{source} reference labels", [], self._labels),
                 Stage("write_labels", "write labels", ["labels"],
                       lambda: self._write("labels", "labels")),
-                Stage("lead_labels", "voxelize the leads", ["labels"], self._lead_labels),
-                Stage("write_lead_labels", "write lead labels", ["lead_labels"],
-                      lambda: self._write("lead_labels", "lead_labels")),
-                Stage("mesh", "mesh brain and leads (CGAL)", ["lead_labels"], self._mesh),
-                Stage("write_mesh", "write the mesh and its quality report", ["mesh"],
-                      self._write_mesh),
             ]
+        # The brain that is meshed: the reference labels' (or the phantom's),
+        # else the skull strip's mask of the MRI.
+        stages += [
+            Stage("lead_labels", "voxelize the leads",
+                  ["labels"] if c.has_labels else ["skull_strip"], self._lead_labels),
+            Stage("write_lead_labels", "write lead labels", ["lead_labels"],
+                  lambda: self._write("lead_labels", "lead_labels")),
+            Stage("mesh", "mesh brain and leads (CGAL)", ["lead_labels"], self._mesh),
+            Stage("write_mesh", "write the mesh and its quality report", ["mesh"],
+                  self._write_mesh),
+        ]
         fused_needs = [mri] + ([ct] if c.has_ct else []) + (["labels"] if c.has_labels else [])
         if "field" in c.outputs:
             # The fused pictures show the solved field when the case asks for it.
@@ -333,13 +338,14 @@ class Plan:
                                         f"{count / max(1, step.parameters['iterations']):.3g} "
                                         f"stable sub-steps), more than {limit:g}: use a smaller "
                                         "time_step or \"scheme\": \"aos\"", self.case.path)
-        if "mesh" in names and "reference_labels" in headers:
+        meshed = "reference_labels" if "reference_labels" in headers else "mri"
+        if "mesh" in names and meshed in headers:
             keys = {prop: key for key, (prop, *_rest) in MESHING_KEYS.items()}
             try:
                 meshing.check_criteria(patientfield.criteria(self.case.field_settings(),
                                                              self.case.meshing)
                                        if self._patient_mesh else self.case.meshing,
-                                       headers["reference_labels"])
+                                       headers[meshed])
             except MeshingError as error:
                 prop = getattr(error, "property", None)
                 raise CaseError(f"meshing.{keys.get(prop, prop)}" if prop else "meshing",
@@ -469,12 +475,16 @@ class Plan:
     def _lead_labels(self) -> vtkImageData:
         """vtkDBSLeadVoxelizer over the brain mask: the phantom's brain labels
         (grey and white matter, ventricles, STN), else every non-zero
-        reference label."""
-        labels = self.values["labels"]
-        brain = self._brain_mask()
+        reference label, else (no labels) the skull strip's brain mask on
+        the MRI's grid."""
+        if "labels" in self.values:
+            grid, brain = self.values["labels"], self._brain_mask()
+        else:
+            grid = self.values["skull_strip"].mask
+            brain = imageio.scalars(grid) != 0
         mask = vtkImageData()
-        mask.CopyStructure(labels)
-        mask.SetDirectionMatrix(labels.GetDirectionMatrix())
+        mask.CopyStructure(grid)
+        mask.SetDirectionMatrix(grid.GetDirectionMatrix())
         array = numpy_to_vtk(brain.astype(np.uint8).ravel(), deep=True)
         array.SetName("brain")
         mask.GetPointData().SetScalars(array)
@@ -504,10 +514,10 @@ class Plan:
         or once on the patient mesh (dbsplan.patientfield)."""
         if self._patient_mesh:
             grid, _ = self.values["mesh"]
-            results = patientfield.solve(
+            results = patientfield.solve_with_estimate(
                 [leads.vtk_lead(lead) for lead in self.case.leads], grid,
-                self.case.field_settings(), tissue=self.values.get("tissues"),
-                lead_labels=self.values["lead_labels"], progress=self.progress,
+                self.values["lead_labels"], self.case.field_settings(), self.case.meshing,
+                tissue=self.values.get("tissues"), progress=self.progress,
                 mesh_seconds=self._mesh_seconds)
             for result in results:
                 check_contacts(result)
