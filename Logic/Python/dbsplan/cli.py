@@ -261,9 +261,11 @@ def main(argv=None) -> int:
     validate.set_defaults(func=_validate)
 
     mesh = sub.add_parser("mesh", help="mesh a case's brain and leads and write the quality report",
-                          description="Run the stages the mesh needs (labels, lead voxelization, "
-                                      "CGAL meshing) and write mesh.mesh, mesh.vtu, mesh_quality.md, "
-                                      "mesh_quality.json and mesh.png into OUTDIR.")
+                          description="Run the stages the mesh needs (the brain: reference "
+                                      "labels or phantom, else the MRI's skull strip; lead "
+                                      "voxelization, CGAL meshing) and write mesh.mesh, "
+                                      "mesh.vtu, mesh_quality.md, mesh_quality.json and "
+                                      "mesh.png into OUTDIR.")
     mesh.add_argument("case", metavar="CASE.json")
     mesh.add_argument("-o", "--output", metavar="OUTDIR", help="output folder (default out/<case name>)")
     mesh.add_argument("-q", "--quiet", action="store_true", help="no progress output")
