@@ -9,7 +9,8 @@ With ``field.ground: "brain_surface"`` the pipeline meshes once (its `mesh`
 stage, with :func:`criteria`) and both the `mesh` and the `field` outputs use
 that mesh; :func:`solve` turns it into one dbsplan.field.LeadField per lead
 with an active contact, all sharing the one solution (dbsplan.field.resample
-adds a shared solution once).
+adds a shared solution once). With field.error_estimate the brain is meshed
+twice more, coarser (:func:`solve_with_estimate`), for the error bars only.
 """
 import time
 from typing import Dict, List, Optional, Sequence
