@@ -49,6 +49,14 @@ set(DBSPLAN_SANITIZER_SLOW_UNWIND_TESTS TestImageIO TestMalformedInputs)
 set(DBSPLAN_SANITIZER_SLOW_UNWIND_ENV
   "ASAN_OPTIONS=detect_leaks=1:fast_unwind_on_malloc=0:strict_string_checks=1:check_initialization_order=1:${dbs_asan_common}"
   "${dbs_lsan}" "${dbs_ubsan}" "DBSPLAN_SANITIZE=1")
+# The tests that start MPI (the AMG and PETSc back ends call MPI_Init):
+# OpenMPI leaves its start-up allocations unfreed at MPI_Finalize (lsan.supp).
+# Its libraries have no frame pointers and it unloads its plug-ins at exit
+# (a leak's frames in them are then "<unknown module>", which no pattern
+# matches), so these tests unwind slowly and keep the plug-ins loaded.
+set(DBSPLAN_SANITIZER_MPI_TESTS TestFieldLinearSolvers)
+set(DBSPLAN_SANITIZER_MPI_ENV ${DBSPLAN_SANITIZER_SLOW_UNWIND_ENV}
+  "OMPI_MCA_mca_base_component_disable_dlclose=1")
 # Python processes (an uninstrumented interpreter loading the instrumented
 # extension modules): the runtimes preloaded. Leak checking: see
 # DBSPLAN_SANITIZER_PYTHON_LEAKS below and README.md here.
