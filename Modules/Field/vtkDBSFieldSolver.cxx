@@ -82,6 +82,9 @@ struct vtkDBSFieldSolver::Problem
 
   // Cells: conductivity (S/m) and the index of the contact condition (-1 none).
   std::vector<double> CellSigma;
+  // With a four-component conductivity array: the values at the 4 quadrature
+  // points of each cell (empty otherwise); CellSigma holds their mean.
+  std::vector<double> PointSigma;
   std::vector<int> CellCondition;
   // The contact conditions in label order, and their types (Condition::Type).
   std::vector<int> ConditionLabels;
@@ -500,12 +503,20 @@ int vtkDBSFieldSolver::ClassifyCells(Problem& p)
   if (!this->CellConductivityArrayName.empty())
   {
     cellSigma = p.Input->GetCellData()->GetArray(this->CellConductivityArrayName.c_str());
-    if (!cellSigma || cellSigma->GetNumberOfComponents() != 1)
+    if (!cellSigma ||
+      (cellSigma->GetNumberOfComponents() != 1 && cellSigma->GetNumberOfComponents() != 4))
     {
-      vtkErrorMacro("the mesh has no one-component cell array '"
-        << this->CellConductivityArrayName << "' (CellConductivityArrayName)");
+      vtkErrorMacro("the mesh has no cell array '"
+        << this->CellConductivityArrayName
+        << "' of 1 or 4 components (CellConductivityArrayName)");
       return 0;
     }
+  }
+  const int points = cellSigma ? cellSigma->GetNumberOfComponents() : 1;
+  p.PointSigma.clear();
+  if (points == 4)
+  {
+    p.PointSigma.assign(static_cast<size_t>(ncells) * 4, 0.0);
   }
   for (vtkIdType c = 0; c < ncells; ++c)
   {
@@ -516,15 +527,24 @@ int vtkDBSFieldSolver::ClassifyCells(Problem& p)
     const auto it = this->Conductivities.find(label);
     if (it == this->Conductivities.end() && cellSigma && p.CellCondition[c] < 0)
     {
-      const double sigma = cellSigma->GetComponent(c, 0);
-      if (!(sigma >= 0.0 && std::isfinite(sigma)))
+      double mean = 0.0;
+      for (int q = 0; q < points; ++q)
       {
-        vtkErrorMacro("cell " << c << " (label " << label << ") has conductivity " << sigma
-                              << " in '" << this->CellConductivityArrayName
-                              << "'; expected a finite value >= 0 S/m");
-        return 0;
+        const double sigma = cellSigma->GetComponent(c, q);
+        if (!(sigma >= 0.0 && std::isfinite(sigma)))
+        {
+          vtkErrorMacro("cell " << c << " (label " << label << ") has conductivity " << sigma
+                                << " in '" << this->CellConductivityArrayName
+                                << "'; expected a finite value >= 0 S/m");
+          return 0;
+        }
+        if (points == 4)
+        {
+          p.PointSigma[c * 4 + q] = sigma;
+        }
+        mean += sigma / points;
       }
-      p.CellSigma[c] = sigma;
+      p.CellSigma[c] = mean;
     }
     else if (it == this->Conductivities.end())
     {
@@ -539,6 +559,10 @@ int vtkDBSFieldSolver::ClassifyCells(Problem& p)
     else
     {
       p.CellSigma[c] = it->second;
+    }
+    if (!p.PointSigma.empty() && (it != this->Conductivities.end() || p.CellCondition[c] >= 0))
+    {
+      std::fill_n(&p.PointSigma[c * 4], 4, p.CellSigma[c]);
     }
   }
   return 1;
@@ -647,7 +671,10 @@ void vtkDBSFieldSolver::ComputeElementMatrices(Problem& p)
       {
         const double* l = order == 1 ? ql[0] : ql[q];
         tetra::Basis(order, l, g, phi, dphi);
-        const double w = p.CellSigma[c] * volume / nq;
+        // P2 with conductivities per quadrature point: each point's own.
+        const double sigma =
+          order == 2 && !p.PointSigma.empty() ? p.PointSigma[c * 4 + q] : p.CellSigma[c];
+        const double w = sigma * volume / nq;
         for (int a = 0; a < nloc; ++a)
         {
           for (int b = 0; b < nloc; ++b)

@@ -146,12 +146,18 @@ public:
   ///@}
 
   ///@{
-  /// Name of a cell array of conductivities (S/m, one per cell: e.g. sampled
-  /// from a tissue map) used for every cell whose label has no
-  /// SetLabelConductivity and no contact condition; a label's conductivity,
-  /// when set, wins (insulation, metal). Empty (default): no such array. A
-  /// named array missing from the input, or a negative or non-finite value in
-  /// a cell that uses it, is an error.
+  /// Name of a cell array of conductivities (S/m, e.g. sampled from a tissue
+  /// map) used for every cell whose label has no SetLabelConductivity and no
+  /// contact condition; a label's conductivity, when set, wins (insulation,
+  /// metal). One component: one value per cell. Four components: the values
+  /// at the cell's four degree-2 quadrature points (barycentric
+  /// (a, b, b, b) ... (b, b, b, a), a = 0.5854101966249685, the order of the
+  /// corners), which P2's stiffness integrates point by point, so that a
+  /// cell crossed by a tissue border weights each tissue where it lies
+  /// (P1, with constant gradients, takes their mean). Empty (default): no
+  /// such array. A named array missing from the input or of another number
+  /// of components, or a negative or non-finite value in a cell that uses
+  /// it, is an error.
   vtkSetStdStringFromCharMacro(CellConductivityArrayName);
   vtkGetCharFromStdStringMacro(CellConductivityArrayName);
   ///@}

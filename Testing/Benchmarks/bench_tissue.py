@@ -25,8 +25,9 @@ the 130 Hz table (Resources/Conductivity/gabriel1996_130hz.json: grey
 0.0915, white 0.059, CSF 2.0 S/m; outside the brain CSF), an encapsulation
 layer of ENCAPSULATION mm at 0.05 S/m around the lead (ours: the thin-layer
 rule per cell; OSS-DBS: its own meshed layer). Both at several refinement
-levels (ours: every mesh size scaled together, P2; OSS-DBS: contact and
-global netgen sizes scaled together, P2, curved), each converged by
+levels (ours: every mesh size scaled together, ratio sqrt 2, P2; OSS-DBS:
+the contact sizes halved from level to level at netgen's global maxh 1.5 mm,
+where its far field is converged, P2, curved), each converged by
 Richardson with the observed rate (dbsplan.field.richardson); impedance and
 VTA (|E| >= 0.2 V/mm) side by side. OSS-DBS runs in the field benchmark's
 venv (build/bench-venv-field, or $DBSPLAN_BENCH_VENV_FIELD; created with pip
@@ -254,14 +255,24 @@ OUR_SCALES = (2.0, 1.41, 1.0)
 #: voxels of the map (the ventricle's CSF a few mm off) are resolved.
 FINE_GRADING = 0.1
 #: OSS-DBS levels: (MaxMeshSize on the contacts, edges half of it; netgen's
-#: global maxh), ratio sqrt 2 on the contacts. Its far field is converged at
+#: global maxh), h halved from level to level (PEER_RATIO). Its impedance
+#: converges slowly under contact refinement (the r^(1/2) singularity at the
+#: contact edges on a quasi-uniform contact mesh; homogeneous study in
+#: field.md: -1.9 / -1.0 / -0.4 % at h 0.5 / 0.25 / 0.125): levels down to
+#: 0.25 (1580.3, 1588.9, 1590.6 ohm at h 0.5, 0.354, 0.25, 2026-12-15) looked
+#: converged at 1592 ohm, but h 0.125 gives 1597.7 ohm (2026-12-25), so the
+#: levels reach 0.125 and are a factor 2 apart, where non-nested meshes'
+#: noise does not fake the rate as at sqrt 2. Its far field is converged at
 #: maxh 1.5: a separate run at h 0.25, maxh 1.0 (213 039 DOF, 479 s at load
 #: 11, 2026-12-15) gave 1589.3 ohm and 26.19 mm^3 against 1590.6 / 26.25 at maxh 1.5.
-PEER_LEVELS = ((0.5, 1.5), (0.354, 1.5), (0.25, 1.5))
+PEER_LEVELS = ((0.5, 1.5), (0.25, 1.5), (0.125, 1.5))
+PEER_RATIO = 2.0
 PEER_FAR_FIELD_NOTE = ("A separate OSS-DBS run at h 0.25 with maxh 1.0 (213 039 DOF, 479 s at "
-                       "load 11, same day) gave 1589.3 Ω and 26.19 mm³ against 1590.6 Ω and "
+                       "load 11, 2026-12-15) gave 1589.3 Ω and 26.19 mm³ against 1590.6 Ω and "
                        "26.25 mm³ at maxh 1.5 in an earlier run of this bench: OSS-DBS's far "
-                       "field is converged at maxh 1.5, so its levels refine the contacts.")
+                       "field is converged at maxh 1.5 (−0.08 %), so its levels refine the "
+                       "contacts (h halved: its impedance converges slowly there, about rate "
+                       "0.5–0.7, as in the homogeneous study of field.md).")
 #: OSS-DBS's MRIMapping of its MaterialDistribution (ossdbs.utils.materials.MATERIALS).
 PEER_LABELS = {"csf": 3, "grey_matter": 1, "white_matter": 2}
 PEER_NAMES = {"Gray matter": "grey_matter", "White matter": "white_matter", "CSF": "csf",
@@ -396,9 +407,9 @@ def peer_rows(python, nifti, tip, axis, workdir):
     return rows
 
 
-def converged(values):
-    """Richardson (sqrt 2 levels, observed rate): (limit or the finest value, error, rate)."""
-    estimate = field.richardson(values, ratio=math.sqrt(2.0))
+def converged(values, ratio=math.sqrt(2.0)):
+    """Richardson (levels `ratio` apart, observed rate): (limit or the finest value, error, rate)."""
+    estimate = field.richardson(values, ratio=ratio)
     limit = estimate.limit if math.isfinite(estimate.limit) else estimate.value
     return limit, estimate.error, estimate.rate
 
@@ -440,8 +451,8 @@ def heterogeneous():
     result["ours_default_z"] = converged([r["impedance"] for r in default])
     good = [r for r in peer if r.get("shift") and "error" not in r]
     if len(good) == len(PEER_LEVELS):
-        result["peer_z"] = converged([r["impedance"] for r in good])
-        result["peer_vta"] = converged([r["vta"] for r in good])
+        result["peer_z"] = converged([r["impedance"] for r in good], PEER_RATIO)
+        result["peer_vta"] = converged([r["vta"] for r in good], PEER_RATIO)
         result["ratio"] = result["ours_z"][0] / result["peer_z"][0]
         result["finest_ratio"] = levels[-1]["impedance"] / good[-1]["impedance"]
     else:

@@ -309,6 +309,105 @@ def test_thin_encapsulation_against_the_concentric_sphere_resistance(thickness):
     assert abs(resistance(grid, sigma_cells=naive) / exact - 1) > 0.5
 
 
+def slab(xs, n=2):
+    """Kuhn tetrahedra of the bar [xs[0], xs[-1]] x [0, 1]^2 mm (x nodes `xs`,
+    n cells across): inner metal below xs[1], tissue, outer metal above
+    xs[-2]. The sides are insulating: the current runs along x."""
+    ys = np.linspace(0.0, 1.0, n + 1)
+    nx, ny = len(xs), len(ys)
+    X, Y, Z = np.meshgrid(xs, ys, ys, indexing="ij")
+    xyz = np.c_[X.ravel(), Y.ravel(), Z.ravel()]
+
+    def node(i, j, k):
+        return (i * ny + j) * ny + k
+    kuhn = [(0, 1, 3, 7), (0, 1, 5, 7), (0, 2, 3, 7), (0, 2, 6, 7), (0, 4, 5, 7), (0, 4, 6, 7)]
+    grid = vtkUnstructuredGrid()
+    points = vtkPoints()
+    points.SetData(numpy_to_vtk(xyz, deep=True))
+    grid.SetPoints(points)
+    labels = []
+    for i in range(nx - 1):
+        for j in range(ny - 1):
+            for k in range(ny - 1):
+                corner = [node(i + (c >> 2 & 1), j + (c >> 1 & 1), k + (c & 1)) for c in range(8)]
+                for tet in kuhn:
+                    ids = [corner[c] for c in tet]
+                    a, b, c, d = xyz[ids]
+                    if np.dot(np.cross(b - a, c - a), d - a) < 0:
+                        ids[2], ids[3] = ids[3], ids[2]
+                    grid.InsertNextCell(VTK_TETRA, 4, ids)
+                    labels.append(METAL_IN if i == 0 else METAL_OUT if i == nx - 2 else TISSUE)
+    label = numpy_to_vtk(np.array(labels, np.int32), deep=True)
+    label.SetName("label")
+    grid.GetCellData().AddArray(label)
+    return grid
+
+
+def half_space_map(x0, length, spacing=0.1):
+    """A label map over [0, length] x [0, 1]^2 mm: grey matter (1) for x < x0,
+    CSF (2) beyond; voxel faces at multiples of `spacing` (x0 one of them)."""
+    n = int(round(length / spacing))
+    image = vtkImageData()
+    image.SetDimensions(n, 10, 10)
+    image.SetSpacing(spacing, 0.1, 0.1)
+    image.SetOrigin(0.5 * spacing, 0.05, 0.05)
+    column = np.where(0.5 * spacing + spacing * np.arange(n) < x0, 1, 2).astype(np.uint8)
+    values = np.ascontiguousarray(np.broadcast_to(column, (10, 10, n))).ravel()
+    image.GetPointData().SetScalars(numpy_to_vtk(values, deep=True))
+    return tissuemap.from_label_map(image, {1: "grey_matter", 2: "csf"})
+
+
+def test_tissue_border_across_cells_per_quadrature_point():
+    # Grey matter (0.1 S/m) up to x0 = 1.1 mm, CSF (2 S/m) beyond, current across the border,
+    # which cuts the cells of [1.0, 1.25]: R = (x0 / s1 + (L - x0) / s2) / area in series.
+    # One σ per cell (the mean of the quadrature samples) makes those cells conduct like
+    # the arithmetic mean of both tissues: 7 % low. σ at each quadrature point lets P2's
+    # gradient grow where the tissue resists (in 1D P2 with two points: the series
+    # mean): 2.7 % low, and first order: 1.2 % on cells of half the size.
+    length, x0, s1, s2 = 2.0, 1.1, 0.1, 2.0
+    exact = (x0 / s1 + (length - x0) / s2) * 1e3  # ohm, mm over S/m and 1 mm^2
+    tissue = half_space_map(x0, length)
+    table = {"grey_matter": s1, "csf": s2}
+    errors = {}
+    for h in (0.25, 0.125):
+        grid = slab(np.r_[-0.2, np.arange(0.0, length + 1e-9, h), length + 0.2])
+        points = tissuemap.quadrature_conductivity(grid, tissue, table, 0.0)
+        assert points.shape == (grid.GetNumberOfCells(), 4)
+        mean = tissuemap.cell_conductivity(grid, tissue, table, 0.0)
+        assert np.allclose(points.mean(axis=1), mean)
+        errors[h] = (resistance(grid, sigma_cells=points) / exact - 1,
+                     resistance(grid, sigma_cells=mean) / exact - 1)
+    assert -0.035 < errors[0.25][0] < 0 and errors[0.25][1] < -0.06, errors
+    assert -0.015 < errors[0.125][0] < 0 and errors[0.125][1] < -0.02, errors
+    # P1 (constant gradients) takes the points' mean: the same as one σ per cell.
+    grid = slab(np.r_[-0.2, np.arange(0.0, length + 1e-9, 0.25), length + 0.2])
+    points = tissuemap.quadrature_conductivity(grid, tissue, table, 0.0)
+    assert abs(resistance(grid, sigma_cells=points, order=1)
+               / resistance(grid, sigma_cells=points.mean(axis=1), order=1) - 1) < 1e-12
+
+
+def test_encapsulation_per_quadrature_point():
+    # Per-point values (cells x 4) get the same layer share per cell as one value per cell:
+    # column k of the layered points is the layered column k.
+    from dbsplan.case import FieldOptions
+    from dbsplan.vtkDBSCore import vtkDBSLead
+    lead = vtkDBSLead()
+    lead.SetModelName("Medtronic 3389")
+    lead.SetTarget(1.0, 0.5, -3.0)
+    lead.SetEntry(1.0, 0.5, 50.0)
+    grid = slab(np.r_[-0.2, np.arange(0.0, 2.0 + 1e-9, 0.125), 2.2], n=8)
+    rng = np.random.default_rng(7)
+    sigma = rng.uniform(0.05, 2.0, (grid.GetNumberOfCells(), 4))
+    options = FieldOptions(encapsulation_thickness=0.2)
+    table = {"encapsulation": 0.05}
+    layered = tissuemap.encapsulated(grid, lead, options, table, sigma)
+    assert layered.shape == sigma.shape
+    for k in range(4):
+        column = tissuemap.encapsulated(grid, lead, options, table, sigma[:, k])
+        assert np.array_equal(layered[:, k], column)
+    assert (layered < sigma).any() and (layered == sigma).any()
+
+
 def test_cell_array_errors():
     grid = wedge(radial_nodes(1.0, 1.0, 3.0, 0.5))
     s = vtkDBSFieldSolver()
@@ -317,7 +416,7 @@ def test_cell_array_errors():
     s.SetCellConductivityArrayName("nothing")
     s.SetLabelPotential(METAL_IN, 1.0)
     s.Update()
-    assert "no one-component cell array 'nothing'" in catcher.messages[-1]
+    assert "no cell array 'nothing' of 1 or 4 components" in catcher.messages[-1]
     sigma = np.full(grid.GetNumberOfCells(), 0.2)
     labels = vtk_to_numpy(grid.GetCellData().GetArray("label"))
     sigma[np.flatnonzero(labels == TISSUE)[3]] = -1.0

@@ -6,9 +6,11 @@ mesh cell (Documentation/Tissues.md).
   partial-volume fractions, class statistics);
 - :func:`from_label_map`: the same fractions from a label map given in the
   case (``inputs.tissues`` with ``inputs.tissue_labels``);
-- :func:`cell_conductivity`: σ per tetrahedron from the fractions, sampled
-  trilinearly at the cell's 4-point quadrature points (degree 2) and mixed
-  linearly (σ = Σ f_k σ_k, the fraction-weighted mean);
+- :func:`quadrature_conductivity`: σ at each tetrahedron's 4-point
+  quadrature points (degree 2) from the fractions sampled there (trilinear,
+  or the nearest voxel) and mixed linearly (σ = Σ f_k σ_k, the
+  fraction-weighted mean), for the solver's P2 assembly;
+  :func:`cell_conductivity` their mean (one σ per cell);
 - :func:`thin_layer_conductivity`: an encapsulation layer thinner than the
   cells, as the series (harmonic) mix of layer and tissue over each cell's
   extent normal to the lead surface;
@@ -151,24 +153,32 @@ def cell_points(mesh) -> np.ndarray:
     return points[conn]
 
 
-def cell_conductivity(mesh, tissue: TissueMap, table: Dict[str, float],
-                      outside: float) -> np.ndarray:
-    """σ (S/m) per tetrahedron: the fraction-weighted mean of the tissues'
-    conductivities at the cell's four quadrature points, averaged; where the
-    fractions sum to less than 1 (outside the brain mask, or its border) the
-    rest takes `outside`."""
+def quadrature_conductivity(mesh, tissue: TissueMap, table: Dict[str, float],
+                            outside: float) -> np.ndarray:
+    """σ (S/m) at each tetrahedron's four quadrature points (cells x 4, in the
+    order of QUADRATURE, which is vtkDBSFieldSolver's): the fraction-weighted
+    mean of the tissues' conductivities there; where the fractions sum to
+    less than 1 (outside the brain mask, or its border) the rest takes
+    `outside`."""
     missing = [name for name in tissue.tissues if name not in table]
     if missing:
         raise FieldError(f"conductivity table has no tissue '{missing[0]}' (the tissue map "
                          f"names {', '.join(tissue.tissues)})")
     sigma = np.array([table[name] for name in tissue.tissues])
     corners = cell_points(mesh)
-    total = np.zeros(len(corners))
-    for q in QUADRATURE:
+    values = np.zeros((len(corners), len(QUADRATURE)))
+    for k, q in enumerate(QUADRATURE):
         f = sample_fractions(tissue, np.einsum("a,cad->cd", q, corners))
         rest = np.clip(1.0 - f.sum(axis=1), 0.0, 1.0)
-        total += f @ sigma + rest * outside
-    return total / len(QUADRATURE)
+        values[:, k] = f @ sigma + rest * outside
+    return values
+
+
+def cell_conductivity(mesh, tissue: TissueMap, table: Dict[str, float],
+                      outside: float) -> np.ndarray:
+    """σ (S/m) per tetrahedron: the mean of quadrature_conductivity's four
+    values (one conductivity per cell)."""
+    return quadrature_conductivity(mesh, tissue, table, outside).mean(axis=1)
 
 
 def thin_layer_conductivity(distance: np.ndarray, thickness: float, layer: float,
@@ -258,38 +268,48 @@ def check_contacts_in_tissue(lead, tissue: TissueMap) -> None:
 
 
 def encapsulated(mesh, lead, options, table: Dict[str, float], sigma: np.ndarray) -> np.ndarray:
-    """`sigma` per cell with the encapsulation layer of
-    options.encapsulation_thickness (the table's `encapsulation`) around
-    `lead` (thin_layer_conductivity); unchanged without a layer."""
+    """`sigma` per cell (or cells x 4, per quadrature point) with the
+    encapsulation layer of options.encapsulation_thickness (the table's
+    `encapsulation`) around `lead` (thin_layer_conductivity, the cell's layer
+    share applied to each value); unchanged without a layer."""
     if options.encapsulation_thickness <= 0:
         return sigma
     axis = [0.0, 0.0, 0.0]
     lead.GetAxis(axis)
     distance = lead_surface_distance(cell_points(mesh), lead.GetTarget(), axis,
                                      lead.GetModel().GetRadius())
-    return thin_layer_conductivity(distance, options.encapsulation_thickness,
-                                   table["encapsulation"], sigma,
-                                   lead.GetModel().GetRadius(), curvature=1)
+
+    def layered(values):
+        return thin_layer_conductivity(distance, options.encapsulation_thickness,
+                                       table["encapsulation"], values,
+                                       lead.GetModel().GetRadius(), curvature=1)
+    if sigma.ndim == 2:  # per quadrature point (cells x 4): the cell's layer share at each
+        return np.stack([layered(sigma[:, k]) for k in range(sigma.shape[1])], axis=1)
+    return layered(sigma)
 
 
 def lead_conductivity(mesh, lead, options, table: Dict[str, float],
                       tissue: TissueMap = None) -> np.ndarray:
-    """σ (S/m) per cell of a lead's field mesh for the solver's cell array:
-    the tissue map's fraction-weighted conductivity (options.outside_tissue
-    where the map has no tissue) or the homogeneous options.tissue, then the
-    encapsulation layer of options.encapsulation_thickness around the lead
-    (thin_layer_conductivity). An active contact whose surface lies partly
-    outside the map's brain is an error (the tissue there is unknown)."""
+    """σ (S/m) of a lead's field mesh for the solver's cell array: with a
+    tissue map, cells x 4, the map's fraction-weighted conductivity at each
+    cell's quadrature points (quadrature_conductivity; options.outside_tissue
+    where the map has no tissue), which the solver's P2 stiffness integrates
+    point by point; otherwise one value per cell, the homogeneous
+    options.tissue. Then the encapsulation layer of
+    options.encapsulation_thickness around the lead (thin_layer_conductivity).
+    An active contact whose surface lies partly outside the map's brain is an
+    error (the tissue there is unknown)."""
     if tissue is not None:
         check_contacts_in_tissue(lead, tissue)
-        sigma = cell_conductivity(mesh, tissue, table, table[options.outside_tissue])
+        sigma = quadrature_conductivity(mesh, tissue, table, table[options.outside_tissue])
     else:
         sigma = np.full(mesh.GetNumberOfCells(), table[options.tissue])
     return encapsulated(mesh, lead, options, table, sigma)
 
 
 def with_cell_conductivity(mesh, sigma: np.ndarray):
-    """A shallow copy of `mesh` with `sigma` as the cell array CELL_ARRAY."""
+    """A shallow copy of `mesh` with `sigma` (per cell, or cells x 4 per
+    quadrature point) as the cell array CELL_ARRAY."""
     copy = mesh.NewInstance()
     copy.ShallowCopy(mesh)
     array = numpy_to_vtk(np.ascontiguousarray(sigma, dtype=np.float64), deep=True)
