@@ -273,6 +273,45 @@ PEER_FAR_FIELD_NOTE = ("A separate OSS-DBS run at h 0.25 with maxh 1.0 (213 039 
                        "field is converged at maxh 1.5 (−0.08 %), so its levels refine the "
                        "contacts (h halved: its impedance converges slowly there, about rate "
                        "0.5–0.7, as in the homogeneous study of field.md).")
+#: What the gap between the two codes is made of: separate runs of the same
+#: case and workers on 2026-12-25 (load 5-10 on 2 cores), each factor isolated.
+FACTORS_NOTE = (
+    "What the difference is made of (separate runs, 2026-12-25, load 5–10; same case, "
+    "levels and workers, one factor changed at a time). (1) OSS-DBS's contact refinement: "
+    "its impedance still rises at h 0.125 (1597.7 Ω with the layer, 1449.1 Ω without, "
+    "+0.45 / +0.55 % over h 0.25), as in the homogeneous study (field.md); the earlier "
+    "levels h 0.5 / 0.354 / 0.25 (1580.3, 1588.9, 1590.6 Ω) showed a rate of 4.66 from "
+    "non-nested meshes' noise and a limit of 1592.3 Ω, 1.3 % below the one from h 0.5 / "
+    "0.25 / 0.125. (2) The encapsulation model: all voxels grey matter, ours (series rule) "
+    "1458.9 / 1468.5 / 1472.0 Ω at scale 2 / 1.41 / 1, the parallel mix instead (the "
+    "other bound of a cell's layer share) 1438.8 / 1453.3 / 1461.1 Ω; OSS-DBS's meshed "
+    "layer 1457.0 / 1460.8 Ω at h 0.25 / 0.125; without the layer ours 1199.8 / 1203.2 / "
+    "1204.9 Ω, OSS-DBS 1196.5 / 1202.6 Ω. The layer adds 267 Ω in ours at scale 1 "
+    "(256 Ω with the parallel mix) and 258 Ω in OSS-DBS: its meshed layer lies inside "
+    "our bracket, whose width (first order: 20, 15, 11 Ω) is the series rule's remaining "
+    "error, +0.3 % on Richardson's limit (1475.5 Ω against 1471 Ω fitted to both "
+    "sequences together). On the heterogeneous map the layer adds 158 Ω in ours and 149 "
+    "Ω in OSS-DBS (+0.6 %). (3) The tissue sampling: one σ per cell (the mean of its four "
+    "samples) let a cell across a CSF border conduct like the arithmetic mean of its "
+    "tissues; σ per quadrature point (now) gives 1454.3 / 1462.2 / 1466.9 Ω without the "
+    "layer where one σ per cell gave 1439.9 / 1451.5 / 1459.3 Ω (32 samples per cell "
+    "instead of 4 changed those by < 0.1 %): faster (rate 1.56 against 1.15), to the same "
+    "limit (1473 against 1475 Ω). (4) OSS-DBS's tissue resolution: its levels refine "
+    "only the contacts; a plane tissue border on voxel faces (white matter | CSF, 2.75 mm "
+    "from the axis, ground sphere of 8 mm) gives OSS-DBS 1626.0 Ω at maxh 1.5 and "
+    "1638.4 Ω at maxh 0.5 (h 0.25), +0.76 %, where all white matter moves by −0.03 % "
+    "(1751.2 / 1750.7 Ω); ours 1654.9 / 1662.6 / 1667.0 Ω at scale 2 / 1.41 / 1. Relative "
+    "to all white matter on the same meshes ours is 0.941 / 0.943 / 0.944, OSS-DBS 0.929 "
+    "at maxh 1.5 and 0.936 at maxh 0.5: the gap halves (1.6 → 0.8 %) when OSS-DBS's "
+    "cells at the border shrink. So OSS-DBS's value at maxh 1.5 is low where a tissue "
+    "border lies near the lead; at maxh 1.0 (first note) the cells there hardly change. Its levels do not refine that part, so its limit here is a lower bound, not "
+    "converged in the tissue; a study that scales maxh with h was beyond this machine "
+    "(maxh 0.5 on the 20 mm sphere is about 10× the unknowns). Alignment: NGSolve's "
+    "VoxelCoefficient evaluated directly on a 4-voxel bar returns voxel i on [i, i+1) "
+    "(the corner convention), so the bench's half-voxel shift has the right sign and "
+    "size. Our converged family grades the cells slowly away from the lead "
+    f"(size_grading {FINE_GRADING:g} mm/mm instead of the default 0.25) so that the "
+    "ventricle's voxels a few mm off are resolved; the default family is listed beside it.")
 #: OSS-DBS's MRIMapping of its MaterialDistribution (ossdbs.utils.materials.MATERIALS).
 PEER_LABELS = {"csf": 3, "grey_matter": 1, "white_matter": 2}
 PEER_NAMES = {"Gray matter": "grey_matter", "White matter": "white_matter", "CSF": "csf",
@@ -319,30 +358,43 @@ def heterogeneous_case():
     return mri, classes, lead, tip, axis
 
 
-def material_nifti(labels, folder):
-    """Our labels (1 CSF, 2 grey, 3 white) as OSS-DBS's MaterialDistribution.
+#: Writes a NIfTI (uint8 volume .npy, affine .npy, target, mm) with nibabel in
+#: OSS-DBS's venv, which has it (our python need not).
+WRITE_NIFTI = ("import sys, numpy, nibabel; v, a, t = sys.argv[1:4]; "
+               "i = nibabel.Nifti1Image(numpy.load(v), numpy.load(a)); "
+               "i.header.set_xyzt_units('mm'); nibabel.save(i, t)")
+
+
+def material_nifti(labels, folder, python):
+    """Our labels (1 CSF, 2 grey, 3 white) as OSS-DBS's MaterialDistribution,
+    written by `python` (the peer's venv, with nibabel).
     OSS-DBS's VoxelCoefficient puts voxel i on [i, i+1] of the affine's voxel
     coordinates (ossdbs/fem/volume_conductor/conductivity.py with
-    utils/nifti1image.py: the cropped box starts at an integer index), i.e.
-    reads the affine as the voxel's corner where NIfTI means its centre; the
-    affine is shifted by half a voxel so that both codes see each voxel at
+    utils/nifti1image.py: the cropped box starts at an integer index; NGSolve's
+    VoxelCoefficient evaluated on a 4-voxel bar gives voxel i on [i, i+1)),
+    i.e. reads the affine as the voxel's corner where NIfTI means its centre;
+    the affine is shifted by half a voxel so that both codes see each voxel at
     the same place (`shift=False` in peer_rows measures what that is worth)."""
-    import nibabel
     values = vtk_to_numpy(labels.GetPointData().GetScalars())
     dims = labels.GetDimensions()
     peer = np.zeros(values.shape, np.uint8)
     for k, name in enumerate(tissuemap.CLASSES):
         peer[values == k + 1] = PEER_LABELS[name]
-    volume = peer.reshape(dims[2], dims[1], dims[0]).transpose(2, 1, 0)
+    volume = folder / "materials.npy"
+    np.save(volume, peer.reshape(dims[2], dims[1], dims[0]).transpose(2, 1, 0))
     written = {}
     for shift in (True, False):
         affine = imageio.voxel_to_world(labels).copy()
         if shift:
             affine[:3, 3] -= affine[:3, :3] @ np.full(3, 0.5)
-        image = nibabel.Nifti1Image(volume, affine)
-        image.header.set_xyzt_units("mm")
+        affine_file = folder / f"affine_{int(shift)}.npy"
+        np.save(affine_file, affine)
         target = folder / ("materials.nii.gz" if shift else "materials_unshifted.nii.gz")
-        nibabel.save(image, str(target))
+        run = subprocess.run([str(python), "-c", WRITE_NIFTI, str(volume), str(affine_file),
+                              str(target)], capture_output=True, text=True)
+        if run.returncode:
+            raise RuntimeError(f"writing {target.name} with {python} failed: "
+                               f"{run.stderr.strip().splitlines()[-1:]}")
         written[shift] = target
     return written
 
@@ -439,7 +491,7 @@ def heterogeneous():
         error = version
     else:
         with tempfile.TemporaryDirectory(prefix="bench_tissue_ossdbs_") as work:
-            nifti = material_nifti(classes.labels, Path(work))
+            nifti = material_nifti(classes.labels, Path(work), python)
             peer = peer_rows(python, nifti, tip, axis, Path(work))
     result = {"ours": ours, "peer": peer, "error": error, "version": version,
               "composition": composition, "csf_distance": csf_distance,
@@ -481,7 +533,8 @@ def heterogeneous_table(h):
                  " / ".join(f"{100 * v:.0f} %" for v in c[r]) for r in sorted(c)) + ".", "",
              "Both codes read the same piecewise-constant voxels: ours samples the label map at "
              "the nearest voxel (a label map's `interpolation`, Tissues.md) at each cell's "
-             "four quadrature points; OSS-DBS's VoxelCoefficient puts voxel i on [i, i+1] in the "
+             "four quadrature points, and our P2 stiffness takes each point's σ (Tissues.md); "
+             "OSS-DBS's VoxelCoefficient puts voxel i on [i, i+1] in the "
              "affine's voxel coordinates (the affine read as the voxel's corner, where NIfTI "
              "means its centre), so its NIfTI has the affine shifted by half a voxel; the last "
              "OSS-DBS row is the coarsest level on the unshifted file (what a user who writes "
@@ -500,19 +553,10 @@ def heterogeneous_table(h):
             continue
         lines.append(f"| OSS-DBS {h['version']} | {level} | {r['elements']} | {r['dof']} | | "
                      f"{r['seconds']:.1f} | {r['impedance']:.1f} | {r['vta']:.2f} |")
-    lines += ["", PEER_FAR_FIELD_NOTE, "", "Neither code meshes the voxels' faces (ours: one σ per cell, the mean of "
-              "its four quadrature samples; OSS-DBS: the voxel coefficient at its quadrature "
-              "points), so a cell that straddles a CSF border conducts like the arithmetic mean "
-              "of its tissues, and the impedance rises under refinement as those cells shrink: "
-              "about first order, slower than the homogeneous case's rate 2 (the encapsulation "
-              "alone, homogeneous white matter, converged here at rate 2.8 in a separate run). "
-              "The far cells matter: CSF conducts 22–34× more than the tissue around it, so a "
-              "ventricle a few mm off smeared over 2–4 mm cells is a shorter path to the ground. "
-              "Hence our converged family grades the cells more slowly away from the lead "
-              f"(size_grading {FINE_GRADING:g} mm/mm instead of the default 0.25), and the "
-              "default family is listed beside it.", "",
-              "Converged (Richardson over the three levels, ratio √2, observed rate; the "
-              "error is Roache's GCI with safety 1.25, dbsplan.field.richardson):", "",
+    lines += ["", PEER_FAR_FIELD_NOTE, "", FACTORS_NOTE, "",
+              "Converged (Richardson over the three levels, ratio √2 for ours and 2 for "
+              "OSS-DBS, observed rate; the error is Roache's GCI with safety 1.25, "
+              "dbsplan.field.richardson):", "",
               "| code | impedance | VTA |", "|---|---|---|",
               f"| ours (fine grading) | {est(h['ours_z'], 'Ω', 1)} | {est(h['ours_vta'], 'mm³', 2)} |",
               f"| ours (default grading) | {est(h['ours_default_z'], 'Ω', 1)} | |"]

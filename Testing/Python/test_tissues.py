@@ -203,27 +203,35 @@ def wedge(radii, angle=0.2, n_angle=2):
     xyz = np.c_[(R * np.sin(T) * np.cos(P)).ravel(), (R * np.sin(T) * np.sin(P)).ravel(),
                 (R * np.cos(T)).ravel()]
 
+    return kuhn_layers(xyz, (nr, nt, npf))
+
+
+def kuhn_layers(xyz, shape):
+    """Six Kuhn tetrahedra per hexahedron of the structured nodes `xyz`
+    (shape (n0, n1, n2), the last index fastest), positively oriented; the
+    first layer along index 0 inner metal, the last outer metal, tissue
+    between."""
+    n0, n1, n2 = shape
+
     def node(i, j, k):
-        return (i * nt + j) * npf + k
+        return (i * n1 + j) * n2 + k
     kuhn = [(0, 1, 3, 7), (0, 1, 5, 7), (0, 2, 3, 7), (0, 2, 6, 7), (0, 4, 5, 7), (0, 4, 6, 7)]
-    cells, labels, mids = [], [], []
-    for i in range(nr - 1):
-        for j in range(nt - 1):
-            for k in range(npf - 1):
+    grid = vtkUnstructuredGrid()
+    points = vtkPoints()
+    points.SetData(numpy_to_vtk(xyz, deep=True))
+    grid.SetPoints(points)
+    labels = []
+    for i in range(n0 - 1):
+        for j in range(n1 - 1):
+            for k in range(n2 - 1):
                 corner = [node(i + (c >> 2 & 1), j + (c >> 1 & 1), k + (c & 1)) for c in range(8)]
                 for tet in kuhn:
                     ids = [corner[c] for c in tet]
                     a, b, c, d = xyz[ids]
                     if np.dot(np.cross(b - a, c - a), d - a) < 0:
                         ids[2], ids[3] = ids[3], ids[2]
-                    cells.append(ids)
-                    labels.append(METAL_IN if i == 0 else METAL_OUT if i == nr - 2 else TISSUE)
-    grid = vtkUnstructuredGrid()
-    points = vtkPoints()
-    points.SetData(numpy_to_vtk(xyz, deep=True))
-    grid.SetPoints(points)
-    for ids in cells:
-        grid.InsertNextCell(VTK_TETRA, 4, ids)
+                    grid.InsertNextCell(VTK_TETRA, 4, ids)
+                    labels.append(METAL_IN if i == 0 else METAL_OUT if i == n0 - 2 else TISSUE)
     label = numpy_to_vtk(np.array(labels, np.int32), deep=True)
     label.SetName("label")
     grid.GetCellData().AddArray(label)
@@ -314,33 +322,8 @@ def slab(xs, n=2):
     n cells across): inner metal below xs[1], tissue, outer metal above
     xs[-2]. The sides are insulating: the current runs along x."""
     ys = np.linspace(0.0, 1.0, n + 1)
-    nx, ny = len(xs), len(ys)
     X, Y, Z = np.meshgrid(xs, ys, ys, indexing="ij")
-    xyz = np.c_[X.ravel(), Y.ravel(), Z.ravel()]
-
-    def node(i, j, k):
-        return (i * ny + j) * ny + k
-    kuhn = [(0, 1, 3, 7), (0, 1, 5, 7), (0, 2, 3, 7), (0, 2, 6, 7), (0, 4, 5, 7), (0, 4, 6, 7)]
-    grid = vtkUnstructuredGrid()
-    points = vtkPoints()
-    points.SetData(numpy_to_vtk(xyz, deep=True))
-    grid.SetPoints(points)
-    labels = []
-    for i in range(nx - 1):
-        for j in range(ny - 1):
-            for k in range(ny - 1):
-                corner = [node(i + (c >> 2 & 1), j + (c >> 1 & 1), k + (c & 1)) for c in range(8)]
-                for tet in kuhn:
-                    ids = [corner[c] for c in tet]
-                    a, b, c, d = xyz[ids]
-                    if np.dot(np.cross(b - a, c - a), d - a) < 0:
-                        ids[2], ids[3] = ids[3], ids[2]
-                    grid.InsertNextCell(VTK_TETRA, 4, ids)
-                    labels.append(METAL_IN if i == 0 else METAL_OUT if i == nx - 2 else TISSUE)
-    label = numpy_to_vtk(np.array(labels, np.int32), deep=True)
-    label.SetName("label")
-    grid.GetCellData().AddArray(label)
-    return grid
+    return kuhn_layers(np.c_[X.ravel(), Y.ravel(), Z.ravel()], (len(xs), n + 1, n + 1))
 
 
 def half_space_map(x0, length, spacing=0.1):
