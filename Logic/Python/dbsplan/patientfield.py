@@ -92,13 +92,16 @@ def brain_map(lead_labels) -> "tissuemap.TissueMap":
 
 def conductivity(mesh, leads: Sequence, options: FieldOptions, table: Dict[str, float],
                  tissue=None) -> np.ndarray:
-    """σ per cell: the tissue map's (options.outside_tissue where it has no
-    tissue; its contact check per lead) or the homogeneous options.tissue,
-    then each lead's encapsulation layer (dbsplan.tissuemap)."""
+    """σ for the solver's cell array: the tissue map's at each cell's
+    quadrature points (cells x 4, options.outside_tissue where it has no
+    tissue; its contact check per lead) or the homogeneous options.tissue
+    per cell, then each lead's encapsulation layer (dbsplan.tissuemap; the
+    same rules as a lead's own mesh, tissuemap.lead_conductivity)."""
     if tissue is not None:
         for lead in leads:
             tissuemap.check_contacts_in_tissue(lead, tissue)
-        sigma = tissuemap.cell_conductivity(mesh, tissue, table, table[options.outside_tissue])
+        sigma = tissuemap.quadrature_conductivity(mesh, tissue, table,
+                                                  table[options.outside_tissue])
     else:
         sigma = np.full(mesh.GetNumberOfCells(), table[options.tissue])
     for lead in leads:
