@@ -158,6 +158,23 @@ bool BoomerAMG::Setup(
   HYPRE_BoomerAMGSetRelaxType(h.Solver, 6); // symmetric hybrid Gauss-Seidel
   HYPRE_BoomerAMGSetNumSweeps(h.Solver, 1);
   HYPRE_BoomerAMGSetRelaxOrder(h.Solver, 0);
+  // On the finest level ILU(1) replaces Gauss-Seidel. The graded CGAL
+  // meshes keep their slivers, and P2 cells that are flat and lie against a
+  // non-conducting region (insulation, an insulating contact) carry
+  // low-energy modes localised on their 4-6 edge and vertex unknowns
+  // (eigenvalues of the scaled matrix 10-30x below the smoothest global
+  // mode). A point smoother hardly reduces them (low energy) and classical
+  // interpolation, which follows the negative couplings, does not represent
+  // them (half of a P2 matrix's couplings are positive): CG then needed
+  // 34-146 iterations depending on where the slivers fell. An incomplete
+  // factorisation solves such small local blocks almost exactly; with one
+  // level of fill the iterations stay at 16-21 over 34 k .. 0.4 M unknowns
+  // of the 3389 study (Documentation/Benchmarks/solver.md). The
+  // factorisation of a symmetric matrix with a symmetric pattern is
+  // symmetric, so the V-cycle stays symmetric as CG needs.
+  HYPRE_BoomerAMGSetSmoothType(h.Solver, 5); // ILU (hypre's ParILU)
+  HYPRE_BoomerAMGSetSmoothNumLevels(h.Solver, 1);
+  HYPRE_BoomerAMGSetILULevel(h.Solver, 1);
   HYPRE_BoomerAMGSetMaxIter(h.Solver, 1); // one V-cycle per application
   HYPRE_BoomerAMGSetTol(h.Solver, 0.0);
   if (HYPRE_BoomerAMGSetup(h.Solver, h.Matrix, h.B, h.X))

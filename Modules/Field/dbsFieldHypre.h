@@ -10,7 +10,10 @@
  * coarsening with strength threshold 0.25, extended+i interpolation truncated
  * to 4 entries per row, symmetric hybrid Gauss–Seidel (relax type 6) with one
  * sweep down and up (a symmetric V-cycle, so CG stays valid), no aggressive
- * coarsening. Built only when hypre was found (DBSPLAN_HAVE_HYPRE).
+ * coarsening; on the finest level hypre's ILU(1) instead of Gauss–Seidel
+ * (the sliver modes of graded P2 meshes, dbsFieldHypre.cxx and
+ * Documentation/Field.md "Linear solver"). Built only when hypre was found
+ * (DBSPLAN_HAVE_HYPRE).
  */
 #ifndef dbsFieldHypre_h
 #define dbsFieldHypre_h

@@ -19,8 +19,9 @@
  *   falls back to Jacobi and says so in the report. Always built.
  * - AlgebraicMultigrid (hypre): the same Eigen conjugate gradients with one
  *   BoomerAMG V-cycle as the preconditioner (classical Ruge–Stüben AMG,
- *   HMIS coarsening, extended+i interpolation, symmetric hybrid
- *   Gauss–Seidel smoothing), in this process. Built when hypre is found.
+ *   HMIS coarsening, extended+i interpolation, ILU(1) smoothing on the
+ *   finest level and symmetric hybrid Gauss–Seidel below it), in this
+ *   process. Built when hypre is found.
  * - PETSc: PETSc's KSPCG with hypre BoomerAMG (PCHYPRE; GAMG where PETSc
  *   has no hypre) on PETSC_COMM_WORLD: under `mpirun -n N` every rank runs
  *   the same pipeline (mesh and assembly replicated), hands its block of

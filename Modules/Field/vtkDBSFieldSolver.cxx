@@ -220,10 +220,10 @@ void vtkDBSFieldSolver::PrintSelf(ostream& os, vtkIndent indent)
 
 void vtkDBSFieldSolver::SetLinearSolver(int solver)
 {
-  if (solver < IncompleteCholesky || solver > PETSc)
+  if (solver < IncompleteCholesky || solver > Automatic)
   {
     vtkErrorMacro("linear solver " << solver << " is not one of 0 (incomplete Cholesky), 1 "
-                                      "(algebraic multigrid), 2 (PETSc)");
+                                      "(algebraic multigrid), 2 (PETSc), 3 (automatic)");
     return;
   }
   if (solver != this->LinearSolver)
@@ -235,13 +235,16 @@ void vtkDBSFieldSolver::SetLinearSolver(int solver)
 
 const char* vtkDBSFieldSolver::GetLinearSolverAsString()
 {
-  return dbs::field::BackendName(static_cast<dbs::field::Backend>(this->LinearSolver));
+  return this->LinearSolver == Automatic
+    ? "auto"
+    : dbs::field::BackendName(static_cast<dbs::field::Backend>(this->LinearSolver));
 }
 
 bool vtkDBSFieldSolver::IsLinearSolverAvailable(int solver)
 {
-  return solver >= IncompleteCholesky && solver <= PETSc &&
-    dbs::field::IsBackendAvailable(static_cast<dbs::field::Backend>(solver));
+  return solver == Automatic ||
+    (solver >= IncompleteCholesky && solver <= PETSc &&
+      dbs::field::IsBackendAvailable(static_cast<dbs::field::Backend>(solver)));
 }
 
 void vtkDBSFieldSolver::SetLabelConductivity(int label, double sigma)
@@ -418,6 +421,7 @@ void vtkDBSFieldSolver::ClearResults()
   this->Results.clear();
   this->Last.reset();
   this->Iterations = 0;
+  this->LinearSolverUsed = -1;
   this->Solves = 0;
   this->Residual = 0.0;
   this->Unknowns = 0;
@@ -916,9 +920,17 @@ int vtkDBSFieldSolver::AssembleSystem(Problem& p)
 
 int vtkDBSFieldSolver::PrepareLinearSolver(Problem& p)
 {
+  int backend = this->LinearSolver;
+  if (backend == Automatic)
+  {
+    backend = p.NumberOfFree >= AutomaticMultigridUnknowns &&
+        dbs::field::IsBackendAvailable(dbs::field::Backend::AlgebraicMultigrid)
+      ? AlgebraicMultigrid
+      : IncompleteCholesky;
+  }
+  this->LinearSolverUsed = backend;
   std::string message;
-  p.Solver =
-    dbs::field::NewLinearSolver(static_cast<dbs::field::Backend>(this->LinearSolver), message);
+  p.Solver = dbs::field::NewLinearSolver(static_cast<dbs::field::Backend>(backend), message);
   if (!p.Solver)
   {
     vtkErrorMacro(<< message);

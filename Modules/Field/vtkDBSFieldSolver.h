@@ -119,7 +119,17 @@ public:
   {
     IncompleteCholesky = 0, ///< Eigen CG + incomplete Cholesky (default)
     AlgebraicMultigrid = 1, ///< Eigen CG + one hypre BoomerAMG V-cycle
-    PETSc = 2               ///< PETSc KSPCG + BoomerAMG on PETSC_COMM_WORLD (mpirun)
+    PETSc = 2,              ///< PETSc KSPCG + BoomerAMG on PETSC_COMM_WORLD (mpirun)
+    /// AlgebraicMultigrid from AutomaticMultigridUnknowns free unknowns up
+    /// (when this build has hypre), IncompleteCholesky below
+    Automatic = 3
+  };
+  /// Where Automatic switches to multigrid: below it incomplete Cholesky's
+  /// set-up + solve is the cheaper one on the graded 3389 meshes
+  /// (Documentation/Benchmarks/solver.md), and it needs no MPI start.
+  enum
+  {
+    AutomaticMultigridUnknowns = 50000
   };
 
   ///@{
@@ -131,8 +141,10 @@ public:
   void SetLinearSolverToIncompleteCholesky() { this->SetLinearSolver(IncompleteCholesky); }
   void SetLinearSolverToAlgebraicMultigrid() { this->SetLinearSolver(AlgebraicMultigrid); }
   void SetLinearSolverToPETSc() { this->SetLinearSolver(PETSc); }
-  /// "incomplete-cholesky", "amg" or "petsc".
+  /// "incomplete-cholesky", "amg", "petsc" or "auto".
   const char* GetLinearSolverAsString();
+  /// The back end the last update used (Automatic resolved; -1 before one).
+  vtkGetMacro(LinearSolverUsed, int);
   /// Whether this build has the linear solver.
   static bool IsLinearSolverAvailable(int solver);
   ///@}
@@ -302,6 +314,7 @@ private:
 
   int Order = 1;
   int LinearSolver = IncompleteCholesky;
+  int LinearSolverUsed = -1;
   double Tolerance = 1e-10;
   int MaximumIterations = 20000;
   bool GroundOuterBoundary = true;

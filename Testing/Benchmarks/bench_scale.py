@@ -20,8 +20,9 @@ Every configuration runs in its own process (plain, or under
 
 Writes Documentation/Benchmarks/scale.md and scale.png (seconds and
 iterations vs unknowns) and ends with `bench scale <metric> <value>` lines
-and `bench field amg_iterations_ratio` (AMG iterations at the largest size
-over the smallest). --quick runs r = 1 .. 3 only; --report rewrites the
+and `bench scale amg_iterations_ratio_kuhn` (AMG iterations at the largest size
+over the smallest on these structured meshes; the issue's `bench field
+amg_iterations_ratio` on the product's graded meshes is bench_solver.py's). --quick runs r = 1 .. 3 only; --report rewrites the
 report from the last run's rows (build/bench-scale-results.json); --resume
 runs only the configurations that file lacks.
 
@@ -286,7 +287,9 @@ def write_report(results, errors, largest):
     (OUT / "scale.md").write_text("\n".join(lines) + "\n")
     print(f"bench scale petsc_time_ratio_vs_eigen_1e6 {ratio:.3f}")
     print(f"bench scale largest_solve_unknowns {largest['unknowns'] if largest else 0}")
-    print(f"bench field amg_iterations_ratio {amg_ratio:.3f}")
+    # On these structured meshes; the issue's `bench field amg_iterations_ratio`
+    # is measured on the product's graded meshes by bench_solver.py.
+    print(f"bench scale amg_iterations_ratio_kuhn {amg_ratio:.3f}")
 
 
 def plot(results):

@@ -6,8 +6,9 @@
 // the incomplete-Cholesky back end's potential and impedance to solver
 // tolerance; AMG's iteration count stays nearly flat over three nested
 // refinements while incomplete Cholesky's grows; abort works with each back
-// end; a current-controlled contact (superposition) agrees; a solver
-// outside the enum is rejected.
+// end; a current-controlled contact (superposition) agrees; the automatic
+// choice takes IC on a small mesh and AMG on a large one; a solver outside
+// the enum is rejected.
 //
 // Run with the argument "petsc" (ctest runs it so, also under mpirun -n 2),
 // only the PETSc comparison runs: every rank builds the same meshes and the
@@ -227,6 +228,31 @@ void TestAlgebraicMultigrid()
     Solve(mesh, vtkDBSFieldSolver::IncompleteCholesky, 1e6, 2), "AMG vs IC, P2");
 }
 
+/// Automatic: incomplete Cholesky below AutomaticMultigridUnknowns free
+/// unknowns, multigrid from there on (where this build has hypre).
+void TestAutomatic()
+{
+  for (int refinement : { 1, 3 })
+  {
+    auto mesh = Box(refinement);
+    auto field = NewSolver(mesh, vtkDBSFieldSolver::Automatic, 1.0, 2);
+    DBS_CHECK(field->GetExecutive()->Update() == 1, "automatic: solves");
+    const bool large = field->GetNumberOfUnknowns() >= vtkDBSFieldSolver::AutomaticMultigridUnknowns;
+    DBS_CHECK(large == (refinement == 3),
+      "automatic: the test meshes lie on both sides of the switch (" << field->GetNumberOfUnknowns()
+                                                                    << " unknowns)");
+    const int expected = large ? vtkDBSFieldSolver::AlgebraicMultigrid
+                               : vtkDBSFieldSolver::IncompleteCholesky;
+    DBS_CHECK(field->GetLinearSolverUsed() == expected,
+      "automatic at " << field->GetNumberOfUnknowns() << " unknowns used back end "
+                      << field->GetLinearSolverUsed() << ", expected " << expected);
+    auto same = NewSolver(mesh, expected, 1.0, 2);
+    same->Update();
+    DBS_CHECK(same->GetNumberOfIterations() == field->GetNumberOfIterations(),
+      "automatic: the same iterations as the back end it chose");
+  }
+}
+
 class AbortAfter : public vtkCommand
 {
 public:
@@ -266,7 +292,12 @@ void TestSetter()
   DBS_CHECK(std::string(field->GetLinearSolverAsString()) == "petsc", "the name");
   DBS_CHECK(vtkDBSFieldSolver::IsLinearSolverAvailable(vtkDBSFieldSolver::IncompleteCholesky),
     "IC is always built");
-  DBS_CHECK(!vtkDBSFieldSolver::IsLinearSolverAvailable(3), "3 is no solver");
+  DBS_CHECK(!vtkDBSFieldSolver::IsLinearSolverAvailable(4), "4 is no solver");
+  DBS_CHECK(vtkDBSFieldSolver::IsLinearSolverAvailable(vtkDBSFieldSolver::Automatic),
+    "the automatic choice is always available (IC without hypre)");
+  field->SetLinearSolver(vtkDBSFieldSolver::Automatic);
+  DBS_CHECK(std::string(field->GetLinearSolverAsString()) == "auto", "the automatic name");
+  DBS_CHECK(field->GetLinearSolverUsed() == -1, "no back end used before an update");
 }
 
 /// A current-controlled contact (superposition: a base solve and a unit
@@ -331,6 +362,7 @@ int TestFieldLinearSolvers(int argc, char* argv[])
   {
     TestSetter();
     TestAlgebraicMultigrid();
+    TestAutomatic();
     TestAbort(vtkDBSFieldSolver::IncompleteCholesky, "IC");
     TestAbort(vtkDBSFieldSolver::AlgebraicMultigrid, "AMG");
     TestCurrentControlled(vtkDBSFieldSolver::AlgebraicMultigrid, "AMG");

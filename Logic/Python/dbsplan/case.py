@@ -80,7 +80,7 @@ FIELD_NUMBERS = {
 }
 FIELD_CHOICES = {"inactive_contacts": ("inactive", ("floating", "insulating")),
                  "tissues": ("tissues", ("homogeneous", "patient")),
-                 "linear_solver": ("linear_solver", ("ic", "amg", "petsc")),
+                 "linear_solver": ("linear_solver", ("auto", "ic", "amg", "petsc")),
                  "accuracy": ("accuracy", ("draft", "standard", "fine", "reference")),
                  "ground": ("ground", ("sphere", "brain_surface"))}
 FIELD_BOOLEANS = {"error_estimate": "error_estimate", "optimise_mesh": "optimise"}
@@ -149,7 +149,8 @@ class FieldOptions:
     tissues: str = "homogeneous"   #: "homogeneous" (`tissue`) or "patient" (per cell, Tissues.md)
     encapsulation_thickness: float = 0.0  #: mm, the table's encapsulation around each lead (0: none)
     outside_tissue: str = "csf"    #: the table's tissue outside the tissue map's brain
-    linear_solver: str = "ic"      #: "ic", "amg" (hypre) or "petsc" (Documentation/Field.md)
+    #: "auto" (amg from 5e4 unknowns, ic below), "ic", "amg" (hypre) or "petsc" (Documentation/Field.md)
+    linear_solver: str = "auto"
     edge_cell_size: float = 0.05   #: mm, cells at the contact edges (0: no grading)
     size_grading: float = 0.25     #: mm of cell size per mm of distance from the nearest contact edge
     accuracy: str = "standard"     #: draft / standard / fine / reference: scale of every size (dbsplan.field.ACCURACY_SCALES)

@@ -52,7 +52,8 @@ INSULATION = vtkDBSLeadGeometry.FirstLeadLabel
 #: surface lies); it has the tissue's conductivity. Above every lead label.
 NEAR = 250
 #: The case's field.linear_solver -> vtkDBSFieldSolver.SetLinearSolver.
-LINEAR_SOLVERS = {"ic": vtkDBSFieldSolver.IncompleteCholesky,
+LINEAR_SOLVERS = {"auto": vtkDBSFieldSolver.Automatic,
+                  "ic": vtkDBSFieldSolver.IncompleteCholesky,
                   "amg": vtkDBSFieldSolver.AlgebraicMultigrid,
                   "petsc": vtkDBSFieldSolver.PETSc}
 
