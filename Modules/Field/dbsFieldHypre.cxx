@@ -168,7 +168,7 @@ bool BoomerAMG::Setup(
   // them (half of a P2 matrix's couplings are positive): CG then needed
   // 34-146 iterations depending on where the slivers fell. An incomplete
   // factorisation solves such small local blocks almost exactly; with one
-  // level of fill the iterations stay at 16-25 over 34 k .. 0.39 M unknowns
+  // level of fill the iterations stay at 16-31 over 34 k .. 1.06 M unknowns
   // of the 3389 study (Documentation/Benchmarks/solver.md). The
   // factorisation of a symmetric matrix with a symmetric pattern is
   // symmetric, so the V-cycle stays symmetric as CG needs.

@@ -185,8 +185,15 @@ if __name__ == "__main__":
     if len(sys.argv) > 2 and sys.argv[1] == "--level":
         run_level(float(sys.argv[2]))
     elif len(sys.argv) > 2 and sys.argv[1] == "--report":
-        # Rewrites solver.md from saved rows (one JSON object per line).
-        saved = [json.loads(x) for x in Path(sys.argv[2]).read_text().splitlines() if x.strip()]
-        write_report(saved, [])
+        # Rewrites solver.md from saved rows (one JSON object per line, from one or more
+        # files); --not-run TEXT names what did not run.
+        paths = [a for a in sys.argv[2:] if a != "--not-run"]
+        note = []
+        if "--not-run" in sys.argv:
+            note = [sys.argv[sys.argv.index("--not-run") + 1]]
+            paths.remove(note[0])
+        saved = [json.loads(x) for p in paths for x in Path(p).read_text().splitlines()
+                 if x.strip()]
+        write_report(saved, note)
     else:
         main()
