@@ -74,7 +74,9 @@ set(dbs_python_timeout 600)
 if (DBSPLAN_SANITIZE)
   # The uninstrumented interpreter gets the sanitizer runtimes preloaded.
   list(APPEND dbs_python_env ${DBSPLAN_SANITIZER_PYTHON_ENV} "DBSPLAN_SANITIZE=1")
-  set(dbs_python_timeout 1200)  # instrumented meshing and solves run slower
+  # Instrumented meshing and solves run 4-5x slower (py.test_meshing_case
+  # 232 s -> 1064 s at load 4-7; py.test_meshing passed 1200 s).
+  set(dbs_python_timeout 2400)
 endif ()
 
 file(GLOB dbs_python_tests CONFIGURE_DEPENDS
