@@ -77,6 +77,10 @@ if (DBSPLAN_SANITIZE)
   # Instrumented meshing and solves run 4-5x slower (py.test_meshing_case
   # 232 s -> 1064 s at load 4-7; py.test_meshing passed 1200 s).
   set(dbs_python_timeout 2400)
+  # A sanitizer that halts the process writes its report to file descriptor
+  # 2, which pytest's default (fd) capture swallows: ctest then shows a bare
+  # failure. Capture at the sys level instead, so the report reaches ctest.
+  set(dbs_pytest_capture --capture=sys)
 endif ()
 
 file(GLOB dbs_python_tests CONFIGURE_DEPENDS
@@ -94,7 +98,7 @@ foreach (file IN LISTS dbs_python_tests)
     set(label python)
   endif ()
   add_test(NAME "py.${name}"
-    COMMAND "${Python3_EXECUTABLE}" -m pytest -q -p no:cacheprovider
+    COMMAND "${Python3_EXECUTABLE}" -m pytest -q -p no:cacheprovider ${dbs_pytest_capture}
             "${CMAKE_CURRENT_SOURCE_DIR}/Python/${file}")
   set_tests_properties("py.${name}" PROPERTIES
     LABELS ${label}
