@@ -53,8 +53,12 @@ def patient_case(small_case, ground="brain_surface", two_leads=True):
 def patient_run(tmp_path_factory):
     """The small phantom with two leads, field + mesh, ground on the brain
     surface; the number of CGAL meshes the run made."""
-    case = patient_case(SMALL_CASE)
-    folder = tmp_path_factory.mktemp("patient")
+    return run_counting_meshes(patient_case(SMALL_CASE), tmp_path_factory.mktemp("patient"))
+
+
+def run_counting_meshes(case, folder):
+    """Runs `case` in `folder`; returns its summary and the mesher of each
+    CGAL mesh it made, in order."""
     calls = []
     original = meshing.run_mesher
 
@@ -205,19 +209,9 @@ def test_error_estimate_on_the_patient_mesh(tmp_path, small_case):
     sizes), and report.md shows value ± error and the three levels."""
     case = patient_case(SMALL_CASE, two_leads=False)
     del case["field"]["error_estimate"]
-    calls = []
-    original = meshing.run_mesher
-
-    def counting(m, progress=None):
-        calls.append(m.GetCellSize())
-        return original(m, progress)
-    meshing.run_mesher = counting
-    try:
-        summary = Plan(load_case(write_case(tmp_path, case)), tmp_path / "out",
-                       show_progress=False).run()
-    finally:
-        meshing.run_mesher = original
-    assert calls == pytest.approx([PATIENT_MESHING["cell_size"] * f for f in (1.0, 2.0, 2 ** 0.5)])
+    summary, calls = run_counting_meshes(case, tmp_path)
+    assert [m.GetCellSize() for m in calls] == pytest.approx(
+        [PATIENT_MESHING["cell_size"] * f for f in (1.0, 2.0, 2 ** 0.5)])
     (f,) = summary.fields
     assert [level["scale"] for level in f.levels] == pytest.approx([1.41 * 2, 1.41 * 2 ** 0.5, 1.41])
     cells = [level["cells"] for level in f.levels]
